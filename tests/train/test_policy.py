@@ -6,9 +6,9 @@ import torch
 from train_helpers import TASK, write_config
 
 from morphformer.errors import ConfigError
+from morphformer.train.checkpoint import load_policy
 from morphformer.train.config import load_config
 from morphformer.train.trainer import train
-from morphformer.train.checkpoint import load_policy
 
 
 @pytest.fixture(scope="module")

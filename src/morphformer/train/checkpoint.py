@@ -135,15 +135,16 @@ def write_rank_state(final: Path, rank: int) -> None:
     torch.save(_rng_state(), tmp / f"rng_state_{rank}.pt")
 
 
-def write_checkpoint(final: Path, step: int, config: TrainConfig, model_config: Pi05Config, policy: torch.nn.Module,
-                     optimizer, scheduler, tokenizer: PromptTokenizer, norm_stats: dict[str, EmbodimentStats],
+def write_checkpoint(final: Path, step: int, config: TrainConfig, model_config: Pi05Config, weights: Mapping[str, torch.Tensor],
+                     training_state: dict, tokenizer: PromptTokenizer, norm_stats: dict[str, EmbodimentStats],
                      embodiments: Mapping[str, Embodiment], ema: dict[str, torch.Tensor] | None = None) -> Path:  # fmt: skip
-    """Rank 0: weights, config, stats, tokenizer, optimizer into `<final>.tmp`, then one rename."""
+    """Rank 0: weights (the policy's full state dict), config, stats, tokenizer and training state
+    ({"optimizer", "scheduler"} state dicts) into `<final>.tmp`, then one rename."""
     from safetensors.torch import save_file
 
     tmp = tmp_dir_of(final)
     tmp.mkdir(parents=True, exist_ok=True)
-    save_file({k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}, str(tmp / "model.safetensors"))
+    save_file({k: v.detach().cpu().contiguous() for k, v in weights.items()}, str(tmp / "model.safetensors"))
     if ema is not None:
         save_file({k: v.cpu().contiguous() for k, v in ema.items()}, str(tmp / "ema.safetensors"))
     meta = {
@@ -156,7 +157,7 @@ def write_checkpoint(final: Path, step: int, config: TrainConfig, model_config: 
     (tmp / "config.json").write_text(json.dumps(meta, indent=1))
     save_norm_stats(norm_stats, tmp)
     tokenizer.save(tmp)
-    torch.save({"optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict()}, tmp / "training_state.pt")
+    torch.save(training_state, tmp / "training_state.pt")
     if final.exists():  # a re-save of the same step (e.g. after a resume that ended at once)
         shutil.rmtree(final)
     tmp.rename(final)

@@ -53,6 +53,7 @@ class TrainConfig:
     norm_max_samples: int = 100_000  # frames sampled for the q01/q99 statistics
     gradient_checkpointing: bool = True  # used only on a GPU
     mixed_precision: Literal["auto", "bf16", "no"] = "auto"  # auto: bf16 autocast on a GPU that has it, fp32 on CPU
+    fsdp: bool = False  # shard weights, gradients and optimizer state over the processes (FSDP2, per layer): full-size Full-FT
     wandb: bool = False
     output_dir: str = ""  # "" = runs/train/<name with / as _>
 

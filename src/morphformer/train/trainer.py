@@ -1,4 +1,5 @@
-"""The training loop: one code path for one CPU and for many GPUs (`accelerate launch`, DDP).
+"""The training loop: one code path for one CPU and for many GPUs (`accelerate launch`: DDP, or
+FSDP2 with `fsdp: true`, see `train/fsdp.py`).
 
 Per step: one mini-batch of ONE embodiment (`data.mixture`), flow-matching loss over its real
 action dims, AdamW with warmup + cosine, gradient clipping, optional EMA of the trainable
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import random
 import sys
 import time
@@ -32,6 +34,7 @@ from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedErr
 from morphformer.model import Pi05Policy
 from morphformer.model.convert import load_pretrained
 from morphformer.train import checkpoint as ckpt
+from morphformer.train import fsdp as sharding
 from morphformer.train.config import TrainConfig
 
 METRICS_FILE = "metrics.jsonl"
@@ -39,7 +42,8 @@ EvalHook = Callable[[int, Path], None]  # (step, checkpoint folder), on the main
 
 
 class LossModel(nn.Module):
-    """DDP syncs gradients of what runs through `forward`, so the loss is the wrapped forward."""
+    """DDP syncs gradients of what runs through `forward`, and FSDP gathers the root's parameters
+    around it, so the loss is the wrapped forward."""
 
     def __init__(self, policy: Pi05Policy):
         super().__init__()
@@ -118,10 +122,12 @@ def _seed_process(seed: int, rank: int) -> None:
 
 def _make_accelerator():
     """Placement and DDP only. Precision is our own `torch.autocast` (`use_bf16`): accelerate's
-    process-wide state cannot change precision between two runs in one process (quickstart, tests)."""
+    process-wide state cannot change precision between two runs in one process (quickstart, tests).
+    FSDP is ours too (`train/fsdp.py`); `accelerate launch --use_fsdp` only switches it on."""
     from accelerate import Accelerator
     from accelerate.utils import DistributedDataParallelKwargs
 
+    os.environ.pop("ACCELERATE_USE_FSDP", None)  # read by `train` before; accelerate must not wrap the model itself
     # The VLM's last-layer MLP and final norm feed nothing (only its K/V do): unused in DDP terms.
     ddp = DistributedDataParallelKwargs(find_unused_parameters=True)
     return Accelerator(cpu=not torch.cuda.is_available(), mixed_precision="no", kwargs_handlers=[ddp])
@@ -183,9 +189,9 @@ def _tokenizer_and_stats(config: TrainConfig, model_config, datasets: list[Embod
     return tokenizer, norm_stats
 
 
-def _describe(config, model_config, datasets, policy, trainable, start_dir, resume, world, device) -> None:
+def _describe(config, model_config, datasets, policy, trainable, start_dir, resume, world, fsdp, device) -> None:
     """What is about to run, on stderr: model, data mixture, where it starts."""
-    total = sum(p.numel() for p in policy.parameters())
+    total = sum(p.numel() for p in policy.parameters())  # DTensor numel: the full size
     share: dict[str, float] = {}
     for d in datasets:
         share[d.embodiment.name] = share.get(d.embodiment.name, 0.0) + d.spec.weight
@@ -196,7 +202,8 @@ def _describe(config, model_config, datasets, policy, trainable, start_dir, resu
         f"{config.name}: {config.model}/{config.variant} ({config.finetune}), {total / 1e6:.2f}M parameters, "
         f"{sum(p.numel() for p in trainable.values()) / 1e6:.2f}M trainable, H={model_config.horizon}",
         f"data: {len(datasets)} dataset(s), {frames} frames; batches by embodiment: {mixture}",
-        f"{config.steps} steps x batch {config.batch_size} on {world} process(es), {device}; {where}; logs in {config.run_dir}",
+        f"{config.steps} steps x batch {config.batch_size} on {world} process(es){' (FSDP: sharded per layer)' if fsdp else ''}, "
+        f"{device}; {where}; logs in {config.run_dir}",
     ]
     print("\n".join(lines), file=sys.stderr)
 
@@ -205,8 +212,11 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     """Runs `config` to `config.steps`; returns the last checkpoint folder."""
     from tqdm import tqdm
 
+    if os.environ.get("ACCELERATE_USE_FSDP", "").lower() == "true":  # `accelerate launch --use_fsdp`
+        config = config.replace(fsdp=True)
     accelerator = _make_accelerator()
     rank, world = accelerator.process_index, accelerator.num_processes
+    fsdp = config.fsdp and world > 1  # one process has nothing to shard
     if config.batch_size % world:
         raise ConfigError(f"batch_size {config.batch_size} is not divisible by the {world} processes")
     run_dir = config.run_dir
@@ -234,23 +244,28 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
                   f"{len(report.newly_initialised)} newly initialised", file=sys.stderr)  # fmt: skip
     for module in frozen_modules(policy, config.finetune):
         module.requires_grad_(False)
+    if start_dir is not None:
+        ckpt.load_into(policy, ckpt.load_weights(start_dir), start_dir)
+    loss_model = LossModel(policy)
+    if fsdp:
+        sharding.shard(loss_model, policy, accelerator.device)
     trainable = {name: p for name, p in policy.named_parameters() if p.requires_grad}
     optimizer = torch.optim.AdamW(trainable.values(), lr=config.lr, betas=config.betas, eps=1e-8, weight_decay=config.weight_decay)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: lr_factor(step, config))
     ema = {k: p.detach().clone() for k, p in trainable.items()} if config.ema_decay else None
     step, rng_state = 0, None
     if start_dir is not None:
-        ckpt.load_into(policy, ckpt.load_weights(start_dir), start_dir)
         if ema is not None:
             saved = ckpt.load_weights(start_dir, "ema.safetensors")
             if saved.keys() != ema.keys():
                 raise CheckpointError(f"{start_dir}/ema.safetensors does not hold the EMA of this run's trainable weights")
-            ema = {k: saved[k] for k in ema}  # the order of `trainable`, which the update zips against
+            ema = {k: sharding.shard_like(saved[k], p) for k, p in trainable.items()}  # the order the update zips against
         state, rng_state = ckpt.load_training_state(start_dir, rank)
-        optimizer.load_state_dict(state["optimizer"])
+        optimizer.load_state_dict(sharding.shard_optimizer_state(state["optimizer"], list(trainable.values())))
         scheduler.load_state_dict(state["scheduler"])
         step = int(ckpt.read_meta(start_dir)["step"])
-    loss_model, optimizer = accelerator.prepare(LossModel(policy), optimizer)
+    if not fsdp:  # FSDP is distributed already: accelerate then only places batches and reduces metrics
+        loss_model, optimizer = accelerator.prepare(loss_model, optimizer)
     if ema is not None:
         ema = {k: v.to(accelerator.device) for k, v in ema.items()}
     if rng_state is not None:
@@ -262,17 +277,20 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     loader = make_loader(MixtureDataset(datasets, transform), sampler, step, config.steps, config.num_workers)
     main = accelerator.is_main_process
     if main and show_progress:
-        _describe(config, model_config, datasets, policy, trainable, start_dir, resume, world, accelerator.device)
+        _describe(config, model_config, datasets, policy, trainable, start_dir, resume, world, fsdp, accelerator.device)
     logger = _Logger(config, run_dir, step if start_dir is not None else None) if main else None
     last_saved = start_dir
 
     def save(at: int) -> Path:
         final = ckpt.step_dir(run_dir, at)
         ckpt.write_rank_state(final, rank)
+        # Under FSDP every process takes part in gathering the full state; the main process writes it.
+        weights, optimizer_state, ema_state = sharding.full_state([policy.state_dict(), optimizer.state_dict(), ema], keep=main)
         accelerator.wait_for_everyone()
         if main:
-            ckpt.write_checkpoint(final, at, config, model_config, accelerator.unwrap_model(loss_model).policy, optimizer,
-                                  scheduler, tokenizer, norm_stats, embodiments, ema)  # fmt: skip
+            training_state = {"optimizer": optimizer_state, "scheduler": scheduler.state_dict()}
+            ckpt.write_checkpoint(final, at, config, model_config, weights, training_state, tokenizer, norm_stats,
+                                  embodiments, ema_state)  # fmt: skip
             ckpt.prune_checkpoints(run_dir, config.keep_checkpoints)
         accelerator.wait_for_everyone()
         return final
@@ -299,7 +317,7 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
                 raise diverged(problem)
             loss = per_sample.mean()
             accelerator.backward(loss)
-            grad_norm = accelerator.clip_grad_norm_(trainable.values(), config.grad_clip)
+            grad_norm = accelerator.clip_grad_norm_(trainable.values(), config.grad_clip)  # DTensor-aware
             if not torch.isfinite(grad_norm):
                 raise diverged("non-finite gradient norm")
             optimizer.step()

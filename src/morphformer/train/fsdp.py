@@ -1,0 +1,75 @@
+"""FSDP2 (`torch.distributed.fsdp.fully_shard`) for full-size training: `fsdp: true`.
+
+Sharding units: each SigLIP encoder layer, each VLM layer, each action-expert layer, and the root
+(`LossModel`: embeddings, projector, action/time projections, morphology modules, final norms).
+The joint layer of `model/pi05.py` calls a Gemma layer's `qkv` and `finish`, not its `forward`,
+so both are registered as FSDP forward methods: each call gathers that layer's parameters and
+frees them after it (they are gathered again for backward).
+
+Checkpoints stay the unsharded format of a single process: `full_state` gathers weights,
+optimizer state and EMA to the main process before it writes, and `shard_like` cuts the full
+tensors of a checkpoint into this process's shards on resume. Any checkpoint therefore resumes
+under FSDP, DDP or one process alike.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+import torch.distributed as dist
+from torch import Tensor, nn
+from torch.distributed.device_mesh import init_device_mesh
+from torch.distributed.fsdp import fully_shard, register_fsdp_forward_method
+from torch.distributed.tensor import DTensor, distribute_tensor
+from torch.utils._pytree import tree_map_only
+
+from morphformer.model import Pi05Policy
+
+GEMMA_LAYER_METHODS = ("qkv", "finish")  # what the joint layer calls instead of forward
+
+
+def shard(root: nn.Module, policy: Pi05Policy, device: torch.device) -> None:
+    """Shards `policy` (inside `root`, the module whose forward computes the loss) over all processes, in place.
+
+    Parameters become DTensors: build the optimizer and the EMA after this call.
+    """
+    mesh = init_device_mesh(device.type, (dist.get_world_size(),))
+    for layer in policy.vision.layers:
+        fully_shard(layer, mesh=mesh)
+    for layer in [*policy.vlm.layers, *policy.expert.layers]:
+        fully_shard(layer, mesh=mesh)
+        for method in GEMMA_LAYER_METHODS:
+            register_fsdp_forward_method(layer, method)
+    fully_shard(root, mesh=mesh)
+
+
+def full_state(tree: Any, keep: bool) -> Any:
+    """Every DTensor leaf of a (nested dict/list) state -> its full tensor on the CPU.
+
+    A collective: every process calls it on states of the same structure. `keep=False` (the
+    processes that do not write) drops each tensor as soon as it is gathered. Plain tensors pass
+    through, so this is the identity without FSDP.
+    """
+
+    def gather(t: DTensor) -> Tensor | None:
+        full = t.full_tensor()
+        return full.cpu() if keep else None
+
+    return tree_map_only(DTensor, gather, tree)
+
+
+def shard_like(full: Tensor, param: Tensor) -> Tensor:
+    """A full tensor of a checkpoint (weights-shaped EMA or optimizer state) -> this process's
+    shard, placed like `param`; unchanged when `param` is not sharded or the shapes differ
+    (AdamW's scalar `step`). Every process holds the full tensor, so nothing is sent."""
+    if not isinstance(param, DTensor) or full.shape != param.shape:
+        return full
+    return distribute_tensor(full.to(param.device), param.device_mesh, param.placements, src_data_rank=None)
+
+
+def shard_optimizer_state(state: dict, params: list[Tensor]) -> dict:
+    """`optimizer.state_dict()` of full tensors -> the same with each tensor sharded like its parameter
+    (`params`: the optimizer's parameters in order, one parameter group)."""
+    per_param = {i: {k: shard_like(v, params[i]) for k, v in s.items()} for i, s in state["state"].items()}
+    return {**state, "state": per_param}
