@@ -70,3 +70,13 @@ def test_fsdp_resume_continues_exactly(runs):
         fsdp, resumed = _weights(runs["fsdp"], name), _weights(runs["resumed"], name)
         for k in fsdp:
             assert torch.equal(resumed[k], fsdp[k]), k
+
+
+def test_sharded_gradients_equal_unsharded_with_and_without_checkpointing():
+    """The model-level contract under FSDP, gradient checkpointing included (the GPU training path)."""
+    worker = os.path.join(os.path.dirname(__file__), "fsdp_grads_worker.py")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    command = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", worker]
+    done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.count("gradients equal") == 2
