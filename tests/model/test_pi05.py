@@ -1,11 +1,17 @@
-"""The vanilla pi0.5 model on the `tiny` preset: shapes, flow-matching loss, masks, KV cache."""
+"""The pi0.5 model on the `tiny` preset: shapes, flow-matching loss, masks, KV cache, attention rows."""
 
 import pytest
 import torch
 
 from morphformer.embodiment import load_embodiment
 from morphformer.embodiment.core import EmbodimentBatch
-from morphformer.model import Observation, Pi05Policy, get_config
+from morphformer.model import (
+    MorphologyConfig,
+    Observation,
+    Pi05Policy,
+    get_config,
+    pi05,
+)
 
 B = 2
 
@@ -17,7 +23,7 @@ def make_policy(**overrides) -> Pi05Policy:
     policy = Pi05Policy(get_config("tiny", **overrides))
     with torch.no_grad():
         for name, param in policy.named_parameters():
-            if ".dense." in name or name.endswith("layernorm.weight") or name.endswith("norm.weight"):
+            if ".dense." in name or name.endswith("norm.weight"):  # the layernorms too
                 param.normal_(0.0, 0.1)
     return policy.eval()
 
@@ -87,7 +93,7 @@ def test_prefix_never_depends_on_the_suffix():
         cond = policy.time_condition(torch.full((B,), 0.1 + 0.7 * seed))
         with torch.no_grad():
             (prefix_out, _), _ = policy.run_layers(
-                [policy.vlm, policy.expert], [prefix, suffix], [None, cond], masks, positions
+                [policy.vlm, policy.expert], [prefix, suffix], [None, cond], masks, positions, num_kt=0
             )
         outputs.append(prefix_out[valid])
     torch.testing.assert_close(outputs[0], outputs[1], rtol=0, atol=0)
@@ -178,3 +184,57 @@ def test_skipping_the_unread_rows_of_the_last_layer_changes_nothing(variant):
         every_row = policy.forward_velocity(obs, x_t, time, emb, attention_probs=[])  # keeps all rows
         read_rows = policy.forward_velocity(obs, x_t, time, emb)
     torch.testing.assert_close(read_rows, every_row, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize(("topology", "per_head"), [("soft", False), ("adj_v1_0", True)])
+def test_splitting_the_query_rows_of_a_learned_bias_changes_nothing(topology, per_head, monkeypatch):
+    """A learned KT->KT bias makes the mask require grad, and `attention` then runs the rows before
+    the KT rows (constant mask) and the KT rows (bias) as two SDPA calls. The reference counts every
+    row as a KT row: one call over the whole grad-carrying mask, the computation before the split."""
+    torch.manual_seed(0)
+    morphology = MorphologyConfig(kinematic_tokens=True, topology=topology, soft_per_head=per_head)
+    policy = Pi05Policy(get_config("tiny").replace(morphology=morphology)).train()
+    with torch.no_grad():
+        for name, param in policy.named_parameters():
+            if ".dense." in name:
+                param.normal_(0.0, 0.1)
+            elif name.startswith("morphology."):  # the topology too: non-zero, per-pair biases
+                param.normal_(0.0, 0.5)
+    emb = EmbodimentBatch.from_embodiments([load_embodiment("panda")]).repeat(B)
+    obs, (actions, dims) = make_obs(policy), actions_and_dims(policy)
+    noise, time = torch.randn(B, policy.config.horizon, 32), torch.tensor([0.3, 0.8])
+    sdpa, attention = pi05.sdpa, pi05.attention
+    grad_rows: list[int] = []  # the query rows of each SDPA call whose mask requires grad
+
+    def spy(q, k, v, mask):
+        if mask.requires_grad:
+            grad_rows.append(q.shape[2])
+        return sdpa(q, k, v, mask)
+
+    def loss_and_grads() -> tuple[torch.Tensor, dict[str, torch.Tensor], list[int]]:
+        policy.zero_grad(set_to_none=True)
+        grad_rows.clear()
+        loss = policy.compute_loss(obs, actions, dims, emb, noise=noise, time=time)
+        loss.sum().backward()
+        return loss.detach(), {n: p.grad for n, p in policy.named_parameters() if p.grad is not None}, list(grad_rows)
+
+    monkeypatch.setattr(pi05, "sdpa", spy)
+    loss, grads, split_rows = loss_and_grads()
+    monkeypatch.setattr(pi05, "attention", lambda q, k, v, mask, probs, kt_rows: attention(q, k, v, mask, probs, q.shape[2]))
+    ref_loss, ref_grads, single_rows = loss_and_grads()
+
+    num_kt, depth = emb.max_joints, policy.config.expert.depth
+    assert split_rows == [num_kt] * (depth - 1)  # the last layer reads no KT row: no grad-carrying call
+    assert len(single_rows) == depth and min(single_rows) > num_kt
+    torch.testing.assert_close(loss, ref_loss, rtol=1e-6, atol=1e-6)
+    assert grads.keys() == ref_grads.keys()
+    for name, grad in grads.items():
+        torch.testing.assert_close(grad, ref_grads[name], rtol=1e-5, atol=1e-5, msg=lambda m, name=name: f"{name}: {m}")
+    # the bias's own gradients are ~1e-6 here (they reach the loss through KT keys/values only):
+    # compare them at their own scale too
+    topology = [name for name in grads if name.startswith("morphology.topology")]
+    for name in topology:
+        scale = ref_grads[name].abs().max().item()
+        assert scale > 0
+        torch.testing.assert_close(grads[name], ref_grads[name], rtol=1e-5, atol=1e-5 * scale)
+    assert topology

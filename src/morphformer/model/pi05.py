@@ -44,18 +44,33 @@ def sample_time(batch_size: int, device: torch.device) -> Tensor:
     return (beta.sample((batch_size,)) * 0.999 + 0.001).to(device)
 
 
-def attention(q: Tensor, k: Tensor, v: Tensor, mask: Tensor, probs: list[Tensor] | None) -> Tensor:
+def sdpa(q: Tensor, k: Tensor, v: Tensor, mask: Tensor) -> Tensor:
+    """q [b, h, Q, hd], k/v [b, kv_h, K, hd], mask [b, h|1, Q, K] additive -> [b, Q, h * hd]."""
+    out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask.to(q.dtype), enable_gqa=True)
+    return out.transpose(1, 2).flatten(2)
+
+
+def attention(q: Tensor, k: Tensor, v: Tensor, mask: Tensor, probs: list[Tensor] | None, kt_rows: int) -> Tensor:
     """q [b, h, Q, hd], k/v [b, kv_h, K, hd], mask [b, h|1, Q, K] additive -> [b, Q, h * hd].
 
-    `probs` (inspection only): appends softmax(q k^T / sqrt(hd) + mask), the probabilities SDPA
-    uses, computed explicitly in float32 [b, h, Q, K].
+    kt_rows: the last kt_rows query rows are kinematic tokens, the only rows whose mask can hold a
+    learned KT->KT bias (`masks.attention_masks`). `probs` (inspection only): appends
+    softmax(q k^T / sqrt(hd) + mask), the probabilities SDPA uses, computed explicitly in float32
+    [b, h, Q, K].
     """
     if probs is not None:
         group = q.shape[1] // k.shape[1]
         logits = q.float() @ k.float().repeat_interleave(group, dim=1).transpose(-1, -2) * q.shape[-1] ** -0.5
         probs.append(torch.softmax(logits + mask.float(), dim=-1))
-    out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask.to(q.dtype), enable_gqa=True)
-    return out.transpose(1, 2).flatten(2)
+    if not mask.requires_grad:
+        return sdpa(q, k, v, mask)
+    # A mask that requires grad sends SDPA to its unfused math path for all of [Q, K]. The rows
+    # before the kinematic tokens hold constants only: detached, they take the fused kernel, and
+    # only the KT rows keep the bias's gradient. Either part may be empty (the last layer reads no
+    # KT row), and SDPA is not called on zero rows.
+    split = q.shape[2] - kt_rows
+    parts = [(q[:, :, :split], mask[:, :, :split].detach()), (q[:, :, split:], mask[:, :, split:])]
+    return torch.cat([sdpa(rows, k, v, rows_mask) for rows, rows_mask in parts if rows.shape[2]], dim=1)
 
 
 def joint_layer(
@@ -64,6 +79,7 @@ def joint_layer(
     conds: list[Tensor | None],
     mask: Tensor,
     rope: tuple[Tensor, Tensor],
+    num_kt: int,
     past_kv: tuple[Tensor, Tensor] | None = None,
     probs: list[Tensor] | None = None,
     outputs: list[slice] | None = None,
@@ -71,8 +87,10 @@ def joint_layer(
     """One layer over several streams (each with its own weights) sharing one attention.
 
     xs[i]: [b, t_i, w_i] hidden states of stream i; rope: cos/sin of the concatenated positions;
-    past_kv: cached keys/values of earlier tokens (the prefix), prepended to the keys; outputs:
-    per stream, the rows `slice(start, stop)` whose new hidden states are needed (default all).
+    num_kt: the kinematic tokens are the last num_kt rows of the last stream (their mask rows hold
+    the KT->KT bias, see `attention`); past_kv: cached keys/values of earlier tokens (the prefix),
+    prepended to the keys; outputs: per stream, the rows `slice(start, stop)` whose new hidden
+    states are needed (default all).
     The other rows only give keys and values (their queries, o_proj and MLP are skipped): at the
     last layer, the prefix and the kinematic tokens. Returns the new hidden states of those rows
     per stream and this call's (keys, values) for caching.
@@ -83,13 +101,16 @@ def joint_layer(
     new_kv = (k, v)
     if past_kv is not None:
         k, v = torch.cat([past_kv[0], k], dim=2), torch.cat([past_kv[1], v], dim=2)
+    kt_rows = num_kt
     if outputs is not None:
+        last = outputs[-1]  # the KT rows kept: where the last stream's slice overlaps its last num_kt rows
+        kt_rows = max(0, last.stop - max(last.start, xs[-1].shape[1] - num_kt))
         starts = [sum(x.shape[1] for x in xs[:i]) for i in range(len(xs))]
         rows = [torch.arange(start + s.start, start + s.stop, device=q.device) for start, s in zip(starts, outputs)]
         rows = torch.cat(rows)
         q, mask = q[:, :, rows], mask[:, :, rows]
         xs = [x[:, s] for x, s in zip(xs, outputs)]
-    outs = attention(q, k, v, mask, probs).split([x.shape[1] for x in xs], dim=1)
+    outs = attention(q, k, v, mask, probs, kt_rows).split([x.shape[1] for x in xs], dim=1)
     return [layer.finish(x, o, t[3], c) for layer, x, o, t, c in zip(layers, xs, outs, qkv, conds)], new_kv
 
 
@@ -165,12 +186,14 @@ class Pi05Policy(nn.Module):
         conds: list[Tensor | None],
         masks: list[Tensor],
         positions: Tensor,
+        num_kt: int,
         cache: KVCache | None = None,
         probs: list[Tensor] | None = None,
         outputs: list[slice] | None = None,
     ) -> tuple[list[Tensor], KVCache]:
         """The layer loop over the given streams -> (final-normed outputs per stream, per-layer K/V).
 
+        num_kt: the kinematic tokens, the last num_kt rows of the last stream (0 without them);
         outputs: per stream, the rows read from the result (default all); the last layer computes
         only those (see `joint_layer`)."""
         rope = rope_cos_sin(positions, self.config.vlm.head_dim, xs[0].dtype)
@@ -180,10 +203,11 @@ class Pi05Policy(nn.Module):
             layers = [stack.layers[i] for stack in stacks]
             past = None if cache is None else cache[i]
             keep = outputs if i == len(masks) - 1 else None
+            args = (layers, xs, conds, mask, rope, num_kt, past, probs, keep)
             if use_checkpoint:
-                xs, kv = checkpoint(joint_layer, layers, xs, conds, mask, rope, past, probs, keep, use_reentrant=False)
+                xs, kv = checkpoint(joint_layer, *args, use_reentrant=False)
             else:
-                xs, kv = joint_layer(layers, xs, conds, mask, rope, past, probs, keep)
+                xs, kv = joint_layer(*args)
             new_cache.append(kv)
         return [stack.norm(x, cond)[0] for stack, x, cond in zip(stacks, xs, conds)], new_cache
 
@@ -208,7 +232,10 @@ class Pi05Policy(nn.Module):
         stacks, xs, conds = [self.vlm, self.expert], [prefix, suffix.to(prefix.dtype)], [None, cond]
         read = [slice(0, 0), slice(0, self.config.horizon)]  # the action tokens only
         outputs = None if attention_probs is not None else read  # inspection keeps every row
-        (_, out), _ = self.run_layers(stacks, xs, conds, masks, positions, probs=attention_probs, outputs=outputs)
+        num_kt = suffix.shape[1] - self.config.horizon  # the kinematic tokens after the actions
+        (_, out), _ = self.run_layers(
+            stacks, xs, conds, masks, positions, num_kt, probs=attention_probs, outputs=outputs
+        )
         return self.action_out_proj(out[:, : self.config.horizon]).float()
 
     # ---- flow matching ----------------------------------------------------------------------
@@ -244,7 +271,7 @@ class Pi05Policy(nn.Module):
         no_biases = [None] * self.config.vlm.depth
         masks = attention_masks(prefix_valid, 0, None, no_biases, False, "all", prefix.dtype)
         positions = prefix_valid.cumsum(-1) - 1
-        _, cache = self.run_layers([self.vlm], [prefix], [None], masks, positions, outputs=[slice(0, 0)])
+        _, cache = self.run_layers([self.vlm], [prefix], [None], masks, positions, 0, outputs=[slice(0, 0)])
         return cache, prefix_valid
 
     @torch.no_grad()
@@ -265,6 +292,7 @@ class Pi05Policy(nn.Module):
             masks = masks or self.layer_masks(prefix_valid, kt_valid, emb, queries="suffix")
             positions = prefix_valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1], device=device)
             cond, read = [self.time_condition(time)], [slice(0, self.config.horizon)]
-            (out,), _ = self.run_layers([self.expert], [suffix], cond, masks, positions, cache, outputs=read)
+            num_kt = suffix.shape[1] - self.config.horizon  # the kinematic tokens after the actions
+            (out,), _ = self.run_layers([self.expert], [suffix], cond, masks, positions, num_kt, cache, outputs=read)
             x_t = x_t + dt * self.action_out_proj(out).float()
         return x_t
