@@ -21,9 +21,12 @@ def test_smoke_quickstart_writes_the_report_and_a_json_last_line(tmp_path, capsy
         assert set(tasks) == {"panda/cube_in_bowl", "panda/can_in_mug", "panda/banana_in_bin", "so101/orange_on_plate"}
         for stats in tasks.values():
             assert stats["trials"] == 2 and 0 <= stats["ci_low"] <= stats["sr"] <= stats["ci_high"] <= 1
-    table = (out / "table.md").read_text().splitlines()
-    assert table[0].startswith("| Variant | Avg | Macro | panda/cube_in_bowl")
-    assert [row.split(" | ")[0] for row in table[2:]] == ["| pi0.5", "| KT + Mix-Mask + FiLM"]
+            assert stats["progress"]["lifted"]["trials"] == 2 and stats["progress"]["median_closest_approach_m"] >= 0
+    sr_table, progress = (out / "table.md").read_text().split("\n\n", 1)
+    sr_table = sr_table.splitlines()
+    assert sr_table[0].startswith("| Variant | Avg | Macro | panda/cube_in_bowl")
+    assert [row.split(" | ")[0] for row in sr_table[2:]] == ["| pi0.5", "| KT + Mix-Mask + FiLM"]
+    assert "Lifted" in progress and progress.count(" cm |") == 2 * 4  # a row per variant, a cell per task
     assert (out / "table.tex").read_text().count(r"\pm") == 2 * 5  # Avg + 4 tasks per row
     for name in ("sr_bar.png", "learning_curves.png", "summary.json", "logs/quickstart.log"):
         assert (out / name).stat().st_size > 0, name

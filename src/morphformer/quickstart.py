@@ -224,7 +224,8 @@ def _progress(variant: str, config) -> str:
 
 
 def _evaluate(plan: QuickstartPlan, variant: str, run_dir: Path, out: Path, log: _Log):
-    """Final evaluation (plan.trials) and the learning-curve points (plan.curve_trials each)."""
+    """Final evaluation (plan.trials) and the learning-curve points (plan.curve_trials each)
+    -> (final TaskResults, learning curve)."""
     from morphformer.evaluate.periodic import evaluate_checkpoint
     from morphformer.evaluate.rollout import RolloutConfig
     from morphformer.train.checkpoint import list_checkpoints
@@ -246,7 +247,7 @@ def _evaluate(plan: QuickstartPlan, variant: str, run_dir: Path, out: Path, log:
     final = {c: r.rate for c, r in results.items()}
     curve.append((_step_of(checkpoints[-1]), final))
     log(f"evaluate {variant} @ step {curve[-1][0]} ({plan.trials} trials/task, {time.perf_counter() - start:.0f} s): {_sr_line(final)}")
-    return final, curve
+    return results, curve
 
 
 def _step_of(checkpoint: Path) -> int:
@@ -258,7 +259,7 @@ def _sr_line(rates) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from morphformer.evaluate.report import bar_chart, latex_table, learning_curves, markdown_table
+    from morphformer.evaluate.report import bar_chart, latex_table, learning_curves, markdown_table, progress_table
 
     plan = SMOKE if args.smoke else FULL
     out: Path = args.out
@@ -276,12 +277,13 @@ def run(args: argparse.Namespace) -> int:
     stage_seconds["train"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    table, curves = {}, {}
+    results, curves = {}, {}
     for variant in VARIANTS:
-        table[variant], curves[variant] = _evaluate(plan, variant, run_dirs[variant], out, log)
+        results[variant], curves[variant] = _evaluate(plan, variant, run_dirs[variant], out, log)
     stage_seconds["evaluate"] = time.perf_counter() - start
 
-    markdown = markdown_table(table)
+    table = {variant: {c: r.rate for c, r in rows.items()} for variant, rows in results.items()}
+    markdown = markdown_table(table) + "\n" + progress_table(results)
     (out / "table.md").write_text(markdown)
     (out / "table.tex").write_text(latex_table(table))
     bar_chart(table, out / "sr_bar.png")
@@ -294,10 +296,7 @@ def run(args: argparse.Namespace) -> int:
         "stage_seconds": {k: round(v, 1) for k, v in stage_seconds.items()},
         "estimated_seconds": {k: round(v, 1) for k, v in plan.estimate().items()},
         "variants": {
-            variant: {f"{e}/{t}": {"sr": r.sr, "ci_low": r.ci_low, "ci_high": r.ci_high, "trials": r.trials,
-                                   "mean_time_to_success": r.mean_time_to_success}  # fmt: skip
-                      for (e, t), r in rates.items()}
-            for variant, rates in table.items()
+            variant: {f"{e}/{t}": r.summary() for (e, t), r in rows.items()} for variant, rows in results.items()
         },
         "learning_curves": {
             variant: [{"step": step, **{f"{e}/{t}": r.sr for (e, t), r in rates.items()}} for step, rates in curve]

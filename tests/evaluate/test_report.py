@@ -1,6 +1,7 @@
 """Paper-style tables and plots."""
 
-from morphformer.evaluate.report import bar_chart, latex_table, learning_curves, markdown_table, variant_label
+from morphformer.evaluate.report import bar_chart, latex_table, learning_curves, markdown_table, progress_table, variant_label
+from morphformer.evaluate.rollout import TaskResult, TrialResult
 from morphformer.evaluate.stats import success_rate
 
 
@@ -61,3 +62,18 @@ def test_plots_are_written(tmp_path):
     for path in (bars, curve):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert path.stat().st_size > 5_000
+
+
+def test_progress_table_gives_lifted_share_and_closest_approach_per_task():
+    def result(task, lifts, distances):
+        trials = tuple(TrialResult(i, False, None, 10, lift, d) for i, (lift, d) in enumerate(zip(lifts, distances)))
+        return TaskResult("panda", task, trials, replan_steps=8)
+
+    results = {
+        "baseline": {("panda", "pick"): result("pick", [0.0, 0.0], [0.10, 0.20])},
+        "kt_mix_film": {("panda", "pick"): result("pick", [0.1, 0.0], [0.0, 0.04])},
+    }
+    title, _, header, rule, base, ours = progress_table(results).strip().splitlines()
+    assert "3 cm" in title and header == "| Variant | panda/pick |" and rule == "|---|---:|"
+    assert base.startswith("| pi0.5 | 0 ± ") and base.endswith(", 15.0 cm |")
+    assert ours.startswith("| KT + Mix-Mask + FiLM | 50 ± ") and ours.endswith(", 2.0 cm |")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from morphformer.errors import ConfigError
-from morphformer.evaluate.rollout import RolloutConfig, TaskResult, run_trials
+from morphformer.evaluate.rollout import LIFT_HEIGHT, RolloutConfig, TaskResult, TrialResult, run_trials
 
 
 class ReachEnv(gymnasium.Env):
@@ -102,3 +102,19 @@ def test_videos_are_written_for_the_requested_trials(tmp_path):
     run_trials(ChunkPolicy(), ReachEnv, seeds=range(3), replan_steps=8, num_envs=2, record=record)
     assert [p.name for p in tmp_path.iterdir()] == ["seed0.gif"]
     assert (tmp_path / "seed0.gif").read_bytes()[:3] == b"GIF"
+
+
+def test_progress_is_none_where_the_env_does_not_report_it():
+    trials = run_trials(ChunkPolicy(), ReachEnv, seeds=range(2), replan_steps=8, num_envs=2)
+    result = TaskResult("panda", "reach", tuple(trials), replan_steps=8)
+    assert all(t.max_lift is None and t.min_target_distance is None for t in trials)
+    assert result.lift_rate is None and result.summary()["progress"]["lifted"] is None
+
+
+def test_lift_rate_counts_trials_that_lifted_at_least_the_lift_height():
+    lifts = [0.0, LIFT_HEIGHT - 1e-3, LIFT_HEIGHT, 0.2]
+    trials = tuple(TrialResult(i, False, None, 10, lift, 0.01 * i) for i, lift in enumerate(lifts))
+    result = TaskResult("panda", "reach", trials, replan_steps=8)
+    assert (result.lift_rate.successes, result.lift_rate.trials) == (2, 4)
+    assert result.median_closest_approach == pytest.approx(0.015)
+    assert result.summary()["progress"]["lifted"]["sr"] == 0.5

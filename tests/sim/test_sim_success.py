@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from morphformer.sim import make_env
-from morphformer.sim.success import SuccessCriterion, SuccessTracker
+from morphformer.sim.success import SuccessCriterion, SuccessTracker, distance_to_box
 
 DT = 0.1
 
@@ -73,3 +73,27 @@ def test_object_in_target_shorter_than_the_dwell_is_not_a_success(env):
         env.set_object_state(outside)
         env.step(env.home_position())
     assert not info["success"]
+
+
+def test_distance_to_box_is_zero_inside_and_euclidean_outside():
+    lo, hi = np.zeros(3), np.ones(3)
+    assert distance_to_box(np.array([0.5, 0.5, 0.5]), lo, hi) == 0.0
+    assert distance_to_box(np.array([2.0, 0.5, 0.5]), lo, hi) == pytest.approx(1.0)
+    assert distance_to_box(np.array([-3.0, 5.0, 0.5]), lo, hi) == pytest.approx(5.0)  # (3, 4, 0)
+
+
+def test_progress_reports_the_highest_lift_and_the_closest_approach_so_far(env):
+    start = env.object_centre()
+    _, _, _, _, info = env.step(env.home_position())
+    assert abs(info["max_lift"]) < 0.01 and info["min_target_distance"] > 0.02  # resting at its start, away from the target
+    env.set_object_state(start + np.array([0.0, 0.0, 0.10]))  # held up 10 cm (it falls back afterwards)
+    env.step(env.home_position())
+    env.set_object_state(_resting_in_target(env))
+    _, _, _, _, info = env.step(env.home_position())
+    assert info["max_lift"] > 0.05 and info["min_target_distance"] == 0.0
+    env.set_object_state(start)
+    _, _, _, _, info = env.step(env.home_position())
+    assert info["max_lift"] > 0.05 and info["min_target_distance"] == 0.0  # the best so far, not the latest
+    env.reset(seed=1)
+    _, _, _, _, info = env.step(env.home_position())
+    assert abs(info["max_lift"]) < 0.01 and info["min_target_distance"] > 0.02  # reset starts over

@@ -80,17 +80,21 @@ def describe(results: dict[Condition, TaskResult]) -> str:
     for (embodiment, task), result in results.items():
         rate = result.rate
         time_text = "n/a" if rate.mean_time_to_success is None else f"{rate.mean_time_to_success:.2f} s"
+        lifted, closest = result.lift_rate, result.median_closest_approach
+        progress = "" if lifted is None or closest is None else (
+            f"; lifted in {lifted.successes}/{lifted.trials}, median closest approach to the target {100 * closest:.1f} cm"
+        )  # fmt: skip
         lines.append(
             f"{embodiment}/{task}: SR {100 * rate.sr:.1f}% ± {100 * rate.half_width:.1f} "
             f"(Wilson 95% CI {100 * rate.ci_low:.1f}–{100 * rate.ci_high:.1f}; {rate.successes}/{rate.trials}), "
-            f"mean time-to-success {time_text}"
+            f"mean time-to-success {time_text}{progress}"
         )
     lines.append(f"macro SR over embodiments: {100 * results_summary(results)['macro_sr']:.1f}%")
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
-    from morphformer.evaluate.report import markdown_table
+    from morphformer.evaluate.report import markdown_table, progress_table
     from morphformer.train.checkpoint import read_meta
 
     start = time.perf_counter()
@@ -116,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
                "seconds": round(time.perf_counter() - start, 1)}  # fmt: skip
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     variant = meta["train"]["variant"]  # the table's row label
-    (out / "table.md").write_text(markdown_table({variant: {c: r.rate for c, r in results.items()}}))
+    (out / "table.md").write_text(markdown_table({variant: {c: r.rate for c, r in results.items()}}) + "\n" + progress_table({variant: results}))
     print(describe(results))
     print(f"per-trial results and table in {out}")
     if args.json:

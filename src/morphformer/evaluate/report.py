@@ -1,5 +1,6 @@
-"""Paper-style tables (`SR ± Δ` per task and the average; Markdown and LaTeX) and plots
-(bar chart with Wilson intervals; learning curves of SR vs training step).
+"""Paper-style tables (`SR ± Δ` per task and the average; Markdown and LaTeX), a progress table
+(how far the trials got: lifted / closest approach) and plots (bar chart with Wilson intervals;
+learning curves of SR vs training step).
 
 A results table maps variant name -> {(embodiment, task): SuccessRate}; rows keep the mapping's
 order, columns are the conditions in first-seen order. "Avg" pools every condition of the row;
@@ -11,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from morphformer.evaluate.rollout import LIFT_HEIGHT, TaskResult
 from morphformer.evaluate.stats import SuccessRate, macro_sr, pooled
 from morphformer.model.configuration import MORPHOLOGY_VARIANTS
 
@@ -109,6 +111,31 @@ def markdown_table(results: ResultTable) -> str:
             value = f"**{sr:.1f}**" if marks[c][r] == 1 else f"{sr:.1f}"
             texts.append(value if delta is None else f"{value} ± {delta:.1f}")
         lines.append(f"| {variant_label(name)} | " + " | ".join(texts) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def progress_table(results: Mapping[str, Mapping[Condition, TaskResult]]) -> str:
+    """Markdown: per variant and condition, the share of trials that lifted the object (± Δ, %)
+    and the median closest approach of the object to the target (cm). Where SR is 0 for every
+    variant, this still tells them apart (and says whether they grasp at all)."""
+    conditions = _conditions(results)
+    lines = [
+        f"Lifted >= {100 * LIFT_HEIGHT:.0f} cm (% of trials ± Δ), median closest approach of the object to the target (cm):",
+        "",
+        "| Variant | " + " | ".join(condition_label(c) for c in conditions) + " |",
+        "|---|" + "---:|" * len(conditions),
+    ]
+    for name, row in results.items():
+        cells = []
+        for condition in conditions:
+            result = row.get(condition)
+            lifted = None if result is None else result.lift_rate
+            closest = None if result is None else result.median_closest_approach
+            if lifted is None or closest is None:
+                cells.append("–")
+            else:
+                cells.append(f"{100 * lifted.sr:.0f} ± {100 * lifted.half_width:.0f}, {100 * closest:.1f} cm")
+        lines.append(f"| {variant_label(name)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -27,7 +27,8 @@ from morphformer.errors import ConfigError
 from morphformer.evaluate.stats import SuccessRate, success_rate
 
 Condition = tuple[str, str]  # (embodiment, task)
-TRIAL_FIELDS = ("seed", "success", "time_to_success", "steps")
+TRIAL_FIELDS = ("seed", "success", "time_to_success", "steps", "max_lift", "min_target_distance")
+LIFT_HEIGHT = 0.03  # m: an object raised this far above its start was picked up, not pushed or tipped
 
 
 class RobotPolicy(Protocol):
@@ -70,6 +71,10 @@ class TrialResult:
     success: bool
     time_to_success: float | None  # seconds of sim time, from info["time_to_success"]
     steps: int  # env steps taken before the episode ended
+    # How far the trial got (None where the env does not report it): the object's highest lift
+    # above its start and its closest approach to the target region (0 = inside), both in m.
+    max_lift: float | None = None
+    min_target_distance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -85,8 +90,28 @@ class TaskResult:
     def rate(self) -> SuccessRate:
         return success_rate([t.success for t in self.trials], [t.time_to_success for t in self.trials])
 
+    @property
+    def lift_rate(self) -> SuccessRate | None:
+        """The share of trials that lifted the object >= LIFT_HEIGHT, with its Wilson interval
+        (None when the env reports no lift)."""
+        lifts = [t.max_lift for t in self.trials if t.max_lift is not None]
+        return success_rate([lift >= LIFT_HEIGHT for lift in lifts]) if lifts else None
+
+    @property
+    def median_closest_approach(self) -> float | None:
+        """Median over trials of the object's closest approach to the target region (m)."""
+        distances = [t.min_target_distance for t in self.trials if t.min_target_distance is not None]
+        return float(np.median(distances)) if distances else None
+
     def summary(self) -> dict[str, Any]:
-        return {"embodiment": self.embodiment, "task": self.task, "replan_steps": self.replan_steps, **self.rate.to_dict()}
+        lifted = self.lift_rate
+        progress = {
+            "lifted": None if lifted is None else lifted.to_dict(),  # its "sr" is the share of trials that lifted
+            "lift_height_m": LIFT_HEIGHT,
+            "median_closest_approach_m": self.median_closest_approach,
+        }
+        return {"embodiment": self.embodiment, "task": self.task, "replan_steps": self.replan_steps, **self.rate.to_dict(),
+                "progress": progress}  # fmt: skip
 
     def save(self, out_dir: str | Path) -> tuple[Path, Path]:
         """Per-trial results as `trials_<embodiment>_<task>.csv` and `.json` under out_dir."""
@@ -183,7 +208,8 @@ def run_trials(
                 if not (terminated or truncated or (max_steps is not None and slot.steps >= max_steps)):
                     continue
                 time = None if slot.time_to_success is None else float(slot.time_to_success)
-                results.append(TrialResult(slot.seed, slot.success, time, slot.steps))
+                progress = [None if info.get(k) is None else float(info[k]) for k in ("max_lift", "min_target_distance")]
+                results.append(TrialResult(slot.seed, slot.success, time, slot.steps, *progress))
                 if slot.frames is not None:
                     _save_gif(slot.frames, record(slot.seed))
                 if pending:

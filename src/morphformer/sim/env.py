@@ -21,7 +21,7 @@ from morphformer.embodiment.core import Embodiment
 from morphformer.errors import SimError
 from morphformer.sim.robots import RobotRig, get_rig
 from morphformer.sim.scene import TIMESTEP, build_scene, robot_spec, target_region
-from morphformer.sim.success import SuccessCriterion, SuccessTracker, body_aabb_centre, inside
+from morphformer.sim.success import ProgressTracker, SuccessCriterion, SuccessTracker, body_aabb_centre, inside
 from morphformer.sim.tasks import Layout, Task, get_task, sample_layout
 
 CAMERAS = ("scene", "wrist")
@@ -68,6 +68,7 @@ class PickPlaceEnv(gymnasium.Env):
         self.max_episode_steps = int(round(self.task.time_limit * self.control_hz))
         self._base_spec = robot_spec(self.embodiment)
         self._tracker = SuccessTracker(success)
+        self._progress = ProgressTracker()
         self.camera_names = CAMERAS
         self.model: mujoco.MjModel | None = None
         self.data: mujoco.MjData | None = None
@@ -116,6 +117,7 @@ class PickPlaceEnv(gymnasium.Env):
         mujoco.mj_forward(self.model, self.data)
         self._tracker.reset()
         self._last_centre = self.object_centre()
+        self._progress.reset(self._last_centre, self._region)
         self.episode += 1
         self.close()  # the renderer belongs to the previous model; a new one is made when needed
         return self._observation(), self._info()
@@ -130,7 +132,9 @@ class PickPlaceEnv(gymnasium.Env):
             raise SimError(f"action has non-finite values: {action}")
         self.data.ctrl[:] = np.clip(action, self.lower, self.upper)
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
-        success = self._update_success()
+        centre = self.object_centre()
+        success = self._update_success(centre)
+        self._progress.update(centre, self._region)
         truncated = not success and self.data.time >= self.task.time_limit - 1e-9
         return self._observation(), float(success), success, truncated, self._info()
 
@@ -196,10 +200,9 @@ class PickPlaceEnv(gymnasium.Env):
         for follower, leader, offset, ratio in self._mimics:
             self.data.qpos[follower] = offset + ratio * self.data.qpos[leader]
 
-    def _update_success(self) -> bool:
+    def _update_success(self, centre: np.ndarray) -> bool:
         """Speed = max(instantaneous, displacement since the last control step / its duration):
         the second catches motion between checks (a bounce, a push) that ends at rest."""
-        centre = self.object_centre()
         moved = np.linalg.norm(centre - self._last_centre) * self.control_hz
         self._last_centre = centre
         speed = max(self.object_speed(), float(moved))
@@ -225,6 +228,8 @@ class PickPlaceEnv(gymnasium.Env):
             "success": success,
             "is_success": success,
             "time_to_success": self._tracker.time_to_success,
+            "max_lift": self._progress.max_lift,  # m, so far this episode
+            "min_target_distance": self._progress.min_target_distance,  # m, so far this episode
             "time": self.time,
         }
 
