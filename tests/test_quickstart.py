@@ -21,7 +21,8 @@ def test_smoke_quickstart_writes_the_report_and_a_json_last_line(tmp_path, capsy
         assert set(tasks) == {"panda/cube_in_bowl", "panda/can_in_mug", "panda/banana_in_bin", "so101/orange_on_plate"}
         for stats in tasks.values():
             assert stats["trials"] == 2 and 0 <= stats["ci_low"] <= stats["sr"] <= stats["ci_high"] <= 1
-            assert stats["progress"]["lifted"]["trials"] == 2 and stats["progress"]["median_closest_approach_m"] >= 0
+            progress = stats["progress"]
+            assert progress["lifted"]["trials"] == 2 and 0 <= progress["median_closest_approach_m"] <= progress["median_start_distance_m"]
     sr_table, progress = (out / "table.md").read_text().split("\n\n", 1)
     sr_table = sr_table.splitlines()
     assert sr_table[0].startswith("| Variant | Avg | Macro | panda/cube_in_bowl")

@@ -66,7 +66,7 @@ def test_plots_are_written(tmp_path):
 
 def test_progress_table_gives_lifted_share_and_closest_approach_per_task():
     def result(task, lifts, distances):
-        trials = tuple(TrialResult(i, False, None, 10, lift, d) for i, (lift, d) in enumerate(zip(lifts, distances)))
+        trials = tuple(TrialResult(i, False, None, 10, lift, d, 0.25) for i, (lift, d) in enumerate(zip(lifts, distances)))
         return TaskResult("panda", task, trials, replan_steps=8)
 
     results = {
@@ -75,5 +75,5 @@ def test_progress_table_gives_lifted_share_and_closest_approach_per_task():
     }
     title, _, header, rule, base, ours = progress_table(results).strip().splitlines()
     assert "3 cm" in title and header == "| Variant | panda/pick |" and rule == "|---|---:|"
-    assert base.startswith("| pi0.5 | 0 ± ") and base.endswith(", 15.0 cm |")
-    assert ours.startswith("| KT + Mix-Mask + FiLM | 50 ± ") and ours.endswith(", 2.0 cm |")
+    assert base.startswith("| pi0.5 | 0 ± ") and base.endswith("; 15.0 of 25.0 cm |")
+    assert ours.startswith("| KT + Mix-Mask + FiLM | 50 ± ") and ours.endswith("; 2.0 of 25.0 cm |")

@@ -113,8 +113,9 @@ def test_progress_is_none_where_the_env_does_not_report_it():
 
 def test_lift_rate_counts_trials_that_lifted_at_least_the_lift_height():
     lifts = [0.0, LIFT_HEIGHT - 1e-3, LIFT_HEIGHT, 0.2]
-    trials = tuple(TrialResult(i, False, None, 10, lift, 0.01 * i) for i, lift in enumerate(lifts))
+    trials = tuple(TrialResult(i, False, None, 10, lift, 0.01 * i, 0.2) for i, lift in enumerate(lifts))
     result = TaskResult("panda", "reach", trials, replan_steps=8)
     assert (result.lift_rate.successes, result.lift_rate.trials) == (2, 4)
-    assert result.median_closest_approach == pytest.approx(0.015)
+    assert result.median("min_target_distance") == pytest.approx(0.015)
+    assert result.median("start_target_distance") == pytest.approx(0.2)
     assert result.summary()["progress"]["lifted"]["sr"] == 0.5

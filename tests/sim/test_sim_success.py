@@ -86,6 +86,7 @@ def test_progress_reports_the_highest_lift_and_the_closest_approach_so_far(env):
     start = env.object_centre()
     _, _, _, _, info = env.step(env.home_position())
     assert abs(info["max_lift"]) < 0.01 and info["min_target_distance"] > 0.02  # resting at its start, away from the target
+    start_distance = info["start_target_distance"]
     env.set_object_state(start + np.array([0.0, 0.0, 0.10]))  # held up 10 cm (it falls back afterwards)
     env.step(env.home_position())
     env.set_object_state(_resting_in_target(env))
@@ -94,6 +95,7 @@ def test_progress_reports_the_highest_lift_and_the_closest_approach_so_far(env):
     env.set_object_state(start)
     _, _, _, _, info = env.step(env.home_position())
     assert info["max_lift"] > 0.05 and info["min_target_distance"] == 0.0  # the best so far, not the latest
+    assert info["start_target_distance"] == start_distance
     env.reset(seed=1)
     _, _, _, _, info = env.step(env.home_position())
     assert abs(info["max_lift"]) < 0.01 and info["min_target_distance"] > 0.02  # reset starts over

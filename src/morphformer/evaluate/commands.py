@@ -80,9 +80,10 @@ def describe(results: dict[Condition, TaskResult]) -> str:
     for (embodiment, task), result in results.items():
         rate = result.rate
         time_text = "n/a" if rate.mean_time_to_success is None else f"{rate.mean_time_to_success:.2f} s"
-        lifted, closest = result.lift_rate, result.median_closest_approach
-        progress = "" if lifted is None or closest is None else (
-            f"; lifted in {lifted.successes}/{lifted.trials}, median closest approach to the target {100 * closest:.1f} cm"
+        lifted, closest, start = result.lift_rate, result.median("min_target_distance"), result.median("start_target_distance")
+        progress = "" if lifted is None or closest is None or start is None else (
+            f"; lifted in {lifted.successes}/{lifted.trials}, median closest approach to the target "
+            f"{100 * closest:.1f} cm (from {100 * start:.1f} cm)"
         )  # fmt: skip
         lines.append(
             f"{embodiment}/{task}: SR {100 * rate.sr:.1f}% ± {100 * rate.half_width:.1f} "

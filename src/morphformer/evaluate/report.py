@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from morphformer.evaluate.rollout import LIFT_HEIGHT, TaskResult
+from morphformer.evaluate.rollout import LIFT_HEIGHT, PROGRESS_FIELDS, TaskResult
 from morphformer.evaluate.stats import SuccessRate, macro_sr, pooled
 from morphformer.model.configuration import MORPHOLOGY_VARIANTS
 
@@ -116,11 +116,13 @@ def markdown_table(results: ResultTable) -> str:
 
 def progress_table(results: Mapping[str, Mapping[Condition, TaskResult]]) -> str:
     """Markdown: per variant and condition, the share of trials that lifted the object (± Δ, %)
-    and the median closest approach of the object to the target (cm). Where SR is 0 for every
-    variant, this still tells them apart (and says whether they grasp at all)."""
+    and the median closest approach of the object to the target beside its median distance at
+    the start (cm). Where SR is 0 for every variant, this still tells them apart (and says
+    whether they grasp or move the object at all)."""
     conditions = _conditions(results)
     lines = [
-        f"Lifted >= {100 * LIFT_HEIGHT:.0f} cm (% of trials ± Δ), median closest approach of the object to the target (cm):",
+        f"Lifted >= {100 * LIFT_HEIGHT:.0f} cm (% of trials ± Δ); the object's closest approach to the target, of its "
+        "distance at the start (medians, cm):",
         "",
         "| Variant | " + " | ".join(condition_label(c) for c in conditions) + " |",
         "|---|" + "---:|" * len(conditions),
@@ -130,11 +132,11 @@ def progress_table(results: Mapping[str, Mapping[Condition, TaskResult]]) -> str
         for condition in conditions:
             result = row.get(condition)
             lifted = None if result is None else result.lift_rate
-            closest = None if result is None else result.median_closest_approach
-            if lifted is None or closest is None:
+            closest, start = (None, None) if result is None else (result.median(f) for f in PROGRESS_FIELDS[1:])
+            if lifted is None or closest is None or start is None:
                 cells.append("–")
             else:
-                cells.append(f"{100 * lifted.sr:.0f} ± {100 * lifted.half_width:.0f}, {100 * closest:.1f} cm")
+                cells.append(f"{100 * lifted.sr:.0f} ± {100 * lifted.half_width:.0f}; {100 * closest:.1f} of {100 * start:.1f} cm")
         lines.append(f"| {variant_label(name)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -27,7 +27,8 @@ from morphformer.errors import ConfigError
 from morphformer.evaluate.stats import SuccessRate, success_rate
 
 Condition = tuple[str, str]  # (embodiment, task)
-TRIAL_FIELDS = ("seed", "success", "time_to_success", "steps", "max_lift", "min_target_distance")
+PROGRESS_FIELDS = ("max_lift", "min_target_distance", "start_target_distance")  # env info keys, m
+TRIAL_FIELDS = ("seed", "success", "time_to_success", "steps", *PROGRESS_FIELDS)
 LIFT_HEIGHT = 0.03  # m: an object raised this far above its start was picked up, not pushed or tipped
 
 
@@ -71,10 +72,12 @@ class TrialResult:
     success: bool
     time_to_success: float | None  # seconds of sim time, from info["time_to_success"]
     steps: int  # env steps taken before the episode ended
-    # How far the trial got (None where the env does not report it): the object's highest lift
-    # above its start and its closest approach to the target region (0 = inside), both in m.
+    # How far the trial got (None where the env does not report it), in m: the object's highest
+    # lift above its start, its closest approach to the target region (0 = inside) and its
+    # distance from the target region at the start.
     max_lift: float | None = None
     min_target_distance: float | None = None
+    start_target_distance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -97,18 +100,18 @@ class TaskResult:
         lifts = [t.max_lift for t in self.trials if t.max_lift is not None]
         return success_rate([lift >= LIFT_HEIGHT for lift in lifts]) if lifts else None
 
-    @property
-    def median_closest_approach(self) -> float | None:
-        """Median over trials of the object's closest approach to the target region (m)."""
-        distances = [t.min_target_distance for t in self.trials if t.min_target_distance is not None]
-        return float(np.median(distances)) if distances else None
+    def median(self, field: str) -> float | None:
+        """Median over trials of a progress field (`PROGRESS_FIELDS`), None where none reports it."""
+        values = [getattr(t, field) for t in self.trials if getattr(t, field) is not None]
+        return float(np.median(values)) if values else None
 
     def summary(self) -> dict[str, Any]:
         lifted = self.lift_rate
         progress = {
             "lifted": None if lifted is None else lifted.to_dict(),  # its "sr" is the share of trials that lifted
             "lift_height_m": LIFT_HEIGHT,
-            "median_closest_approach_m": self.median_closest_approach,
+            "median_closest_approach_m": self.median("min_target_distance"),
+            "median_start_distance_m": self.median("start_target_distance"),
         }
         return {"embodiment": self.embodiment, "task": self.task, "replan_steps": self.replan_steps, **self.rate.to_dict(),
                 "progress": progress}  # fmt: skip
@@ -208,7 +211,7 @@ def run_trials(
                 if not (terminated or truncated or (max_steps is not None and slot.steps >= max_steps)):
                     continue
                 time = None if slot.time_to_success is None else float(slot.time_to_success)
-                progress = [None if info.get(k) is None else float(info[k]) for k in ("max_lift", "min_target_distance")]
+                progress = [None if info.get(k) is None else float(info[k]) for k in PROGRESS_FIELDS]
                 results.append(TrialResult(slot.seed, slot.success, time, slot.steps, *progress))
                 if slot.frames is not None:
                     _save_gif(slot.frames, record(slot.seed))

@@ -230,6 +230,7 @@ class PickPlaceEnv(gymnasium.Env):
             "time_to_success": self._tracker.time_to_success,
             "max_lift": self._progress.max_lift,  # m, so far this episode
             "min_target_distance": self._progress.min_target_distance,  # m, so far this episode
+            "start_target_distance": self._progress.start_target_distance,  # m, at reset
             "time": self.time,
         }
 

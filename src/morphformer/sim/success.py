@@ -63,12 +63,13 @@ def distance_to_box(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
 class ProgressTracker:
     """How far an episode got, for the trials that do not succeed (success says nothing about
     them): the object's highest lift above its starting height (m) and its closest approach to
-    the target region (m, 0 = it was inside). Fed once per control step, like `SuccessTracker`."""
+    the target region (m, 0 = it was inside), beside where it started from. Fed once per control
+    step, like `SuccessTracker`."""
 
     def reset(self, centre: np.ndarray, region: tuple[np.ndarray, np.ndarray]) -> None:
         self._start_height = float(centre[2])
         self.max_lift = 0.0
-        self.min_target_distance = distance_to_box(centre, *region)
+        self.start_target_distance = self.min_target_distance = distance_to_box(centre, *region)
 
     def update(self, centre: np.ndarray, region: tuple[np.ndarray, np.ndarray]) -> None:
         self.max_lift = max(self.max_lift, float(centre[2]) - self._start_height)
