@@ -14,7 +14,9 @@ baseline. The protocols are data, one row each:
 
 The paper presets start from the pi05 base weights (`init_weights`, LeRobot's `lerobot/pi05_base`;
 the morphology modules are newly initialised, zero-init where SPEC §2 says so); the sim presets
-train from scratch. The sim presets read the datasets `morphformer collect` writes as `data/<embodiment>_<task>`
+train from scratch and keep an EMA of the weights (decay 0.999), which is what `load_policy`
+evaluates: on the quickstart's data and budget (tiny, 1800 steps) the EMA weights of one run
+lifted the object in 17 of 120 trials, its raw weights in 1 (docs/design/training.md). The sim presets read the datasets `morphformer collect` writes as `data/<embodiment>_<task>`
 (override `datasets.N.root=...` to point elsewhere).
 """
 
@@ -48,7 +50,7 @@ SIM_PANDA_SO101 = tuple(sim_dataset("panda", t, 8 / len(SIM_PANDA_TASKS)) for t 
 _PAPER = dict(model="pi05", init_weights=PI05_BASE, tokenizer=PALIGEMMA_TOKENIZER, image_slots=PI05_SLOTS, lr=2.5e-5, min_lr=2.5e-6,
               warmup_steps=1000, save_interval=5000, log_interval=100, num_workers=8)  # fmt: skip
 _SIM = dict(model="small", finetune="full", batch_size=16, steps=3000, lr=3e-4, min_lr=3e-5, warmup_steps=100,
-            save_interval=500, log_interval=25, num_workers=1)  # fmt: skip
+            ema_decay=0.999, save_interval=500, log_interval=25, num_workers=1)  # fmt: skip
 
 PROTOCOLS: dict[str, TrainConfig] = {
     "droid_apft": TrainConfig(**_PAPER, finetune="apft", batch_size=32, steps=100_000,
