@@ -16,8 +16,9 @@ The paper presets start from the pi05 base weights (`init_weights`, LeRobot's `l
 the morphology modules are newly initialised, zero-init where SPEC §2 says so); the sim presets
 train from scratch and keep an EMA of the weights (decay 0.999), which is what `load_policy`
 evaluates: on the quickstart's data and budget (tiny, 1800 steps) the EMA weights of one run
-lifted the object in 17 of 120 trials, its raw weights in 1 (docs/design/training.md). The sim presets read the datasets `morphformer collect` writes as `data/<embodiment>_<task>`
-(override `datasets.N.root=...` to point elsewhere).
+lifted the object in 17 of 120 trials, its raw weights in 1 (docs/design/training.md). The sim
+presets read the datasets `morphformer collect` writes as `data/<embodiment>_<task>` (override
+`datasets.N.root=...` to point elsewhere).
 """
 
 from __future__ import annotations
