@@ -197,13 +197,13 @@ def _describe(config, model_config, datasets, policy, trainable, start_dir, resu
         share[d.embodiment.name] = share.get(d.embodiment.name, 0.0) + d.spec.weight
     mixture = ", ".join(f"{name} {w / sum(share.values()):.0%}" for name, w in share.items())
     frames = sum(len(d) for d in datasets)
+    sharded = " (FSDP: sharded per layer)" if fsdp else (" (fsdp=true: one process, nothing to shard)" if config.fsdp else "")
     where = f"resuming from {start_dir}" if start_dir else ("no checkpoint to resume: starting at step 0" if resume else "fresh run")
     lines = [
         f"{config.name}: {config.model}/{config.variant} ({config.finetune}), {total / 1e6:.2f}M parameters, "
         f"{sum(p.numel() for p in trainable.values()) / 1e6:.2f}M trainable, H={model_config.horizon}",
         f"data: {len(datasets)} dataset(s), {frames} frames; batches by embodiment: {mixture}",
-        f"{config.steps} steps x batch {config.batch_size} on {world} process(es){' (FSDP: sharded per layer)' if fsdp else ''}, "
-        f"{device}; {where}; logs in {config.run_dir}",
+        f"{config.steps} steps x batch {config.batch_size} on {world} process(es){sharded}, {device}; {where}; logs in {config.run_dir}",
     ]
     print("\n".join(lines), file=sys.stderr)
 
