@@ -42,6 +42,9 @@ def test_eval_reports_sr_with_wilson_ci_and_writes_per_trial_files(checkpoint, t
     assert len((out / "trials_panda_cube_in_bowl.csv").read_text().splitlines()) == 4
     assert (out / "videos" / "panda_cube_in_bowl_seed0.gif").is_file()
     assert (out / "table.md").read_text().splitlines()[2].startswith("| KT + Mix-Mask + FiLM |")
+    assert summary["variant"] == "kt_mix_film"
+    assert main(["report", str(out), "--out", str(tmp_path / "report")]) == 0  # an eval folder is a report row
+    assert (tmp_path / "report" / "table.md").read_text().splitlines()[2].startswith("| KT + Mix-Mask + FiLM |")
 
 
 def test_eval_hook_appends_a_learning_curve_point_per_call(checkpoint, tmp_path):

@@ -117,10 +117,10 @@ def run(args: argparse.Namespace) -> int:
     results = evaluate_checkpoint(checkpoint, conditions, config)
     for result in results.values():
         result.save(out)
-    summary = {**results_summary(results), "checkpoint": str(checkpoint), "out": str(out), "image_size": image_size,
-               "seconds": round(time.perf_counter() - start, 1)}  # fmt: skip
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     variant = meta["train"]["variant"]  # the table's row label
+    summary = {**results_summary(results), "variant": variant, "checkpoint": str(checkpoint), "out": str(out),
+               "image_size": image_size, "seconds": round(time.perf_counter() - start, 1)}  # fmt: skip
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     (out / "table.md").write_text(markdown_table({variant: {c: r.rate for c, r in results.items()}}) + "\n" + progress_table({variant: results}))
     print(describe(results))
     print(f"per-trial results and table in {out}")

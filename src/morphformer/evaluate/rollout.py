@@ -129,6 +129,16 @@ class TaskResult:
         json_path.write_text(json.dumps({**self.summary(), "per_trial": [asdict(t) for t in self.trials]}, indent=1) + "\n")
         return csv_path, json_path
 
+    @classmethod
+    def load(cls, json_path: str | Path) -> TaskResult:
+        """The inverse of `save`: a `trials_<embodiment>_<task>.json` file -> TaskResult."""
+        try:
+            data = json.loads(Path(json_path).read_text())
+            trials = tuple(TrialResult(**trial) for trial in data["per_trial"])
+            return cls(data["embodiment"], data["task"], trials, data["replan_steps"])
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise ConfigError(f"{json_path}: not a per-trial results file of `morphformer eval` ({err})") from err
+
 
 @dataclass
 class _Slot:
