@@ -124,7 +124,8 @@ class _Log:
 
 
 def _collect(plan: QuickstartPlan, out: Path, log: _Log) -> dict[tuple[str, str], Path]:
-    """One dataset per task under out/data; a dataset already there with enough episodes is kept."""
+    """One dataset per task under out/data; a dataset already there with enough episodes (at the
+    plan's image size, from demonstration seeds, not evaluation ones) is kept."""
     from morphformer.sim import collect
 
     roots = {}
@@ -133,7 +134,8 @@ def _collect(plan: QuickstartPlan, out: Path, log: _Log) -> dict[tuple[str, str]
         roots[(embodiment, task)] = root
         sidecar = root / collect.SIDECAR
         made = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
-        if len(made.get("seeds", ())) >= plan.episodes and made.get("image_size") == plan.image_size:
+        seeds = made.get("seeds", ())
+        if len(seeds) >= plan.episodes and min(seeds) >= collect.DEMO_SEED and made.get("image_size") == plan.image_size:
             log(f"collect {embodiment}/{task}: reusing {root}")
             continue
         parser = argparse.ArgumentParser()

@@ -111,7 +111,7 @@ def test_failed_episodes_are_dropped_and_new_seeds_tried(tmp_path, monkeypatch, 
 def test_falling_short_within_max_attempts_writes_what_succeeded_and_exits_1(tmp_path, monkeypatch, capsys):
     real_rollout = collect.rollout
     monkeypatch.setattr(
-        collect, "rollout", lambda env, seed: dataclasses.replace(real_rollout(env, seed), success=seed == 0)
+        collect, "rollout", lambda env, seed: dataclasses.replace(real_rollout(env, seed), success=seed == collect.DEMO_SEED)
     )
     out = tmp_path / "ds"
     assert main(_collect(out, "--max-attempts", "2", "--json")) == 1

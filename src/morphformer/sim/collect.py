@@ -1,7 +1,9 @@
 """`morphformer collect`: scripted-expert demonstrations written as a LeRobotDataset v3.
 
 Seeds are attempted in order (`--seed`, `--seed`+1, ...) and only successful episodes are kept,
-in seed order, so the dataset depends on `--seed` and `--episodes` but never on `--workers`.
+in seed order, so the dataset depends on `--seed` and `--episodes` but never on `--workers`. The
+default first seed, DEMO_SEED, keeps demonstrations off the scenes that evaluation trials use
+(trial i: seed i, `morphformer eval`), so a default evaluation never replays a training scene.
 Worker processes roll episodes out in memory; the parent is the only writer (LeRobot's writer is
 single-process). The dataset is written into a hidden staging directory beside `--out` and
 renamed onto `--out` only after `finalize()`, so an interrupted collect never leaves a dataset
@@ -33,6 +35,7 @@ from morphformer.sim.env import CAMERAS
 
 STAGING_MARKER = ".partial-"  # staging dirs are `.<out name>.partial-<pid>` beside --out
 SIDECAR = "meta/morphformer.json"  # how the dataset was made (LeRobot's info.json warns on extra keys)
+DEMO_SEED = 1_000_000  # first demonstration seed; evaluation trials use seeds 0, 1, ... (disjoint scenes)
 
 
 @dataclass(frozen=True)
@@ -69,7 +72,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, required=True, help="number of successful episodes to keep")
     parser.add_argument("--out", type=Path, required=True, help="dataset directory to create")
     parser.add_argument("--workers", type=int, default=1, help="processes rolling out episodes (default 1)")
-    parser.add_argument("--seed", type=int, default=0, help="first episode seed; later attempts use seed+1, ...")
+    parser.add_argument("--seed", type=int, default=DEMO_SEED,
+                        help=f"first episode seed; later attempts use seed+1, ... (default {DEMO_SEED}: evaluation uses 0, 1, ...)")  # fmt: skip
     parser.add_argument("--image-size", type=int, default=64, help="camera resolution in pixels (square)")
     parser.add_argument(
         "--max-attempts", type=int, default=None, help="give up after this many episodes (default 2*episodes+10)"
