@@ -110,3 +110,27 @@ def test_apft_trains_only_the_action_policy_and_pretrained_pi05_weights_load(tmp
     assert len(policy.get_optim_params()) == len(trainable)
     for key, value in base.state_dict().items():
         torch.testing.assert_close(policy.model.state_dict()[key], value, rtol=0, atol=0, msg=key)
+
+
+def test_the_paligemma_sentencepiece_tokenizer_is_a_policy_flag(tmp_path):
+    """--policy.tokenizer=<tokenizer.model or hub id>: prompts are SentencePiece ids, as pretrained pi0.5 expects."""
+    import sentencepiece
+
+    from lerobot_policy_morphformer.modeling_morph_pi05 import MorphPi05Policy
+    from morphformer.data.tokenizer import SentencePieceTokenizer
+    from morphformer.data.transforms import build_prompt
+
+    corpus = tmp_path / "corpus.txt"
+    corpus.write_text("\n".join(f"Task: pick the orange, State: {i} {255 - i};\nAction: " for i in range(256)))
+    sentencepiece.SentencePieceTrainer.train(input=str(corpus), model_prefix=str(tmp_path / "tokenizer"), vocab_size=96,
+                                             pad_id=0, eos_id=1, bos_id=2, unk_id=3, minloglevel=2)  # fmt: skip
+    model_file = tmp_path / "tokenizer.model"
+    policy = MorphPi05Policy(_so101_config(tokenizer=str(model_file)))
+    assert policy.config.prompt_words == []  # no word vocabulary is built
+    batch = {"observation.state": torch.zeros(2, 6), "observation.images.front": torch.rand(2, 3, 32, 32),
+             "task": ["pick the orange"] * 2, "action": torch.zeros(2, 16, 6)}  # fmt: skip
+    obs, _ = policy._inputs(batch)
+    expected = SentencePieceTokenizer(model_file).encode(build_prompt("pick the orange", torch.zeros(6).numpy(), 256))
+    assert obs.tokens[0, : len(expected)].tolist() == expected and not obs.token_mask[0, len(expected) :].any()
+    loss, _ = policy.forward(batch)
+    assert torch.isfinite(loss)

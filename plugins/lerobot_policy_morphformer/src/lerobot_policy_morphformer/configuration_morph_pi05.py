@@ -43,6 +43,10 @@ class MorphPi05Config(PreTrainedConfig):
     n_action_steps: int = 16
     num_inference_steps: int = 10
     max_token_len: int = 64
+    # "word": a word vocabulary of the dataset's tasks (prompt_words, saved in config.json), for
+    # models trained from scratch; or the PaliGemma SentencePiece model (a tokenizer.model path or
+    # a hub id such as google/paligemma-3b-pt-224), which pretrained pi0.5 weights expect.
+    tokenizer: str = "word"
     prompt_words: list[str] = field(default_factory=list)  # word-tokenizer vocabulary, filled from the dataset's tasks
 
     normalization_mapping: dict[str, NormalizationMode] = field(

@@ -3,7 +3,7 @@
 A LeRobot batch (normalised `observation.state` [b, J], cameras `observation.images.*`
 [b, 3, h, w] in [0, 1], `task` strings, normalised `action` [b, H, J]) becomes morphformer's
 `Observation` + zero-padded actions + the embodiment's `EmbodimentBatch`, with the same helpers
-morphformer's own data pipeline uses (`build_prompt`, `resize_with_pad`, `WordTokenizer`).
+morphformer's own data pipeline uses (`build_prompt`, `resize_with_pad`, its tokenizers).
 """
 
 from __future__ import annotations
@@ -16,12 +16,22 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
 from lerobot_policy_morphformer.configuration_morph_pi05 import MorphPi05Config
-from morphformer.data.tokenizer import WordTokenizer
+from morphformer.data.tokenizer import PromptTokenizer, SentencePieceTokenizer, WordTokenizer
 from morphformer.data.transforms import build_prompt, resize_with_pad
 from morphformer.embodiment import load_embodiment
 from morphformer.embodiment.core import EmbodimentBatch
 from morphformer.model import Observation, Pi05Policy, get_config
 from morphformer.model.configuration import MorphologyConfig
+
+
+def _tokenizer(config: MorphPi05Config, dataset_meta) -> PromptTokenizer:
+    """`config.tokenizer`: "word" (a fresh run fills `prompt_words` from the dataset's tasks) or SentencePiece."""
+    if config.tokenizer != "word":
+        return SentencePieceTokenizer.from_name(config.tokenizer)
+    if not config.prompt_words:
+        tasks = [str(t) for t in dataset_meta.tasks.index] if dataset_meta is not None else []
+        config.prompt_words = WordTokenizer.from_tasks(tasks).vocab
+    return WordTokenizer(list(config.prompt_words))
 
 
 class MorphPi05Policy(PreTrainedPolicy):
@@ -31,15 +41,15 @@ class MorphPi05Policy(PreTrainedPolicy):
     def __init__(self, config: MorphPi05Config, dataset_stats=None, dataset_meta=None, **kwargs):
         super().__init__(config)
         config.validate_features()
-        if not config.prompt_words:  # a fresh run: the vocabulary of the dataset's tasks
-            tasks = [str(t) for t in dataset_meta.tasks.index] if dataset_meta is not None else []
-            config.prompt_words = WordTokenizer.from_tasks(tasks).vocab
-        self.tokenizer = WordTokenizer(list(config.prompt_words))
+        self.tokenizer = _tokenizer(config, dataset_meta)
         self.embodiment = load_embodiment(config.embodiment)
         self.model_config = get_config(config.model_preset).replace(
             horizon=config.chunk_size, num_steps=config.num_inference_steps, max_token_len=config.max_token_len,
             morphology=MorphologyConfig(**config.morphology_fields()),
         )  # fmt: skip
+        if self.tokenizer.vocab_size > self.model_config.vocab_size:
+            raise ValueError(f"--policy.tokenizer={config.tokenizer} has {self.tokenizer.vocab_size} ids but model_preset "
+                             f"{config.model_preset!r} embeds {self.model_config.vocab_size}; use --policy.model_preset=pi05")  # fmt: skip
         self.model = Pi05Policy(self.model_config)
         if config.pretrained_pi05:
             from morphformer.model.convert import load_pretrained
