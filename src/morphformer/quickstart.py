@@ -261,7 +261,7 @@ def _sr_line(rates) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from morphformer.evaluate.report import bar_chart, latex_table, learning_curves, markdown_table, progress_table
+    from morphformer.evaluate.report import bar_chart, latex_table, learning_curves, report_markdown, success_rates
 
     plan = SMOKE if args.smoke else FULL
     out: Path = args.out
@@ -284,8 +284,8 @@ def run(args: argparse.Namespace) -> int:
         results[variant], curves[variant] = _evaluate(plan, variant, run_dirs[variant], out, log)
     stage_seconds["evaluate"] = time.perf_counter() - start
 
-    table = {variant: {c: r.rate for c, r in rows.items()} for variant, rows in results.items()}
-    markdown = markdown_table(table) + "\n" + progress_table(results)
+    table = success_rates(results)
+    markdown = report_markdown(results)
     (out / "table.md").write_text(markdown)
     (out / "table.tex").write_text(latex_table(table))
     bar_chart(table, out / "sr_bar.png")

@@ -95,7 +95,7 @@ def describe(results: dict[Condition, TaskResult]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from morphformer.evaluate.report import markdown_table, progress_table
+    from morphformer.evaluate.report import report_markdown
     from morphformer.train.checkpoint import read_meta
 
     start = time.perf_counter()
@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
     summary = {**results_summary(results), "variant": variant, "checkpoint": str(checkpoint), "out": str(out),
                "image_size": image_size, "seconds": round(time.perf_counter() - start, 1)}  # fmt: skip
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-    (out / "table.md").write_text(markdown_table({variant: {c: r.rate for c, r in results.items()}}) + "\n" + progress_table({variant: results}))
+    (out / "table.md").write_text(report_markdown({variant: results}))
     print(describe(results))
     print(f"per-trial results and table in {out}")
     if args.json:

@@ -141,6 +141,16 @@ def progress_table(results: Mapping[str, Mapping[Condition, TaskResult]]) -> str
     return "\n".join(lines) + "\n"
 
 
+def success_rates(results: Mapping[str, Mapping[Condition, TaskResult]]) -> ResultTable:
+    """Per-variant TaskResults -> the SR table's rows."""
+    return {variant: {c: r.rate for c, r in row.items()} for variant, row in results.items()}
+
+
+def report_markdown(results: Mapping[str, Mapping[Condition, TaskResult]]) -> str:
+    """`table.md` of an evaluation: the SR table, then the progress table."""
+    return markdown_table(success_rates(results)) + "\n" + progress_table(results)
+
+
 def latex_table(results: ResultTable, caption: str = "Success rate (SR\\%) with the Wilson 95\\% CI half-width.") -> str:
     """A booktabs table like the paper's (needs `booktabs` and `ulem` for \\uline)."""
     header, rows = _table_cells(results)

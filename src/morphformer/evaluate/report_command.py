@@ -50,7 +50,7 @@ def load_eval_dir(directory: Path) -> tuple[str, dict[Condition, TaskResult]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from morphformer.evaluate.report import bar_chart, latex_table, markdown_table, progress_table
+    from morphformer.evaluate.report import bar_chart, latex_table, report_markdown, success_rates
 
     if args.label is not None and len(args.label) != len(args.eval_dirs):
         raise ConfigError(f"got {len(args.label)} --label for {len(args.eval_dirs)} folders; give one per folder, in order")
@@ -61,8 +61,8 @@ def run(args: argparse.Namespace) -> int:
         if label in rows:
             raise ConfigError(f"two folders are labelled {label!r} ({directory} and an earlier one); name the rows with --label")
         rows[label] = results
-    table = {label: {c: r.rate for c, r in results.items()} for label, results in rows.items()}
-    markdown = markdown_table(table) + "\n" + progress_table(rows)
+    table = success_rates(rows)
+    markdown = report_markdown(rows)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "table.md").write_text(markdown)
     (args.out / "table.tex").write_text(latex_table(table))
