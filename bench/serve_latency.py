@@ -61,10 +61,11 @@ def measure(checkpoint: str, repeats: int) -> dict:
     from morphformer.serve.server import policy_server_for
 
     server = policy_server_for(checkpoint, device="cpu")
+    (served_embodiment,) = server.embodiments.values()  # the bench's checkpoints drive one robot
     size = server.policy.transform.image_size
     rng = np.random.default_rng(0)
-    images = {cam: rng.integers(0, 256, (size, size, 3), dtype=np.uint8) for cam in server.spec.cameras}
-    state = rng.normal(size=server.spec.state_dim).astype(np.float32)
+    images = {cam: rng.integers(0, 256, (size, size, 3), dtype=np.uint8) for cam in served_embodiment.spec.cameras}
+    state = rng.normal(size=served_embodiment.spec.state_dim).astype(np.float32)
     obs = {"state": state, "images": images, "task": TASK}
     request = {"observation/state": state, "prompt": TASK, **{f"observation/images/{c}": im for c, im in images.items()}}
     in_process, served, transport = [], [], []
@@ -79,7 +80,7 @@ def measure(checkpoint: str, repeats: int) -> dict:
         client._ws.close()
     in_process, served, transport = (statistics.median(x) for x in (in_process, served, transport))
     return {
-        "checkpoint": checkpoint, "action_shape": list(server.action_shape), "image_size": size, "repeats": repeats,
+        "checkpoint": checkpoint, "action_shape": list(served_embodiment.action_shape), "image_size": size, "repeats": repeats,
         "in_process_ms": round(in_process, 2), "served_round_trip_ms": round(served, 2),
         "overhead_ms": round(served - in_process, 2), "transport_ms": round(transport, 2),
         "target_overhead_ms": TARGET_OVERHEAD_MS, "load_average_1min": round(os.getloadavg()[0], 2),

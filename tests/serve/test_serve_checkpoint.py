@@ -44,7 +44,8 @@ def request(seed: int = 0) -> dict:
 
 def test_served_chunk_equals_in_process_inference(checkpoint):
     server = policy_server_for(str(checkpoint), device="cpu")
-    assert server.spec.cameras == ("scene", "wrist") and server.action_shape == (16, 8)
+    (served_panda,) = server.embodiments.values()
+    assert served_panda.spec.cameras == ("scene", "wrist") and served_panda.action_shape == (16, 8)
     with server.running() as address:
         client = WebsocketClientPolicy(*address)
         assert client.get_server_metadata()["embodiment"] == "panda"
@@ -98,7 +99,7 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
                          log_interval=1, num_workers=0, output_dir=str(tmp_path / "run"),
                          datasets=(paper_dataset("droid", root=str(data), episode_fraction=1.0),))  # fmt: skip
     server = policy_server_for(str(train(config, show_progress=False)), device="cpu")
-    assert server.spec.cameras == ("exterior_1_left", "wrist_left")
+    assert server.embodiments["panda"].spec.cameras == ("exterior_1_left", "wrist_left")
     rng = np.random.default_rng(0)
     droid_request = {
         "observation/exterior_image_1_left": rng.integers(0, 256, (224, 224, 3), dtype=np.uint8),
@@ -113,3 +114,35 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
         reply = client.infer(droid_request)
         client._ws.close()
     assert reply["actions"].shape == (16, 8) and np.isfinite(reply["actions"]).all()
+
+
+def test_a_checkpoint_of_two_robots_is_served_by_one_server(tmp_path):
+    from morphformer.data.dataset import DatasetSpec
+    from morphformer.data.synthetic import write_random_dataset
+    from morphformer.embodiment import load_embodiment
+    from morphformer.train.config import TrainConfig
+    from morphformer.train.trainer import train
+
+    datasets = []
+    for name in ("panda", "so101"):
+        write_random_dataset(tmp_path / name, load_embodiment(name).joint_names, episodes=2, frames=8, image_size=16, tasks=(TASK,))
+        datasets.append(DatasetSpec(f"local/{name}", name, root=str(tmp_path / name)))
+    config = TrainConfig(model="tiny", steps=1, batch_size=2, warmup_steps=0, save_interval=1, log_interval=1, num_workers=0,
+                         output_dir=str(tmp_path / "run"), datasets=tuple(datasets))  # fmt: skip
+    server = policy_server_for(str(train(config, show_progress=False)), device="cpu")
+    assert set(server.embodiments) == {"panda", "so101"}
+    so101 = {**request(), "observation/state": np.zeros(6, np.float32), "embodiment": "so101"}
+    with server.running() as address:
+        client = WebsocketClientPolicy(*address)
+        assert client.infer({**request(), "embodiment": "panda"})["actions"].shape == (16, 8)
+        torch.manual_seed(3)
+        served = client.infer(so101)["actions"]
+        client._ws.close()
+    torch.manual_seed(3)
+    local = server.policy.infer({"state": so101["observation/state"], "task": TASK,
+                                 "images": {"scene": so101["observation/image"], "wrist": so101["observation/wrist_image"]}},
+                                embodiment="so101")  # fmt: skip
+    assert served.shape == (16, 6)
+    np.testing.assert_allclose(served, local, rtol=1e-5, atol=1e-6)
+    only = policy_server_for(str(tmp_path / "run"), device="cpu", embodiment="so101")  # --embodiment: one robot
+    assert list(only.embodiments) == ["so101"] and only.metadata["embodiment"] == "so101"

@@ -13,10 +13,11 @@ from openpi_client.websocket_client_policy import WebsocketClientPolicy
 from websockets.exceptions import ConnectionClosedError
 
 from morphformer.serve.observation import ObservationSpec
-from morphformer.serve.server import PolicyServer
+from morphformer.serve.server import PolicyServer, ServedEmbodiment
 
 HORIZON, JOINTS = 16, 8
 SPEC = ObservationSpec(state_dim=JOINTS, cameras=("exterior_1_left", "wrist_left"))
+PANDA = {"panda": ServedEmbodiment(SPEC, (HORIZON, JOINTS))}
 
 
 class StateEchoPolicy:
@@ -26,8 +27,8 @@ class StateEchoPolicy:
     def __init__(self) -> None:
         self.last_obs: dict | None = None
 
-    def infer(self, obs: dict) -> np.ndarray:
-        self.last_obs = obs
+    def infer(self, obs: dict, embodiment: str | None = None) -> np.ndarray:
+        self.last_obs, self.last_embodiment = obs, embodiment
         return obs["state"][None, :] * np.arange(1, HORIZON + 1, dtype=np.float32)[:, None]
 
 
@@ -49,7 +50,7 @@ def policy() -> StateEchoPolicy:
 
 @pytest.fixture
 def served(policy):
-    server = PolicyServer(policy, SPEC, (HORIZON, JOINTS), metadata={"embodiment": "panda"}, max_message_bytes=2**20)
+    server = PolicyServer(policy, PANDA, max_message_bytes=2**20)
     with server.running() as address:
         yield address
 
@@ -158,13 +159,13 @@ def test_policy_failure_gets_error_reply_and_server_keeps_serving():
     class FailsOnce:
         calls = 0
 
-        def infer(self, obs):
+        def infer(self, obs, embodiment=None):
             self.calls += 1
             if self.calls == 1:
                 raise ValueError("boom")
             return np.zeros((HORIZON, JOINTS))
 
-    with PolicyServer(FailsOnce(), SPEC, (HORIZON, JOINTS)).running() as address:
+    with PolicyServer(FailsOnce(), PANDA).running() as address:
         client = WebsocketClientPolicy(*address)
         with pytest.raises(RuntimeError, match="internal server error .*boom"):
             client.infer(droid_request())
@@ -203,3 +204,23 @@ def test_thousand_sequential_requests_do_not_grow_memory(client):
     assert traced_growth < 256 * 2**10, f"Python heap grew {traced_growth} bytes over 1,000 requests"
     assert rss_growth < 16 * 2**20, f"RSS grew {rss_growth} bytes over 1,000 requests"
     assert elapsed < 60
+
+
+def test_one_server_drives_several_embodiments_named_by_each_request():
+    so101 = ServedEmbodiment(ObservationSpec(state_dim=6, cameras=("front",)), (HORIZON, 6))
+    policy = StateEchoPolicy()
+    with PolicyServer(policy, {**PANDA, "so101": so101}).running() as address:
+        client = WebsocketClientPolicy(*address)
+        meta = client.get_server_metadata()
+        assert set(meta["embodiments"]) == {"panda", "so101"} and meta["embodiments"]["so101"]["state_dim"] == 6
+        assert client.infer({**droid_request(), "embodiment": "panda"})["actions"].shape == (HORIZON, JOINTS)
+        assert policy.last_embodiment == "panda"
+        so101_request = {"observation/state": np.ones(6, np.float32), "observation/images/front": droid_request()["observation/wrist_image_left"],
+                         "prompt": "pick the orange", "embodiment": "so101"}  # fmt: skip
+        assert client.infer(so101_request)["actions"].shape == (HORIZON, 6) and policy.last_embodiment == "so101"
+        with pytest.raises(RuntimeError, match="add 'embodiment'"):
+            client.infer(droid_request())  # unnamed: which robot?
+        with pytest.raises(RuntimeError, match="'ur5e' is not served here"):
+            client.infer({**droid_request(), "embodiment": "ur5e"})
+        assert client.infer({**droid_request(), "embodiment": "panda"})["actions"].shape == (HORIZON, JOINTS)  # still serving
+        client._ws.close()

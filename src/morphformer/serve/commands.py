@@ -12,7 +12,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, help="checkpoint directory written by `morphformer train`")
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback only; the server has no authentication)")
     parser.add_argument("--port", type=int, default=8000, help="TCP port (default: 8000, openpi's; 0 picks a free one)")
-    parser.add_argument("--embodiment", default=None, help="which embodiment to serve, for a checkpoint trained on several")
+    parser.add_argument("--embodiment", default=None,
+                        help="serve only this embodiment (default: every one the checkpoint was trained on; "
+                             "with several, each request names its own with 'embodiment')")  # fmt: skip
     parser.add_argument("--device", default=None, help="torch device for inference (default: cuda if available, else cpu)")
     parser.add_argument(
         "--max-message-mb", type=float, default=DEFAULT_MAX_MESSAGE_BYTES / 2**20,

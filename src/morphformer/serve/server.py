@@ -2,8 +2,9 @@
 
 Protocol (openpi `openpi_client.websocket_client_policy` / `openpi.serving.websocket_policy_server`):
 1. The client connects (`ws://host:port`); the server sends one binary frame, the metadata map.
-2. Each binary frame from the client is one msgpack-numpy observation map; the server answers
-   with one binary frame `{"actions": [H, J] float32, "server_timing": {"infer_ms",
+2. Each binary frame from the client is one msgpack-numpy observation map; a server for several
+   embodiments (a checkpoint trained on a mixture) also needs its `"embodiment"` key (our
+   addition: openpi clients pass any key through). The server answers with one binary frame `{"actions": [H, J] float32, "server_timing": {"infer_ms",
    "prev_total_ms"}}` (`prev_total_ms`: the previous request's receive-to-send time).
 3. A request that cannot be served gets a text frame `error: ...` instead (openpi clients raise
    it as `RuntimeError`) and the connection stays open for the next request. A frame over
@@ -23,6 +24,8 @@ import logging
 import threading
 import time
 from collections.abc import Iterator
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -43,52 +46,75 @@ MAX_QUEUED_FRAMES = 4
 
 
 class InferencePolicy(Protocol):
-    def infer(self, obs: dict) -> Any:
-        """`{"state", "images", "task"}` -> actions [H, J] (numpy or torch)."""
+    def infer(self, obs: dict, embodiment: str | None = None) -> Any:
+        """`{"state", "images", "task"}` of that embodiment -> actions [H, J] (numpy or torch)."""
+
+
+@dataclass(frozen=True)
+class ServedEmbodiment:
+    """What one embodiment's requests must contain (`spec`: state width, camera names, see
+    `observation.py`) and the (H, J) its replies' `actions` have."""
+
+    spec: ObservationSpec
+    action_shape: tuple[int, int]
+    joints: tuple[str, ...] = ()
+
+    def describe(self) -> dict:
+        return {"action_horizon": self.action_shape[0], "action_dim": self.action_shape[1], "state_dim": self.spec.state_dim,
+                "cameras": list(self.spec.cameras), "joints": list(self.joints)}  # fmt: skip
 
 
 class PolicyServer:
-    """Serves `policy.infer` over websockets; `metadata` is sent to each client on connect.
-
-    spec: what a request must contain (state width, camera names), see `observation.py`.
-    action_shape: the (H, J) every reply's `actions` must have.
+    """Serves `policy.infer` over websockets for the given embodiments (name -> ServedEmbodiment);
+    `metadata` is sent to each client on connect. With one embodiment its description is the
+    metadata's top level and requests need not name it; with several, metadata["embodiments"]
+    describes each and every request names its own (`"embodiment"`).
     """
 
     def __init__(
         self,
         policy: InferencePolicy,
-        spec: ObservationSpec,
-        action_shape: tuple[int, int],
+        embodiments: Mapping[str, ServedEmbodiment],
         metadata: dict | None = None,
         max_message_bytes: int = DEFAULT_MAX_MESSAGE_BYTES,
     ) -> None:
+        if not embodiments:
+            raise ValueError("a policy server needs at least one embodiment")
         self.policy = policy
-        self.spec = spec
-        self.action_shape = tuple(action_shape)
-        self.metadata = {
-            "server": "morphformer",
-            "action_horizon": self.action_shape[0],
-            "action_dim": self.action_shape[1],
-            "state_dim": spec.state_dim,
-            "cameras": list(spec.cameras),
-            "max_message_bytes": max_message_bytes,
-            **(metadata or {}),
-        }
+        self.embodiments = dict(embodiments)
+        if len(self.embodiments) == 1:
+            (name, served), = self.embodiments.items()
+            described = {"embodiment": name, **served.describe()}
+        else:
+            described = {"embodiments": {name: served.describe() for name, served in self.embodiments.items()}}
+        self.metadata = {"server": "morphformer", **described, "max_message_bytes": max_message_bytes, **(metadata or {})}
         self.max_message_bytes = max_message_bytes
         self._infer_lock = threading.Lock()
 
+    def _embodiment_of(self, request: Any) -> str:
+        name = request.get("embodiment") if isinstance(request, dict) else None
+        if name is None and len(self.embodiments) == 1:
+            return next(iter(self.embodiments))
+        if name is None:
+            raise RequestError(f"this server drives {', '.join(self.embodiments)}: add 'embodiment': <one of them> to the request")
+        if name not in self.embodiments:
+            raise RequestError(f"'embodiment' {name!r} is not served here; choose from {', '.join(self.embodiments)}")
+        return name
+
     def infer(self, request: Any) -> dict:
         """One decoded request -> the reply map; raises `MorphformerError` for a bad request."""
-        obs = request_to_observation(request, self.spec)
+        name = self._embodiment_of(request)
+        served = self.embodiments[name]
+        obs = request_to_observation(request, served.spec)
         with self._infer_lock:
             start = time.perf_counter()
-            actions = self.policy.infer(obs)
+            actions = self.policy.infer(obs, embodiment=name)
             infer_ms = (time.perf_counter() - start) * 1e3
         actions = np.asarray(actions.detach().cpu() if hasattr(actions, "detach") else actions, dtype=np.float32)
-        if actions.shape != self.action_shape or not np.isfinite(actions).all():
+        if actions.shape != served.action_shape or not np.isfinite(actions).all():
             raise RuntimeError(
                 f"policy returned actions of shape {actions.shape} (all finite: {np.isfinite(actions).all()}); "
-                f"expected finite {self.action_shape}"
+                f"expected finite {served.action_shape}"
             )
         return {"actions": actions, "server_timing": {"infer_ms": infer_ms}}
 
@@ -154,22 +180,23 @@ def _health_check(connection: ServerConnection, request: Request) -> Response | 
 
 def policy_server_for(checkpoint: str, device: str | None = None, embodiment: str | None = None,
                       max_message_bytes: int = DEFAULT_MAX_MESSAGE_BYTES) -> PolicyServer:  # fmt: skip
-    """A `morphformer train` checkpoint -> a PolicyServer for one of its embodiments.
+    """A `morphformer train` checkpoint -> a PolicyServer for `embodiment`, or for every
+    embodiment it was trained on (one model in memory; requests name theirs).
 
     The request's cameras are the dataset camera names the checkpoint was trained with (its
     `cameras` mapping; the image-slot names where the mapping is empty), base camera first.
     """
     import torch
 
-    from morphformer.errors import ConfigError
     from morphformer.train.checkpoint import load_policy
 
     device = device or ("cuda" if torch.cuda.is_available() else "cpu")
     policy = load_policy(checkpoint, device=device, embodiment=embodiment)
-    if policy.default_embodiment is None:
-        raise ConfigError(f"checkpoint {checkpoint} drives {', '.join(policy.embodiments)}: pass --embodiment <one of them>")
-    emb = policy.embodiments[policy.default_embodiment]
-    cameras = tuple(policy.transform.cameras.get(emb.name) or policy.transform.image_slots)
-    spec = ObservationSpec(state_dim=policy.transform.norm_stats[emb.name].state.dim, cameras=cameras)
-    metadata = {"embodiment": emb.name, "joints": emb.joint_names, "checkpoint_step": policy.step}
-    return PolicyServer(policy, spec, (policy.model.config.horizon, emb.num_joints), metadata, max_message_bytes)
+    names = [embodiment] if embodiment else list(policy.embodiments)
+    served = {}
+    for name in names:
+        emb = policy.embodiments[name]
+        cameras = tuple(policy.transform.cameras.get(name) or policy.transform.image_slots)
+        spec = ObservationSpec(state_dim=policy.transform.norm_stats[name].state.dim, cameras=cameras)
+        served[name] = ServedEmbodiment(spec, (policy.model.config.horizon, emb.num_joints), tuple(emb.joint_names))
+    return PolicyServer(policy, served, {"checkpoint_step": policy.step}, max_message_bytes)
