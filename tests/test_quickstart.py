@@ -29,7 +29,7 @@ def test_smoke_quickstart_writes_the_report_and_a_json_last_line(tmp_path, capsy
     assert [row.split(" | ")[0] for row in sr_table[2:]] == ["| pi0.5", "| KT + Mix-Mask + FiLM"]
     assert "Lifted" in progress and progress.count(" cm |") == 2 * 4  # a row per variant, a cell per task
     assert (out / "table.tex").read_text().count(r"\pm") == 2 * 5  # Avg + 4 tasks per row
-    for name in ("sr_bar.png", "learning_curves.png", "summary.json", "logs/quickstart.log"):
+    for name in ("sr_bar.png", "learning_curves.png", "lift_curves.png", "summary.json", "logs/quickstart.log"):
         assert (out / name).stat().st_size > 0, name
     for variant in ("baseline", "kt_mix_film"):
         assert (out / "trials" / variant / "trials_so101_orange_on_plate.csv").is_file()
@@ -37,6 +37,7 @@ def test_smoke_quickstart_writes_the_report_and_a_json_last_line(tmp_path, capsy
         assert list((out / "videos" / variant).glob("*.gif"))
     curves = json.loads((out / "summary.json").read_text())["learning_curves"]
     assert [point["step"] for point in curves["kt_mix_film"]] == [3, 6]
+    assert all(0 <= share <= 1 for point in curves["baseline"] for share in point["lifted"].values())
 
 
 def test_side_by_side_training_reports_the_last_logged_step(tmp_path):

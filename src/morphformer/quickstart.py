@@ -5,7 +5,7 @@
    (the `sim_panda_so101` CPU preset, our datasets),
 3. evaluate both (seeded trials, Wilson 95 % intervals), also at intermediate checkpoints for
    the learning curves,
-4. write the report folder: table.md, table.tex, sr_bar.png, learning_curves.png, trials/,
+4. write the report folder: table.md, table.tex, sr_bar.png, learning_curves.png, lift_curves.png, trials/,
    data/, checkpoints/, logs/, summary.json.
 
 The plan's stage costs were measured on the reference 2-core machine (docs/design/evaluation.md);
@@ -227,7 +227,7 @@ def _progress(variant: str, config) -> str:
 
 def _evaluate(plan: QuickstartPlan, variant: str, run_dir: Path, out: Path, log: _Log):
     """Final evaluation (plan.trials) and the learning-curve points (plan.curve_trials each)
-    -> (final TaskResults, learning curve)."""
+    -> (final TaskResults, [(step, TaskResults)] for the learning curves)."""
     from morphformer.evaluate.periodic import evaluate_checkpoint
     from morphformer.evaluate.rollout import RolloutConfig
     from morphformer.train.checkpoint import list_checkpoints
@@ -238,17 +238,16 @@ def _evaluate(plan: QuickstartPlan, variant: str, run_dir: Path, out: Path, log:
         config = RolloutConfig(trials=plan.curve_trials, replan_steps=plan.replan_steps, num_envs=plan.num_envs,
                                workers=plan.workers, image_size=plan.image_size, max_steps=plan.max_steps)  # fmt: skip
         results = evaluate_checkpoint(checkpoint, CONDITIONS, config)
-        curve.append((_step_of(checkpoint), {c: r.rate for c, r in results.items()}))
-        log(f"evaluate {variant} @ step {curve[-1][0]}: {_sr_line(curve[-1][1])}")
+        curve.append((_step_of(checkpoint), results))
+        log(f"evaluate {variant} @ step {curve[-1][0]}: {_sr_line(results)}")
     start = time.perf_counter()
     config = RolloutConfig(trials=plan.trials, replan_steps=plan.replan_steps, num_envs=plan.num_envs, workers=plan.workers,
                            image_size=plan.image_size, max_steps=plan.max_steps, videos=1, video_dir=out / "videos" / variant)  # fmt: skip
     results = evaluate_checkpoint(checkpoints[-1], CONDITIONS, config)
     for result in results.values():
         result.save(out / "trials" / variant)
-    final = {c: r.rate for c, r in results.items()}
-    curve.append((_step_of(checkpoints[-1]), final))
-    log(f"evaluate {variant} @ step {curve[-1][0]} ({plan.trials} trials/task, {time.perf_counter() - start:.0f} s): {_sr_line(final)}")
+    curve.append((_step_of(checkpoints[-1]), results))
+    log(f"evaluate {variant} @ step {curve[-1][0]} ({plan.trials} trials/task, {time.perf_counter() - start:.0f} s): {_sr_line(results)}")
     return results, curve
 
 
@@ -256,8 +255,13 @@ def _step_of(checkpoint: Path) -> int:
     return int(checkpoint.name.removeprefix("step_"))
 
 
-def _sr_line(rates) -> str:
-    return ", ".join(f"{e}/{t} {100 * r.sr:.0f}% ± {100 * r.half_width:.0f}" for (e, t), r in rates.items())
+def _sr_line(results) -> str:
+    return ", ".join(f"{e}/{t} {100 * r.rate.sr:.0f}% ± {100 * r.rate.half_width:.0f}" for (e, t), r in results.items())
+
+
+def _curves(curves, metric: str) -> dict:
+    """Per variant [(step, {condition: SuccessRate})] of `metric`: "rate" (SR) or "lift_rate" (lifted)."""
+    return {variant: [(step, {c: getattr(r, metric) for c, r in rows.items()}) for step, rows in curve] for variant, curve in curves.items()}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -289,7 +293,8 @@ def run(args: argparse.Namespace) -> int:
     (out / "table.md").write_text(markdown)
     (out / "table.tex").write_text(latex_table(table))
     bar_chart(table, out / "sr_bar.png")
-    learning_curves(curves, out / "learning_curves.png")
+    learning_curves(_curves(curves, "rate"), out / "learning_curves.png")
+    learning_curves(_curves(curves, "lift_rate"), out / "lift_curves.png", metric="lifted")  # moves while SR stays at 0
     total = time.perf_counter() - log.start
     summary = {
         "plan": plan.name,
@@ -300,8 +305,9 @@ def run(args: argparse.Namespace) -> int:
         "variants": {
             variant: {f"{e}/{t}": r.summary() for (e, t), r in rows.items()} for variant, rows in results.items()
         },
-        "learning_curves": {
-            variant: [{"step": step, **{f"{e}/{t}": r.sr for (e, t), r in rates.items()}} for step, rates in curve]
+        "learning_curves": {  # per point: SR, and the share of trials that lifted the object
+            variant: [{"step": step, **{f"{e}/{t}": r.rate.sr for (e, t), r in rows.items()},
+                       "lifted": {f"{e}/{t}": r.lift_rate.sr for (e, t), r in rows.items()}} for step, rows in curve]  # fmt: skip
             for variant, curve in curves.items()
         },
     }

@@ -219,9 +219,10 @@ def bar_chart(results: ResultTable, path: str | Path) -> Path:
     return path
 
 
-def learning_curves(curves: Mapping[str, LearningCurve], path: str | Path) -> Path:
-    """SR vs training step per variant: one panel per embodiment (pooled over its tasks, shaded
-    Wilson band) and, with several embodiments, a Macro SR panel."""
+def learning_curves(curves: Mapping[str, LearningCurve], path: str | Path, metric: str = "SR") -> Path:
+    """`metric` (a rate with Wilson intervals: SR, or the share of trials that lifted the object)
+    vs training step per variant: one panel per embodiment (pooled over its tasks, shaded Wilson
+    band) and, with several embodiments, a Macro panel."""
     plt = _pyplot()
     embodiments = _embodiments([c for curve in curves.values() for _, row in curve for c in row])
     panels = embodiments + (["Macro"] if len(embodiments) > 1 else [])
@@ -242,9 +243,9 @@ def learning_curves(curves: Mapping[str, LearningCurve], path: str | Path) -> Pa
             ax.fill_between(xs, [100 * r.ci_low for _, r in points], [100 * r.ci_high for _, r in points],
                             color=line.get_color(), alpha=0.2)  # fmt: skip
     for ax, panel in zip(axes[0], panels):
-        ax.set_title(f"{panel} SR" if panel == "Macro" else f"{panel} (Avg SR)")
+        ax.set_title(f"{panel} {metric}" if panel == "Macro" else f"{panel} (Avg {metric})")
         ax.set_xlabel("training step")
-        ax.set_ylabel("SR (%)")
+        ax.set_ylabel(f"{metric} (%)")
         ax.set_ylim(0, 100)
     axes[0][-1].legend(fontsize="small")
     fig.tight_layout()
