@@ -34,23 +34,25 @@ def test_one_position_actuator_per_action_joint_and_mimic_fingers_follow():
     assert env.data.qpos[model.jnt_qposadr[right.id]] == pytest.approx(env.data.qpos[model.jnt_qposadr[left.id]], abs=2e-3)
 
 
-def test_robot_friction_comes_from_the_parsed_contact_values():
-    env = make_env("so101", "orange_on_plate", obs_mode="state")
+def _contact_and_geoms(embodiment: str, task: str, contact_link: str, geom_body: str):
+    """(the parsed <contact> of `contact_link`, the friction rows [n, 3] of `geom_body`'s geoms) in a reset scene."""
+    env = make_env(embodiment, task, obs_mode="state")
     env.reset(seed=0)
     model = env.model
-    jaw = {j.child_link: j.contact for j in env.embodiment.joints}["jaw"]
-    geoms = [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name == "jaw"]
-    assert geoms and all(model.geom_friction[g][0] == pytest.approx(jaw.lateral_friction) for g in geoms)
-    assert all(model.geom_friction[g][1] == pytest.approx(jaw.spinning_friction) for g in geoms)
+    contact = {j.child_link: j.contact for j in env.embodiment.joints}[contact_link]
+    frictions = [model.geom_friction[g] for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name == geom_body]
+    return contact, frictions
+
+
+def test_robot_friction_comes_from_the_parsed_contact_values():
+    jaw, frictions = _contact_and_geoms("so101", "orange_on_plate", "jaw", "jaw")
+    assert frictions and all(f[0] == pytest.approx(jaw.lateral_friction) for f in frictions)
+    assert all(f[1] == pytest.approx(jaw.spinning_friction) for f in frictions)
 
 
 def test_mimic_link_takes_its_leaders_contact_values():
-    env = make_env("panda", "can_in_mug", obs_mode="state")
-    env.reset(seed=0)
-    model = env.model
-    left = {j.child_link: j.contact for j in env.embodiment.joints}["panda_leftfinger"]
-    right_geoms = [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name == "panda_rightfinger"]
-    assert right_geoms and all(model.geom_friction[g][1] == pytest.approx(left.spinning_friction) for g in right_geoms)
+    left, right_frictions = _contact_and_geoms("panda", "can_in_mug", "panda_leftfinger", "panda_rightfinger")
+    assert right_frictions and all(f[1] == pytest.approx(left.spinning_friction) for f in right_frictions)
 
 
 def test_no_shadows_and_no_msaa():
