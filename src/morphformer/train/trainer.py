@@ -127,7 +127,6 @@ def _make_accelerator():
     from accelerate import Accelerator
     from accelerate.utils import DistributedDataParallelKwargs
 
-    os.environ.pop("ACCELERATE_USE_FSDP", None)  # read by `train` before; accelerate must not wrap the model itself
     # The VLM's last-layer MLP and final norm feed nothing (only its K/V do): unused in DDP terms.
     ddp = DistributedDataParallelKwargs(find_unused_parameters=True)
     return Accelerator(cpu=not torch.cuda.is_available(), mixed_precision="no", kwargs_handlers=[ddp])
@@ -212,7 +211,8 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     """Runs `config` to `config.steps`; returns the last checkpoint folder."""
     from tqdm import tqdm
 
-    if os.environ.get("ACCELERATE_USE_FSDP", "").lower() == "true":  # `accelerate launch --use_fsdp`
+    # `accelerate launch --use_fsdp` switches our FSDP on; taken out so that accelerate does not wrap the model itself
+    if os.environ.pop("ACCELERATE_USE_FSDP", "").lower() == "true":
         config = config.replace(fsdp=True)
     accelerator = _make_accelerator()
     rank, world = accelerator.process_index, accelerator.num_processes
