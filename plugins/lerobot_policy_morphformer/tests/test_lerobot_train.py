@@ -94,9 +94,9 @@ def _so101_config(**fields) -> MorphPi05Config:
 
 
 def test_apft_trains_only_the_action_policy_and_pretrained_pi05_weights_load(tmp_path):
+    from lerobot_policy_morphformer.modeling_morph_pi05 import MorphPi05Policy
     from safetensors.torch import save_file
 
-    from lerobot_policy_morphformer.modeling_morph_pi05 import MorphPi05Policy
     from morphformer.model import Pi05Policy, get_config
     from morphformer.model.convert import lerobot_key
 
@@ -115,8 +115,8 @@ def test_apft_trains_only_the_action_policy_and_pretrained_pi05_weights_load(tmp
 def test_the_paligemma_sentencepiece_tokenizer_is_a_policy_flag(tmp_path):
     """--policy.tokenizer=<tokenizer.model or hub id>: prompts are SentencePiece ids, as pretrained pi0.5 expects."""
     import sentencepiece
-
     from lerobot_policy_morphformer.modeling_morph_pi05 import MorphPi05Policy
+
     from morphformer.data.tokenizer import SentencePieceTokenizer
     from morphformer.data.transforms import build_prompt
 
