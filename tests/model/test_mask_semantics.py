@@ -144,8 +144,8 @@ def test_padded_joints_receive_no_attention_and_their_inputs_change_nothing():
     tokens = policy.morphology.tokens
 
     def noisy_padded_tokens(x_t, batch):
-        kt, valid = tokens(x_t, batch)
-        return torch.where(valid[..., None], kt, 1e3 * torch.randn_like(kt)), valid
+        kt = tokens(x_t, batch)
+        return torch.where(policy.morphology.token_valid(batch)[..., None], kt, 1e3 * torch.randn_like(kt))
 
     policy.morphology.tokens = noisy_padded_tokens
     _, v_changed = attention_probs(policy, changed)
@@ -208,18 +208,13 @@ def test_zero_initialised_morphology_changes_actions_only_through_the_kt_attenti
     missing, unexpected = policy.load_state_dict(vanilla.state_dict(), strict=False)
     assert not unexpected and missing and all(k.startswith("morphology.") for k in missing)
 
-    kt, _ = policy.morphology.tokens(make_inputs(policy)[1], emb)
+    kt = policy.morphology.tokens(make_inputs(policy)[1], emb)
     assert torch.equal(kt, torch.zeros_like(kt))  # every added module starts at zero
     relative_change, share = zero_init_comparison(policy, vanilla, emb)
     assert 0 < share < 0.5 and relative_change > 0
 
     # Blocking the KT keys (their attention share -> 0) gives back the vanilla model.
-    tokens = policy.morphology.tokens
-
-    def blocked_tokens(x_t, batch):
-        kt, valid = tokens(x_t, batch)
-        return kt, torch.zeros_like(valid)
-
-    policy.morphology.tokens = blocked_tokens
+    token_valid = policy.morphology.token_valid
+    policy.morphology.token_valid = lambda batch: torch.zeros_like(token_valid(batch))
     relative_change_blocked, share_blocked = zero_init_comparison(policy, vanilla, emb)
     assert share_blocked == 0 and relative_change_blocked < 1e-5

@@ -37,7 +37,7 @@ def open_keys(mask: torch.Tensor) -> torch.Tensor:
 def build(kind: str, prefix_mask, emb, aux_tokens=0, chunks=1, kt_attend_actions=True, queries="all", **extra):
     config = MorphologyConfig(kinematic_tokens=True, topology=kind, aux_tokens=aux_tokens, chunks=chunks, **extra)
     morphology = Morphology(config, horizon=4, width=8, num_layers=4, num_heads=2)
-    _, kt_valid = morphology.tokens(torch.zeros(len(emb.names), 4, 32), emb)
+    kt_valid = morphology.token_valid(emb)
     biases = morphology.layer_biases(emb, torch.float32)
     return attention_masks(prefix_mask, H, kt_valid, biases, kt_attend_actions, queries, torch.float32)
 
@@ -167,7 +167,7 @@ def test_soft_bias_gradient_reaches_the_table():
     emb = chain_batch([3], 3)
     config = MorphologyConfig(kinematic_tokens=True, topology="soft", topology_init="zero")
     morphology = Morphology(config, horizon=4, width=8, num_layers=2, num_heads=2)
-    _, kt_valid = morphology.tokens(torch.zeros(1, 4, 32), emb)
+    kt_valid = morphology.token_valid(emb)
     biases = morphology.layer_biases(emb, torch.float32)
     masks = attention_masks(torch.ones(1, 2, dtype=torch.bool), H, kt_valid, biases, True, "all", torch.float32)
     q = torch.randn(1, 2, masks[0].shape[-1], 8)

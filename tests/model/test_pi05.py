@@ -1,7 +1,8 @@
-"""The pi0.5 model on the `tiny` preset: shapes, flow-matching loss, masks, KV cache, attention rows."""
+"""The pi0.5 model on the `tiny` preset: shapes, flow-matching loss, the prefix/suffix passes, KV cache, attention rows."""
 
 import pytest
 import torch
+import torch.nn.functional as F
 
 from morphformer.embodiment import load_embodiment
 from morphformer.embodiment.core import EmbodimentBatch
@@ -12,6 +13,8 @@ from morphformer.model import (
     get_config,
     pi05,
 )
+from morphformer.model.gemma import apply_rope, rope_cos_sin
+from morphformer.model.masks import attention_masks
 
 B = 2
 
@@ -80,30 +83,54 @@ def test_loss_averages_over_real_action_dims_only_by_default():
     torch.testing.assert_close(all_dims, (v - (noise - actions)).square().mean(dim=(1, 2)))
 
 
-def test_prefix_never_depends_on_the_suffix():
-    policy = make_policy()
-    obs = make_obs(policy)
+def joint_velocity(policy: Pi05Policy, obs: Observation, x_t: torch.Tensor, time: torch.Tensor, emb=None) -> torch.Tensor:
+    """Reference: one attention per layer over the whole sequence [prefix | suffix] with its
+    `queries="all"` mask, every row of every layer computed (openpi's and LeRobot's training forward)."""
+    c = policy.config
     prefix, valid = policy.embed_prefix(obs)
-    outputs = []
-    for seed in (0, 1):
-        x_t = torch.randn(B, policy.config.horizon, 32, generator=torch.Generator().manual_seed(seed))
-        suffix, _ = policy.embed_suffix(x_t, None)
-        masks = policy.layer_masks(valid, None, None, queries="all")
-        positions = torch.cat([valid.cumsum(-1) - 1, valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1])], 1)
-        cond = policy.time_condition(torch.full((B,), 0.1 + 0.7 * seed))
-        with torch.no_grad():
-            (prefix_out, _), _ = policy.run_layers(
-                [policy.vlm, policy.expert], [prefix, suffix], [None, cond], masks, positions, num_kt=0
-            )
-        outputs.append(prefix_out[valid])
-    torch.testing.assert_close(outputs[0], outputs[1], rtol=0, atol=0)
+    suffix = policy.embed_suffix(x_t, emb)
+    if policy.morphology is None:
+        kt_valid, biases = None, [None] * c.expert.depth
+    else:
+        kt_valid, biases = policy.morphology.token_valid(emb), policy.morphology.layer_biases(emb, torch.float32)
+    masks = attention_masks(valid, c.horizon, kt_valid, biases, c.morphology.kt_attend_actions, "all", torch.float32)
+    positions = torch.cat([valid.cumsum(-1) - 1, valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1])], 1)
+    rope = rope_cos_sin(positions, c.vlm.head_dim, torch.float32)
+    xs, conds = [prefix, suffix], [None, policy.time_condition(time)]
+    for layers, mask in zip(zip(policy.vlm.layers, policy.expert.layers), masks, strict=True):
+        qkv = [layer.qkv(x, cond) for layer, x, cond in zip(layers, xs, conds)]
+        q, k, v = (torch.cat([t[i] for t in qkv], dim=2) for i in range(3))
+        out = F.scaled_dot_product_attention(apply_rope(q, *rope), apply_rope(k, *rope), v, attn_mask=mask, enable_gqa=True)
+        outs = out.transpose(1, 2).flatten(2).split([x.shape[1] for x in xs], dim=1)
+        xs = [layer.finish(x, o, t[3], cond) for layer, x, o, t, cond in zip(layers, xs, outs, qkv, conds)]
+    return policy.action_out_proj(policy.expert.norm(xs[1], conds[1])[0][:, : c.horizon]).float()
 
-    probs: list[torch.Tensor] = []
+
+@pytest.mark.parametrize("variant", ["baseline", "kt_mix_film_akt", "kt_soft"])
+def test_prefix_pass_then_suffix_equals_one_joint_attention_over_both(variant):
+    """The prefix never attends to the suffix, so the model runs it as its own pass and the suffix
+    reads its K/V. Velocity and every gradient (Full-FT: through the prefix K/V into the VLM) equal
+    the joint computation's."""
+    torch.manual_seed(0)
+    policy = Pi05Policy(get_config("tiny", variant)).train()
     with torch.no_grad():
-        policy.forward_velocity(obs, torch.randn(B, policy.config.horizon, 32), torch.full((B,), 0.5), attention_probs=probs)
-    p = prefix.shape[1]
-    assert len(probs) == policy.config.vlm.depth
-    assert all(layer[:, :, :p, p:].abs().max() == 0 for layer in probs)
+        for name, param in policy.named_parameters():
+            if ".dense." in name or "morphology" in name:
+                param.normal_(0.0, 0.1)
+    emb = EmbodimentBatch.from_embodiments([load_embodiment("panda")]).repeat(B)
+    obs, x_t, time = make_obs(policy), torch.randn(B, policy.config.horizon, 32), torch.tensor([0.2, 0.7])
+    results = []
+    for forward in (policy.forward_velocity, lambda *args: joint_velocity(policy, *args)):
+        policy.zero_grad(set_to_none=True)
+        v_t = forward(obs, x_t, time, emb)
+        v_t.square().sum().backward()
+        grads = {n: torch.zeros_like(p) if p.grad is None else p.grad for n, p in policy.named_parameters()}
+        results.append((v_t.detach(), grads))
+    (v_split, grads_split), (v_joint, grads_joint) = results
+    torch.testing.assert_close(v_split, v_joint, rtol=1e-5, atol=1e-6)
+    assert grads_joint["vlm.layers.0.mlp.up_proj.weight"].abs().sum() > 0  # the VLM trains through the prefix K/V
+    for name, grad in grads_joint.items():
+        torch.testing.assert_close(grads_split[name], grad, rtol=1e-4, atol=1e-5, msg=lambda m: f"{name}: {m}")
 
 
 def test_padded_tokens_and_missing_cameras_change_nothing():

@@ -2,9 +2,9 @@
 
 A `GemmaLayer` is split in two halves around the attention: `qkv` (norm -> Q/K/V) and `finish`
 (o_proj -> gated residual -> norm -> MLP -> gated residual). The attention itself is not
-here: at every layer the policy concatenates the Q/K/V of the VLM stream (prefix tokens) and of
-the expert stream (suffix tokens) and runs one `scaled_dot_product_attention` over both
-("mixture of transformers"), see `pi05.joint_attention`.
+here: at every layer the expert stream (suffix tokens) attends over the VLM stream's cached K/V
+(prefix tokens) and its own in one `scaled_dot_product_attention` ("mixture of transformers"),
+see `pi05.transformer_layer`.
 
 Sub-module names follow transformers' Gemma (`self_attn.q_proj`, `mlp.gate_proj`,
 `input_layernorm`, ...) so that the checkpoint key map (`convert.py`) is a list of prefixes.

@@ -142,7 +142,7 @@ def plot_attention_mask(config: Pi05Config, embodiment: Embodiment, path: str | 
             morphology = Morphology(
                 morph_config, config.horizon, config.expert.width, config.expert.depth, config.expert.num_heads
             )
-            _, kt_valid = morphology.tokens(torch.zeros(1, config.horizon, config.max_action_dim), emb)
+            kt_valid = morphology.token_valid(emb)
             biases = morphology.layer_biases(emb, torch.float32)
         groups.append(("kinematic", kt_valid.shape[1]))
     else:

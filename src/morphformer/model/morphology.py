@@ -1,7 +1,7 @@
 """The paper's three mechanisms behind one module that `Pi05Policy` calls (SPEC §2.2–2.4).
 
 - `tokens(x_t, emb)`: the kinematic tokens (KT + AKT, FiLM-modulated) appended after the action
-  tokens, and which of them belong to real joints.
+  tokens; `token_valid(emb)`: which of them belong to real joints.
 - `layer_biases(emb, dtype)`: the per-layer KT->KT attention bias, built once per embodiment batch
   (not per denoising step); `masks.attention_masks` writes it into the joint-to-joint block.
 
@@ -38,15 +38,17 @@ class Morphology(nn.Module):
         """N = J * G * (1 + M)."""
         return num_joints * self.tokens_per_joint
 
-    def tokens(self, x_t: Tensor, emb: EmbodimentBatch) -> tuple[Tensor, Tensor]:
-        """x_t [b, H, 32] noisy actions -> (kt [b, N, width], kt_valid [b, N] bool), joint-major order."""
+    def tokens(self, x_t: Tensor, emb: EmbodimentBatch) -> Tensor:
+        """x_t [b, H, 32] noisy actions -> kt [b, N, width], joint-major order (`token_valid`: which are real)."""
         num_joints = emb.max_joints
         z = self.encoder(x_t, num_joints)  # [b, J, G, 1+M, d]
         if self.film is not None:
             z = self.film(z, emb.descriptors)
-        kt = z.reshape(z.shape[0], self.num_tokens(num_joints), z.shape[-1])
-        kt_valid = emb.joint_mask.repeat_interleave(self.tokens_per_joint, dim=1)
-        return kt, kt_valid
+        return z.reshape(z.shape[0], self.num_tokens(num_joints), z.shape[-1])
+
+    def token_valid(self, emb: EmbodimentBatch) -> Tensor:
+        """[b, N] bool: which kinematic tokens belong to real joints (not padding)."""
+        return emb.joint_mask.repeat_interleave(self.tokens_per_joint, dim=1)
 
     def joint_to_tokens(self, bias: Tensor) -> Tensor:
         """[..., J, J] joint-pair bias -> [..., N, N] over the KT tokens (each joint's tokens contiguous)."""

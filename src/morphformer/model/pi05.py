@@ -1,10 +1,13 @@
 """pi0.5 (SPEC §1): PaliGemma prefix, Gemma action expert with adaRMSNorm, flow matching.
 
 The sequence is [prefix: image tokens + prompt tokens | suffix: H action tokens (+ N kinematic
-tokens)]. Each layer runs ONE attention over both streams: the prefix's Q/K/V come from the VLM
-layer, the suffix's from the expert layer; they are concatenated, attended with that layer's own
-additive mask (`masks.attention_masks`, built once per call), and split back (`joint_layer`).
-Sampling caches the prefix's K/V once and recomputes only the suffix at each Euler step.
+tokens)]. At each layer the suffix (expert weights) attends over [prefix | suffix] with that
+layer's own additive mask (`masks.attention_masks`, built once per call); the prefix (VLM weights)
+attends to itself only. So the prefix runs first, as its own pass over the VLM, and keeps each
+layer's K/V (`prefix_cache`); the suffix pass reads them (`velocity`). Training and sampling share
+both passes: a training forward is one of each, sampling one prefix pass and an Euler step per
+suffix pass. This is pi0.5's one attention per layer over both streams, minus the block that the
+mask blocks anyway; under AP-FT (VLM frozen) the prefix pass builds no autograd graph.
 
 With `config.morphology.enabled` the suffix also carries the kinematic tokens of `Morphology`
 (after the action tokens; RoPE positions continue after them) and the masks carry its per-layer
@@ -73,45 +76,35 @@ def attention(q: Tensor, k: Tensor, v: Tensor, mask: Tensor, probs: list[Tensor]
     return torch.cat([sdpa(rows, k, v, rows_mask) for rows, rows_mask in parts if rows.shape[2]], dim=1)
 
 
-def joint_layer(
-    layers: list[GemmaLayer],
-    xs: list[Tensor],
-    conds: list[Tensor | None],
+def transformer_layer(
+    layer: GemmaLayer,
+    x: Tensor,
+    cond: Tensor | None,
     mask: Tensor,
     rope: tuple[Tensor, Tensor],
     num_kt: int,
     past_kv: tuple[Tensor, Tensor] | None = None,
     probs: list[Tensor] | None = None,
-    outputs: list[slice] | None = None,
-) -> tuple[list[Tensor], tuple[Tensor, Tensor]]:
-    """One layer over several streams (each with its own weights) sharing one attention.
+    rows: slice | None = None,
+) -> tuple[Tensor, tuple[Tensor, Tensor]]:
+    """One layer of one stream: x [b, t, w] -> new hidden states of `rows`, and this call's (keys, values).
 
-    xs[i]: [b, t_i, w_i] hidden states of stream i; rope: cos/sin of the concatenated positions;
-    num_kt: the kinematic tokens are the last num_kt rows of the last stream (their mask rows hold
-    the KT->KT bias, see `attention`); past_kv: cached keys/values of earlier tokens (the prefix),
-    prepended to the keys; outputs: per stream, the rows `slice(start, stop)` whose new hidden
-    states are needed (default all).
-    The other rows only give keys and values (their queries, o_proj and MLP are skipped): at the
-    last layer, the prefix and the kinematic tokens. Returns the new hidden states of those rows
-    per stream and this call's (keys, values) for caching.
+    rope: cos/sin of x's positions; past_kv: keys/values of earlier tokens (the prefix's, when x is
+    the suffix), prepended to x's; num_kt: the kinematic tokens are x's last num_kt rows (their mask
+    rows hold the KT->KT bias, see `attention`); rows: the rows whose new hidden states are needed
+    (default all). The other rows only give keys and values (their queries, o_proj and MLP are
+    skipped): at the last layer, the prefix and the kinematic tokens.
     """
-    qkv = [layer.qkv(x, cond) for layer, x, cond in zip(layers, xs, conds)]
-    q, k, v = (torch.cat([t[i] for t in qkv], dim=2) for i in range(3))
+    q, k, v, gate = layer.qkv(x, cond)
     q, k = apply_rope(q, *rope), apply_rope(k, *rope)
     new_kv = (k, v)
     if past_kv is not None:
         k, v = torch.cat([past_kv[0], k], dim=2), torch.cat([past_kv[1], v], dim=2)
     kt_rows = num_kt
-    if outputs is not None:
-        last = outputs[-1]  # the KT rows kept: where the last stream's slice overlaps its last num_kt rows
-        kt_rows = max(0, last.stop - max(last.start, xs[-1].shape[1] - num_kt))
-        starts = [sum(x.shape[1] for x in xs[:i]) for i in range(len(xs))]
-        rows = [torch.arange(start + s.start, start + s.stop, device=q.device) for start, s in zip(starts, outputs)]
-        rows = torch.cat(rows)
-        q, mask = q[:, :, rows], mask[:, :, rows]
-        xs = [x[:, s] for x, s in zip(xs, outputs)]
-    outs = attention(q, k, v, mask, probs, kt_rows).split([x.shape[1] for x in xs], dim=1)
-    return [layer.finish(x, o, t[3], c) for layer, x, o, t, c in zip(layers, xs, outs, qkv, conds)], new_kv
+    if rows is not None:
+        kt_rows = max(0, rows.stop - max(rows.start, x.shape[1] - num_kt))  # the KT rows kept
+        q, mask, x = q[:, :, rows], mask[:, :, rows], x[:, rows]
+    return layer.finish(x, attention(q, k, v, mask, probs, kt_rows), gate, cond), new_kv
 
 
 class Pi05Policy(nn.Module):
@@ -156,60 +149,94 @@ class Pi05Policy(nn.Module):
         emb = posemb_sincos(time, c.expert.width, c.time_min_period, c.time_max_period).to(time.dtype)
         return F.silu(self.time_mlp_out(F.silu(self.time_mlp_in(emb.to(self.dtype)))))
 
-    def embed_suffix(self, x_t: Tensor, emb: EmbodimentBatch | None) -> tuple[Tensor, Tensor | None]:
-        """x_t [b, H, 32] -> suffix [b, H + N, w_expert] (actions, then kinematic tokens), kt_valid [b, N] | None."""
+    def embed_suffix(self, x_t: Tensor, emb: EmbodimentBatch | None) -> Tensor:
+        """x_t [b, H, 32] -> suffix [b, H + N, w_expert]: the action tokens, then the kinematic tokens."""
         actions = self.action_in_proj(x_t.to(self.dtype))
         if self.morphology is None:
-            return actions, None
-        if emb is None:
-            raise ValueError("the morphology model needs the EmbodimentBatch of the batch")
-        kt, kt_valid = self.morphology.tokens(x_t.to(self.dtype), emb)
-        return torch.cat([actions, kt], dim=1), kt_valid
+            return actions
+        return torch.cat([actions, self.morphology.tokens(x_t.to(self.dtype), emb)], dim=1)
 
-    def layer_masks(
-        self, prefix_valid: Tensor, kt_valid: Tensor | None, emb: EmbodimentBatch | None, queries: str
-    ) -> list[Tensor]:
-        """Per-layer additive masks for the rows `queries` ("all" or "suffix") over [prefix | suffix]."""
+    def suffix_masks(self, prefix_valid: Tensor, emb: EmbodimentBatch | None) -> list[Tensor]:
+        """Per-layer additive masks [b, heads|1, H + N, P + H + N] of the suffix rows over [prefix | suffix].
+
+        Built once per forward or `sample_actions` call: they depend on the embodiments, not on x_t."""
+        c = self.config
         if self.morphology is None:
-            biases = [None] * self.config.expert.depth
+            kt_valid, biases = None, [None] * c.expert.depth
+        elif emb is None:
+            raise ValueError("the morphology model needs the EmbodimentBatch of the batch")
         else:
-            biases = self.morphology.layer_biases(emb, self.dtype)
-        attend = self.config.morphology.kt_attend_actions
-        return attention_masks(prefix_valid, self.config.horizon, kt_valid, biases, attend, queries, self.dtype)
+            kt_valid, biases = self.morphology.token_valid(emb), self.morphology.layer_biases(emb, self.dtype)
+        return attention_masks(prefix_valid, c.horizon, kt_valid, biases, c.morphology.kt_attend_actions, "suffix", self.dtype)
 
     # ---- transformer ------------------------------------------------------------------------
 
     def run_layers(
         self,
-        stacks: list[GemmaStack],
-        xs: list[Tensor],
-        conds: list[Tensor | None],
+        stack: GemmaStack,
+        x: Tensor,
+        cond: Tensor | None,
         masks: list[Tensor],
         positions: Tensor,
         num_kt: int,
         cache: KVCache | None = None,
         probs: list[Tensor] | None = None,
-        outputs: list[slice] | None = None,
-    ) -> tuple[list[Tensor], KVCache]:
-        """The layer loop over the given streams -> (final-normed outputs per stream, per-layer K/V).
+        rows: slice | None = None,
+    ) -> tuple[Tensor, KVCache]:
+        """The layer loop of one stream -> (final-normed output of `rows`, per-layer K/V of x).
 
-        num_kt: the kinematic tokens, the last num_kt rows of the last stream (0 without them);
-        outputs: per stream, the rows read from the result (default all); the last layer computes
-        only those (see `joint_layer`)."""
-        rope = rope_cos_sin(positions, self.config.vlm.head_dim, xs[0].dtype)
+        num_kt: the kinematic tokens, x's last num_kt rows (0 without them); cache: per-layer K/V of
+        the tokens before x (the prefix); rows: the rows read from the result (default all), the
+        only ones the last layer computes (see `transformer_layer`)."""
+        rope = rope_cos_sin(positions, self.config.vlm.head_dim, x.dtype)
         use_checkpoint = self.config.gradient_checkpointing and self.training and torch.is_grad_enabled()
         new_cache = []
         for i, mask in enumerate(masks):
-            layers = [stack.layers[i] for stack in stacks]
             past = None if cache is None else cache[i]
-            keep = outputs if i == len(masks) - 1 else None
-            args = (layers, xs, conds, mask, rope, num_kt, past, probs, keep)
+            keep = rows if i == len(masks) - 1 else None
+            args = (stack.layers[i], x, cond, mask, rope, num_kt, past, probs, keep)
             if use_checkpoint:
-                xs, kv = checkpoint(joint_layer, *args, use_reentrant=False)
+                x, kv = checkpoint(transformer_layer, *args, use_reentrant=False)
             else:
-                xs, kv = joint_layer(*args)
+                x, kv = transformer_layer(*args)
             new_cache.append(kv)
-        return [stack.norm(x, cond)[0] for stack, x, cond in zip(stacks, xs, conds)], new_cache
+        return stack.norm(x, cond)[0], new_cache
+
+    def prefix_cache(self, obs: Observation, probs: list[Tensor] | None = None) -> tuple[KVCache, Tensor]:
+        """The VLM over the prefix -> (per-layer K/V [b, kv_heads, P, hd], prefix_valid [b, P]).
+
+        The prefix attends to itself only, so this one pass serves training and sampling alike;
+        with the VLM frozen (AP-FT) it builds no autograd graph. probs: receives each layer's
+        attention probabilities [b, heads, P, P] (inspection: the last layer then keeps every row)."""
+        prefix, prefix_valid = self.embed_prefix(obs)
+        no_biases = [None] * self.config.vlm.depth
+        masks = attention_masks(prefix_valid, 0, None, no_biases, False, "all", prefix.dtype)
+        positions = prefix_valid.cumsum(-1) - 1
+        rows = None if probs is not None else slice(0, 0)  # only the keys and values are read
+        _, cache = self.run_layers(self.vlm, prefix, None, masks, positions, 0, probs=probs, rows=rows)
+        return cache, prefix_valid
+
+    def velocity(
+        self,
+        cache: KVCache,
+        prefix_valid: Tensor,
+        masks: list[Tensor],
+        x_t: Tensor,
+        time: Tensor,
+        emb: EmbodimentBatch | None,
+        probs: list[Tensor] | None = None,
+    ) -> Tensor:
+        """The expert over the suffix of x_t [b, H, 32], attending to the prefix's K/V -> v_t [b, H, 32] float32.
+
+        masks: `suffix_masks`; probs: receives each layer's attention probabilities [b, heads, H + N,
+        P + H + N] (inspection: the last layer then keeps every row)."""
+        suffix = self.embed_suffix(x_t, emb)
+        horizon = self.config.horizon
+        positions = prefix_valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1], device=x_t.device)
+        num_kt = suffix.shape[1] - horizon  # the kinematic tokens after the actions
+        rows = None if probs is not None else slice(0, horizon)  # the action tokens are read
+        out, _ = self.run_layers(self.expert, suffix, self.time_condition(time), masks, positions, num_kt, cache, probs, rows)
+        return self.action_out_proj(out[:, :horizon]).float()
 
     def forward_velocity(
         self,
@@ -219,24 +246,21 @@ class Pi05Policy(nn.Module):
         emb: EmbodimentBatch | None = None,
         attention_probs: list[Tensor] | None = None,
     ) -> Tensor:
-        """The training forward: prefix and suffix in one pass (no cache) -> v_t [b, H, 32] float32.
+        """The training forward: the prefix pass, then the suffix over its K/V -> v_t [b, H, 32] float32.
 
-        attention_probs: if a list, receives each layer's attention probabilities [b, heads, P+S, P+S].
+        attention_probs: if a list, receives each layer's attention probabilities over the whole
+        sequence [b, heads, P+S, P+S]; the prefix rows' suffix columns are 0 (never computed: the
+        prefix does not see the suffix).
         """
-        prefix, prefix_valid = self.embed_prefix(obs)
-        suffix, kt_valid = self.embed_suffix(x_t, emb)
-        masks = self.layer_masks(prefix_valid, kt_valid, emb, queries="all")
-        suffix_positions = prefix_valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1], device=x_t.device)
-        positions = torch.cat([prefix_valid.cumsum(-1) - 1, suffix_positions], dim=1)
-        cond = self.time_condition(time)
-        stacks, xs, conds = [self.vlm, self.expert], [prefix, suffix.to(prefix.dtype)], [None, cond]
-        read = [slice(0, 0), slice(0, self.config.horizon)]  # the action tokens only
-        outputs = None if attention_probs is not None else read  # inspection keeps every row
-        num_kt = suffix.shape[1] - self.config.horizon  # the kinematic tokens after the actions
-        (_, out), _ = self.run_layers(
-            stacks, xs, conds, masks, positions, num_kt, probs=attention_probs, outputs=outputs
-        )
-        return self.action_out_proj(out[:, : self.config.horizon]).float()
+        inspect = attention_probs is not None
+        prefix_probs, suffix_probs = ([], []) if inspect else (None, None)
+        cache, prefix_valid = self.prefix_cache(obs, prefix_probs)
+        v_t = self.velocity(cache, prefix_valid, self.suffix_masks(prefix_valid, emb), x_t, time, emb, suffix_probs)
+        if inspect:
+            suffix_len = suffix_probs[0].shape[2]
+            rows = zip(prefix_probs, suffix_probs, strict=True)
+            attention_probs += [torch.cat([F.pad(p, (0, suffix_len)), s], dim=2) for p, s in rows]
+        return v_t
 
     # ---- flow matching ----------------------------------------------------------------------
 
@@ -265,15 +289,6 @@ class Pi05Policy(nn.Module):
         dims = action_dim_mask.to(error.dtype)[:, None, :]
         return (error * dims).sum(dim=(1, 2)) / (dims.sum(dim=(1, 2)) * error.shape[1])
 
-    def prefix_cache(self, obs: Observation) -> tuple[KVCache, Tensor]:
-        """Runs the VLM over the prefix once -> (per-layer K/V, prefix_valid [b, P])."""
-        prefix, prefix_valid = self.embed_prefix(obs)
-        no_biases = [None] * self.config.vlm.depth
-        masks = attention_masks(prefix_valid, 0, None, no_biases, False, "all", prefix.dtype)
-        positions = prefix_valid.cumsum(-1) - 1
-        _, cache = self.run_layers([self.vlm], [prefix], [None], masks, positions, 0, outputs=[slice(0, 0)])
-        return cache, prefix_valid
-
     @torch.no_grad()
     def sample_actions(
         self, obs: Observation, emb: EmbodimentBatch | None = None, noise: Tensor | None = None, num_steps: int | None = None
@@ -284,15 +299,9 @@ class Pi05Policy(nn.Module):
         shape = (b, self.config.horizon, self.config.max_action_dim)
         x_t = torch.randn(shape, device=device) if noise is None else noise.float()
         cache, prefix_valid = self.prefix_cache(obs)
+        masks = self.suffix_masks(prefix_valid, emb)
         dt = -1.0 / num_steps
-        masks = None  # built once, at the first step (they depend on the embodiments, not on x_t)
         for step in range(num_steps):
             time = torch.full((b,), 1.0 + step * dt, dtype=torch.float32, device=device)
-            suffix, kt_valid = self.embed_suffix(x_t, emb)
-            masks = masks or self.layer_masks(prefix_valid, kt_valid, emb, queries="suffix")
-            positions = prefix_valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1], device=device)
-            cond, read = [self.time_condition(time)], [slice(0, self.config.horizon)]
-            num_kt = suffix.shape[1] - self.config.horizon  # the kinematic tokens after the actions
-            (out,), _ = self.run_layers([self.expert], [suffix], cond, masks, positions, num_kt, cache, outputs=read)
-            x_t = x_t + dt * self.action_out_proj(out).float()
+            x_t = x_t + dt * self.velocity(cache, prefix_valid, masks, x_t, time, emb)
         return x_t

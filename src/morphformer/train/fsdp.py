@@ -2,7 +2,7 @@
 
 Sharding units: each SigLIP encoder layer, each VLM layer, each action-expert layer, and the root
 (`LossModel`: embeddings, projector, action/time projections, morphology modules, final norms).
-The joint layer of `model/pi05.py` calls a Gemma layer's `qkv` and `finish`, not its `forward`,
+The layer loop of `model/pi05.py` calls a Gemma layer's `qkv` and `finish`, not its `forward`,
 so both are registered as FSDP forward methods: each call gathers that layer's parameters and
 frees them after it (they are gathered again for backward).
 
@@ -26,7 +26,7 @@ from torch.utils._pytree import tree_map_only
 
 from morphformer.model import Pi05Policy
 
-GEMMA_LAYER_METHODS = ("qkv", "finish")  # what the joint layer calls instead of forward
+GEMMA_LAYER_METHODS = ("qkv", "finish")  # what the layer loop calls instead of forward
 
 
 def shard(root: nn.Module, policy: Pi05Policy, device: torch.device) -> None:
