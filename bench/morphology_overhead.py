@@ -3,8 +3,11 @@
 1. Vanilla pi0.5 vs KT + Mix-Mask + FiLM (`kt_mix_film`) on the Franka Panda (J = 8), H = 16, G = 1:
    one training step (forward + backward + AdamW step) and one full 10-step `sample_actions`
    (prefix KV cache once, 10 Euler steps), on the `tiny` preset on the CPU (`--preset` for
-   another), and on the full `pi05` preset (bfloat16) when CUDA is available. A control case, the
-   vanilla model with H + 8 action tokens, has the same suffix length as kt_mix_film. The
+   another), and on the full `pi05` preset (bfloat16) when CUDA is available; with `--pi05-cpu`
+   also on the full `pi05` preset on the CPU in bfloat16, at batch `--pi05-batch` (default 1, a
+   robot's inference call; minutes on one core with AMX bf16, ~15 GB of memory). A control case,
+   the vanilla model with H + 8 action tokens, has the same suffix length as kt_mix_film. The
+   cases of one comparison share one copy of the frozen prefix (SigLIP, projector, Gemma). The
    floating-point operations of both presets are also counted, on the `meta` device.
 2. Our vanilla `Pi05Policy` vs LeRobot 0.6.1's `PI05Pytorch` (the model inside `PI05Policy`) on the
    parity test's config (`lerobot_parity`: 2-layer So400m-wide SigLIP, a 2-layer 2048-wide VLM with
@@ -14,16 +17,20 @@
 Training steps follow AP-FT (SPEC §3): the VLM (SigLIP + Gemma) is frozen, the expert, projections,
 time MLP and morphology modules train (LeRobot: `train_expert_only=True`). Each measurement is the
 median over `--reps` repetitions after one warm-up; the cases of one comparison are interleaved
-(A B A B ...) so that load on a shared machine hits both alike.
+(A B C, C B A, ...) so that load on a shared machine hits both alike.
 
 Targets (issue 3): inference <= 1.05x, training step <= 1.10x; ours vs LeRobot <= 1.0x.
 
     python bench/morphology_overhead.py [--reps 7] [--preset tiny] [--batch 8] [--skip-lerobot] [--json]
+                                        [--pi05-cpu [--pi05-batch 1] [--pi05-reps 3]]
 
 With --json the last line is one JSON object: inference_ratio, train_ratio (CPU preset),
 vs_lerobot_inference_ratio, vs_lerobot_train_ratio, the ratios against the control
 (`*_vs_control`), the FLOP ratios (`flop_*`, `pi05_flop_*`), the CUDA full-preset ratios when run
-(`pi05_inference_ratio`, ...) and every raw median in seconds.
+(`pi05_inference_ratio`, ...), the CPU bfloat16 full-preset ones with --pi05-cpu
+(`pi05_cpu_inference_ratio`, `pi05_cpu_train_ratio`, `pi05_cpu_*_vs_control`) and every raw median
+in seconds (`pi05_cpu_vanilla_sample`, ...). --pi05-cpu exits with 2 before any timing when
+/proc/meminfo's MemAvailable is below its estimated need.
 """
 
 from __future__ import annotations
@@ -35,9 +42,12 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 import argparse
 import gc
 import json
+import re
 import statistics
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import torch
 
@@ -48,6 +58,13 @@ from morphformer.model import Observation, Pi05Config, Pi05Policy, get_config
 CAMERAS = ("base", "wrist")
 HORIZON = 16  # H of the comparison (the paper's DROID protocol); every preset is run with it
 TARGETS = {"inference_ratio": 1.05, "train_ratio": 1.10, "vs_lerobot_inference_ratio": 1.0, "vs_lerobot_train_ratio": 1.0}
+FROZEN = ("vision.", "projector.", "vlm.")  # AP-FT: the prefix modules, frozen in every training step
+# Memory of the CPU bfloat16 run (`pi05_cpu_bytes`), from parameter counts at 2 bytes per bfloat16
+# number: the shared frozen prefix holds weights only (2 B/param); each case's trained parameters
+# hold weights and AdamW's two moments (6 B/param), one case at a time also gradients (2 B/param).
+# ACTIVATION_BYTES per sample covers activations, the KV cache and the process itself.
+BF16_BYTES = 2
+ACTIVATION_BYTES = 2 * 2**30
 
 
 def make_inputs(config: Pi05Config, batch: int, cameras: tuple[str, ...], prompt_tokens: int, device: str):
@@ -77,24 +94,34 @@ def synchronise(device: str) -> None:
         torch.cuda.synchronize()
 
 
-def interleaved_medians(cases: dict[str, Callable[[], object]], reps: int, device: str) -> dict[str, float]:
+def log(message: str) -> None:
+    """A progress line on stderr (the full-size runs take minutes)."""
+    print(message, file=sys.stderr, flush=True)
+
+
+def interleaved_medians(cases: dict[str, Callable[[], object]], reps: int, device: str, progress: bool = False) -> dict[str, float]:
     """One warm-up each, then `reps` rounds of every case in turn -> median seconds per case.
+
+    Every other round runs the cases in reverse order (A B C, C B A, ...), so that neither drift
+    nor a case's place in the round favours one case.
 
     On the CPU the clock is this process's CPU time (`time.process_time`): the benchmark runs on one
     thread, and on a shared machine wall time also counts the time the scheduler gives to others.
-    On CUDA it is wall time around a synchronised call.
+    On CUDA it is wall time around a synchronised call. With `progress`, one stderr line per call.
     """
     clock = time.perf_counter if device.startswith("cuda") else time.process_time
-    for run in cases.values():
-        run()
     times: dict[str, list[float]] = {name: [] for name in cases}
-    for _ in range(reps):
-        for name, run in cases.items():
+    for rep in range(reps + 1):  # rep 0: the warm-up, not counted
+        for name, run in list(cases.items())[:: -1 if rep % 2 else 1]:
             synchronise(device)
             start = clock()
             run()
             synchronise(device)
-            times[name].append(clock() - start)
+            seconds = clock() - start
+            if rep:
+                times[name].append(seconds)
+            if progress:
+                log(f"  {f'round {rep}/{reps}' if rep else 'warm-up'}  {name}: {seconds:.2f} s")
     return {name: statistics.median(t) for name, t in times.items()}
 
 
@@ -111,7 +138,7 @@ def freeze_vlm(model: torch.nn.Module, frozen_prefixes: tuple[str, ...]) -> list
 def our_cases(policy: Pi05Policy, inputs, tag: str) -> dict[str, Callable[[], object]]:
     """`{tag}_train` and `{tag}_sample` closures for one of our policies."""
     obs, actions, dims, emb = inputs
-    optimizer = torch.optim.AdamW(freeze_vlm(policy, ("vision.", "projector.", "vlm.")), lr=1e-5)
+    optimizer = torch.optim.AdamW(freeze_vlm(policy, FROZEN), lr=1e-5)
 
     def train() -> None:
         policy.train()
@@ -126,28 +153,72 @@ def our_cases(policy: Pi05Policy, inputs, tag: str) -> dict[str, Callable[[], ob
     return {f"{tag}_train": train, f"{tag}_sample": sample}
 
 
-def morphology_overhead(preset: str, batch: int, reps: int, device: str, dtype: torch.dtype) -> dict[str, float]:
+def overhead_configs(preset: str) -> dict[str, Pi05Config]:
+    """The cases of `morphology_overhead`: vanilla, kt_mix_film and the control, the vanilla model
+    with H + N action tokens (N = the panda's J kinematic tokens, G = 1, M = 0)."""
+    num_kt = load_embodiment("panda").num_joints
+    return {
+        "vanilla": get_config(preset, horizon=HORIZON),
+        "kt_mix_film": get_config(preset, "kt_mix_film", horizon=HORIZON),
+        "control": get_config(preset, horizon=HORIZON + num_kt),
+    }
+
+
+@contextmanager
+def default_dtype(dtype: torch.dtype) -> Iterator[None]:
+    """Modules built inside create their parameters in `dtype`."""
+    previous = torch.get_default_dtype()
+    torch.set_default_dtype(dtype)
+    try:
+        yield
+    finally:
+        torch.set_default_dtype(previous)
+
+
+def build_policy(config: Pi05Config, device: str, dtype: torch.dtype, prefix_from: Pi05Policy | None = None) -> Pi05Policy:
+    """A random-weight policy built directly on `device` in `dtype` (no float32 copy of a bfloat16 one).
+
+    With `prefix_from`, its frozen prefix (vision, projector, vlm; `FROZEN`) is replaced by that
+    policy's modules: one copy of the prefix, ~88% of pi05's parameters, serves every case.
+    """
+    with default_dtype(dtype), torch.device(device):
+        policy = Pi05Policy(config).to(dtype=dtype)  # .to: only what a module creates in float32 on purpose
+    if prefix_from is not None:
+        for module in (name.rstrip(".") for name in FROZEN):
+            setattr(policy, module, getattr(prefix_from, module))
+        gc.collect()
+    return policy
+
+
+def pi05_cpu_bytes(configs: dict[str, Pi05Config], batch: int) -> int:
+    """Estimated peak bytes of `morphology_overhead` over `configs` in bfloat16 (see ACTIVATION_BYTES),
+    from their parameters counted on the `meta` device: the larger of building (a case's own prefix
+    exists until it is replaced) and timing (every case's AdamW state)."""
+    policies = [build_policy(config, "meta", torch.bfloat16) for config in configs.values()]
+    trained = [sum(p.numel() for p in freeze_vlm(policy, FROZEN)) for policy in policies]
+    prefix = sum(p.numel() for p in policies[0].parameters()) - trained[0]
+    building = 2 * prefix + sum(trained)
+    timing = prefix + 3 * sum(trained) + max(trained)
+    return BF16_BYTES * max(building, timing) + ACTIVATION_BYTES * batch
+
+
+def morphology_overhead(preset: str, batch: int, reps: int, device: str, dtype: torch.dtype, progress: bool = False) -> dict[str, float]:
     """Vanilla vs kt_mix_film on `preset`: median seconds of each case and the ratios.
 
-    Also a control: the vanilla model with H + N action tokens (N = the 8 kinematic tokens), i.e. a
-    suffix as long as kt_mix_film's. kt_mix_film / control isolates what the morphology code costs
-    beyond the longer suffix that the method itself asks for.
+    Also a control (`overhead_configs`): a suffix as long as kt_mix_film's. kt_mix_film / control
+    isolates what the morphology code costs beyond the longer suffix that the method itself asks for.
+    The cases share the vanilla policy's frozen prefix (`build_policy`). With `progress`, stderr lines.
     """
     torch.manual_seed(0)
-    vanilla_config = get_config(preset, horizon=HORIZON)
-    prompt_tokens = vanilla_config.max_token_len // 2
-    inputs = make_inputs(vanilla_config, batch, CAMERAS, prompt_tokens, device)
-    num_kt = inputs[3].max_joints  # G = 1, M = 0
-    control_config = get_config(preset, horizon=HORIZON + num_kt)
-    control_inputs = make_inputs(control_config, batch, CAMERAS, prompt_tokens, device)
-    cases = {}
-    for tag, config, case_inputs in (
-        ("vanilla", vanilla_config, inputs),
-        ("kt_mix_film", get_config(preset, "kt_mix_film", horizon=HORIZON), inputs),
-        ("control", control_config, control_inputs),
-    ):
-        cases |= our_cases(Pi05Policy(config).to(device=device, dtype=dtype), case_inputs, tag)
-    medians = interleaved_medians(cases, reps, device)
+    cases, vanilla = {}, None
+    for tag, config in overhead_configs(preset).items():
+        if progress:
+            log(f"building {tag} ({preset}, {device}, {dtype}, batch {batch})")
+        policy = build_policy(config, device, dtype, prefix_from=vanilla)
+        vanilla = policy if vanilla is None else vanilla
+        inputs = make_inputs(config, batch, CAMERAS, config.max_token_len // 2, device)
+        cases |= our_cases(policy, inputs, tag)
+    medians = interleaved_medians(cases, reps, device, progress)
     return medians | {
         "inference_ratio": medians["kt_mix_film_sample"] / medians["vanilla_sample"],
         "train_ratio": medians["kt_mix_film_train"] / medians["vanilla_train"],
@@ -167,7 +238,7 @@ def flop_ratios(preset: str, batch: int) -> dict[str, float]:
         with torch.device("meta"):
             policy = Pi05Policy(config)
         obs, actions, dims, emb = (x.to("meta") for x in make_inputs(config, batch, CAMERAS, config.max_token_len // 2, "cpu"))
-        freeze_vlm(policy, ("vision.", "projector.", "vlm."))
+        freeze_vlm(policy, FROZEN)
         with FlopCounterMode(display=False) as counter:
             policy.eval().sample_actions(obs, emb, noise=torch.zeros_like(actions))
         flops[f"{tag}_sample"] = counter.get_total_flops()
@@ -224,6 +295,27 @@ def versus_lerobot(batch: int, reps: int) -> dict[str, float]:
     }
 
 
+def proc_text(path: str) -> str:
+    """A /proc file's text; "" where there is none (not Linux)."""
+    try:
+        with open(path) as f:
+            return f.read()
+    except OSError:
+        return ""
+
+
+def pi05_cpu_problem(batch: int) -> str | None:
+    """Why `--pi05-cpu` cannot run here (MemAvailable below `pi05_cpu_bytes`), or None. Warns on
+    stderr when the CPU has no bfloat16 matmul instructions (amx_bf16, avx512_bf16): it still runs."""
+    need = pi05_cpu_bytes(overhead_configs("pi05"), batch)
+    available = re.search(r"^MemAvailable:\s+(\d+) kB$", proc_text("/proc/meminfo"), re.MULTILINE)
+    if available and int(available[1]) * 1024 < need:
+        return f"--pi05-cpu needs about {need / 2**30:.1f} GiB of memory, {int(available[1]) / 2**20:.1f} GiB is available"
+    if not {"amx_bf16", "avx512_bf16"} & set(proc_text("/proc/cpuinfo").split()):
+        log("warning: this CPU has no amx_bf16 / avx512_bf16 (or no /proc/cpuinfo): --pi05-cpu will be very slow")
+    return None
+
+
 def print_table(title: str, rows: list[tuple[str, str, str, float]]) -> None:
     print(f"\n{title}")
     print(f"  {'measurement':<34} {'case':<34} {'median':>10}")
@@ -252,7 +344,13 @@ def main() -> int:
     parser.add_argument("--batch", type=int, default=8)
     parser.add_argument("--skip-lerobot", action="store_true", help="skip the LeRobot comparison")
     parser.add_argument("--json", action="store_true", help="end with one JSON line of every number")
+    parser.add_argument("--pi05-cpu", action="store_true", help="also time the full pi05 preset on the CPU in bfloat16 (minutes)")
+    parser.add_argument("--pi05-batch", type=int, default=1, help="batch of --pi05-cpu (default: 1, one robot)")
+    parser.add_argument("--pi05-reps", type=int, default=3, help="timed repetitions per case of --pi05-cpu")
     args = parser.parse_args()
+    if args.pi05_cpu and (problem := pi05_cpu_problem(args.pi05_batch)):
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
     torch.set_num_threads(1)  # per-core numbers, comparable on a shared machine (see interleaved_medians)
 
     results: dict[str, float] = {}
@@ -268,9 +366,14 @@ def main() -> int:
         for preset in (args.preset, "pi05")
     ])  # fmt: skip
     if torch.cuda.is_available():
-        full = morphology_overhead("pi05", args.batch, args.reps, "cuda", torch.bfloat16)
+        full = morphology_overhead("pi05", args.batch, args.reps, "cuda", torch.bfloat16, progress=True)
         results |= {f"pi05_{k}": v for k, v in full.items()}
         print_table(f"pi05 preset, CUDA bfloat16: vanilla vs KT + Mix + FiLM (panda J=8, H={HORIZON}, G=1)", overhead_rows(full))
+    if args.pi05_cpu:
+        full = morphology_overhead("pi05", args.pi05_batch, args.pi05_reps, "cpu", torch.bfloat16, progress=True)
+        results |= {f"pi05_cpu_{k}": v for k, v in full.items()}
+        title = f"pi05 preset, CPU bfloat16, batch {args.pi05_batch}: vanilla vs KT + Mix + FiLM (panda J=8, H={HORIZON}, G=1)"
+        print_table(title, overhead_rows(full))
     gc.collect()
     if not args.skip_lerobot:
         versus = versus_lerobot(batch=2, reps=args.reps)
