@@ -133,6 +133,31 @@ def test_prefix_pass_then_suffix_equals_one_joint_attention_over_both(variant):
         torch.testing.assert_close(grads_split[name], grad, rtol=1e-4, atol=1e-5, msg=lambda m: f"{name}: {m}")
 
 
+def test_a_frozen_prefix_keeps_no_activations_for_backward():
+    """AP-FT (VLM frozen): the prefix pass builds no graph, so autograd saves no tensor of the
+    prefix's own length (its hidden states, MLP activations, Q/K/V), only the suffix's and the
+    [prefix | suffix] keys and values the suffix reads. A joint pass over both streams saves the
+    VLM's activations too: the prefix rows are computed together with the suffix's."""
+    policy = make_policy().train()
+    for name, param in policy.named_parameters():
+        param.requires_grad_(not name.startswith(("vision.", "projector.", "vlm.")))
+    obs, x_t, time = make_obs(policy), torch.randn(B, policy.config.horizon, 32), torch.tensor([0.2, 0.7])
+    prefix_len = policy.embed_prefix(obs)[0].shape[1]
+    prefix_shaped = []
+    for forward in (policy.forward_velocity, lambda *args: joint_velocity(policy, *args)):
+        shapes: list[torch.Size] = []
+
+        def pack(t: torch.Tensor) -> torch.Tensor:
+            shapes.append(t.shape)
+            return t
+
+        with torch.autograd.graph.saved_tensors_hooks(pack, lambda t: t):
+            forward(obs, x_t, time).square().sum().backward()
+        prefix_shaped.append([shape for shape in shapes if prefix_len in shape[1:3]])
+    split, joint = prefix_shaped
+    assert split == [] and joint
+
+
 def test_padded_tokens_and_missing_cameras_change_nothing():
     policy = make_policy()
     obs = make_obs(policy)
