@@ -337,6 +337,23 @@ def overhead_rows(medians: dict[str, float]) -> list[tuple[str, str, str, float]
     return rows
 
 
+def print_targets(results: dict[str, float]) -> None:
+    """Each target of issue 3 against what this run measured (the CPU preset, and the full preset
+    on CUDA / with --pi05-cpu when run), with the counted FLOP ratio, which bounds a measured
+    overhead ratio from below: no implementation of the method does less work."""
+    print("\ntargets (issue 3):")
+    for key, target in TARGETS.items():
+        runs = [""] + (["pi05_", "pi05_cpu_"] if key in ("inference_ratio", "train_ratio") else [])
+        measured = [run for run in runs if run + key in results]
+        if not measured:
+            print(f"  {key:<34} <= {target}: not measured in this run")
+        for run in measured:
+            value = results[run + key]
+            flops = results.get(("pi05_" if run else "") + "flop_" + key)
+            bound = "" if flops is None else f" (counted FLOPs alone: {flops:.3f}x)"
+            print(f"  {run + key:<34} {value:.3f}x <= {target}: {'met' if value <= target else 'not met'}{bound}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--reps", type=int, default=7, help="timed repetitions per case (median reported)")
@@ -386,7 +403,7 @@ def main() -> int:
             ("", "lerobot", "s", versus["lerobot_sample"]),
             ("", "ratio", "x", versus["vs_lerobot_inference_ratio"]),
         ])  # fmt: skip
-    print("\ntargets: " + ", ".join(f"{k} <= {v}" for k, v in TARGETS.items()))
+    print_targets(results)
     if args.json:
         print(json.dumps(results))
     return 0
