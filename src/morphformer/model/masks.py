@@ -34,8 +34,9 @@ def attention_masks(
     prefix_mask [b, P] bool (False = padding); num_actions H; kt_valid [b, N] bool (False = a padded
     joint's token) or None for the vanilla model (N = 0); kt_biases: one entry per layer, None or a
     KT->KT bias [b, heads|1, N, N] from `Morphology.layer_biases`. queries="all" gives the rows of
-    the whole sequence (training, Q = P+H+N); "suffix" the rows of actions + KT only (sampling with
-    the prefix KV cache, Q = H+N); the keys are always the whole sequence.
+    the whole sequence (Q = P+H+N: the mask picture, and the prefix pass with H = 0, no KT);
+    "suffix" the rows of actions + KT only (Q = H+N: the suffix pass, over the prefix's cached
+    K/V, in training and sampling); the keys are always the whole sequence.
 
     Worked example (1 = attend, . = blocked): prefix p p (no padding), H = 2, three joints in a
     chain 0 - 1 - 2 with G = 1, M = 0 (one token k_j each), queries="all", kt_attend_actions=True:
