@@ -73,7 +73,8 @@ def test_fsdp_resume_continues_exactly(runs):
 
 
 def test_sharded_gradients_equal_unsharded_with_and_without_checkpointing():
-    """The model-level contract under FSDP, gradient checkpointing included (the GPU training path)."""
+    """The model-level contract under FSDP, gradient checkpointing included (the GPU training path),
+    for Full-FT and AP-FT."""
     worker = os.path.join(os.path.dirname(__file__), "fsdp_grads_worker.py")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     command = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", worker]
