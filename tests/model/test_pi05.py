@@ -83,6 +83,19 @@ def test_loss_averages_over_real_action_dims_only_by_default():
     torch.testing.assert_close(all_dims, (v - (noise - actions)).square().mean(dim=(1, 2)))
 
 
+def panda_policy_and_inputs(variant: str):
+    """A tiny `variant` policy (eval mode) with its adaRMS gates open and its morphology modules
+    randomised (so every path carries signal), a Panda EmbodimentBatch, and (obs, x_t, time)."""
+    torch.manual_seed(0)
+    policy = Pi05Policy(get_config("tiny", variant)).eval()
+    with torch.no_grad():
+        for name, param in policy.named_parameters():
+            if ".dense." in name or "morphology" in name:
+                param.normal_(0.0, 0.1)
+    emb = EmbodimentBatch.from_embodiments([load_embodiment("panda")]).repeat(B)
+    return policy, emb, (make_obs(policy), torch.randn(B, policy.config.horizon, 32), torch.tensor([0.2, 0.7]))
+
+
 def joint_velocity(policy: Pi05Policy, obs: Observation, x_t: torch.Tensor, time: torch.Tensor, emb=None) -> torch.Tensor:
     """Reference: one attention per layer over the whole sequence [prefix | suffix] with its
     `queries="all"` mask, every row of every layer computed (openpi's and LeRobot's training forward)."""
@@ -111,14 +124,8 @@ def test_prefix_pass_then_suffix_equals_one_joint_attention_over_both(variant):
     """The prefix never attends to the suffix, so the model runs it as its own pass and the suffix
     reads its K/V. Velocity and every gradient (Full-FT: through the prefix K/V into the VLM) equal
     the joint computation's."""
-    torch.manual_seed(0)
-    policy = Pi05Policy(get_config("tiny", variant)).train()
-    with torch.no_grad():
-        for name, param in policy.named_parameters():
-            if ".dense." in name or "morphology" in name:
-                param.normal_(0.0, 0.1)
-    emb = EmbodimentBatch.from_embodiments([load_embodiment("panda")]).repeat(B)
-    obs, x_t, time = make_obs(policy), torch.randn(B, policy.config.horizon, 32), torch.tensor([0.2, 0.7])
+    policy, emb, (obs, x_t, time) = panda_policy_and_inputs(variant)
+    policy.train()
     results = []
     for forward in (policy.forward_velocity, lambda *args: joint_velocity(policy, *args)):
         policy.zero_grad(set_to_none=True)
@@ -224,14 +231,7 @@ def test_vanilla_model_has_no_morphology_parameters():
 
 @pytest.mark.parametrize("variant", ["baseline", "kt_mix_film_akt"])
 def test_skipping_the_unread_rows_of_the_last_layer_changes_nothing(variant):
-    torch.manual_seed(0)
-    policy = Pi05Policy(get_config("tiny", variant)).eval()
-    with torch.no_grad():
-        for name, param in policy.named_parameters():
-            if "dense" in name or "morphology" in name:
-                param.normal_(0.0, 0.1)
-    emb = EmbodimentBatch.from_embodiments([load_embodiment("panda")]).repeat(B)
-    obs, x_t, time = make_obs(policy), torch.randn(B, policy.config.horizon, 32), torch.tensor([0.2, 0.7])
+    policy, emb, (obs, x_t, time) = panda_policy_and_inputs(variant)
     with torch.no_grad():
         every_row = policy.forward_velocity(obs, x_t, time, emb, attention_probs=[])  # keeps all rows
         read_rows = policy.forward_velocity(obs, x_t, time, emb)
