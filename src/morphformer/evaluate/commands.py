@@ -80,11 +80,11 @@ def describe(results: dict[Condition, TaskResult]) -> str:
     for (embodiment, task), result in results.items():
         rate = result.rate
         time_text = "n/a" if rate.mean_time_to_success is None else f"{rate.mean_time_to_success:.2f} s"
-        lifted, closest, start = result.lift_rate, result.median("min_target_distance"), result.median("start_target_distance")
-        progress = "" if lifted is None or closest is None or start is None else (
-            f"; lifted in {lifted.successes}/{lifted.trials}, median closest approach to the target "
-            f"{100 * closest:.1f} cm (from {100 * start:.1f} cm)"
-        )  # fmt: skip
+        progress = ""
+        if (reached := result.progress()) is not None:
+            lifted, closest, start = reached
+            progress = (f"; lifted in {lifted.successes}/{lifted.trials}, median closest approach to the target "
+                        f"{100 * closest:.1f} cm (from {100 * start:.1f} cm)")  # fmt: skip
         lines.append(
             f"{embodiment}/{task}: SR {100 * rate.sr:.1f}% ± {100 * rate.half_width:.1f} "
             f"(Wilson 95% CI {100 * rate.ci_low:.1f}–{100 * rate.ci_high:.1f}; {rate.successes}/{rate.trials}), "

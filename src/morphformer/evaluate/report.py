@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from morphformer.evaluate.rollout import LIFT_HEIGHT, PROGRESS_FIELDS, TaskResult
+from morphformer.evaluate.rollout import LIFT_HEIGHT, TaskResult
 from morphformer.evaluate.stats import SuccessRate, macro_sr, pooled
 from morphformer.model.configuration import MORPHOLOGY_VARIANTS
 
@@ -130,12 +130,11 @@ def progress_table(results: Mapping[str, Mapping[Condition, TaskResult]]) -> str
     for name, row in results.items():
         cells = []
         for condition in conditions:
-            result = row.get(condition)
-            lifted = None if result is None else result.lift_rate
-            closest, start = (None, None) if result is None else (result.median(f) for f in PROGRESS_FIELDS[1:])
-            if lifted is None or closest is None or start is None:
+            reached = None if condition not in row else row[condition].progress()
+            if reached is None:
                 cells.append("–")
             else:
+                lifted, closest, start = reached
                 cells.append(f"{100 * lifted.sr:.0f} ± {100 * lifted.half_width:.0f}; {100 * closest:.1f} of {100 * start:.1f} cm")
         lines.append(f"| {variant_label(name)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -105,6 +105,12 @@ class TaskResult:
         values = [getattr(t, field) for t in self.trials if getattr(t, field) is not None]
         return float(np.median(values)) if values else None
 
+    def progress(self) -> tuple[SuccessRate, float, float] | None:
+        """(lift_rate, median closest approach to the target, median start distance; m), or None
+        where the env does not report all three."""
+        lifted, closest, start = self.lift_rate, self.median("min_target_distance"), self.median("start_target_distance")
+        return None if lifted is None or closest is None or start is None else (lifted, closest, start)
+
     def summary(self) -> dict[str, Any]:
         lifted = self.lift_rate
         progress = {
