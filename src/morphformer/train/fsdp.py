@@ -4,7 +4,8 @@ Sharding units: each SigLIP encoder layer, each VLM layer, each action-expert la
 (`LossModel`: embeddings, projector, action/time projections, morphology modules, final norms).
 The layer loop of `model/pi05.py` calls a Gemma layer's `qkv` and `finish`, not its `forward`,
 so both are registered as FSDP forward methods: each call gathers that layer's parameters and
-frees them after it (they are gathered again for backward).
+frees them after it (they are gathered again for backward, in the layers that get gradients:
+under AP-FT the frozen prefix runs forward only).
 
 Checkpoints stay the unsharded format of a single process: `full_state` gathers weights,
 optimizer state and EMA to the main process before it writes, and `shard_like` cuts the full
