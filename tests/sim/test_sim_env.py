@@ -1,6 +1,7 @@
 """The gymnasium env: spaces, seeding, rendering, registration, errors."""
 
 import gymnasium
+import mujoco
 import numpy as np
 import pytest
 
@@ -117,3 +118,48 @@ def test_builtin_observation_and_action_shapes(embodiment, task, num_joints):
     for image in obs["images"].values():
         assert image.shape == (32, 32, 3) and image.std() > 1.0
     assert env.observation_space.contains(obs)
+
+
+def test_action_mode_and_rate_default_to_the_rig(toy_arm):
+    env = make_env(toy_arm, "cube_in_bowl", obs_mode="state")
+    assert (env.action_mode, env.control_hz) == ("absolute", 10.0)
+    panda = make_env("panda", "cube_in_bowl", obs_mode="state")
+    assert (panda.action_mode, panda.control_hz, panda.metadata["render_fps"]) == ("velocity", 15.0, 15.0)
+    assert make_env("so101", "orange_on_plate", obs_mode="state").action_mode == "absolute"
+    with pytest.raises(SimError, match="action_mode"):
+        make_env(toy_arm, "cube_in_bowl", action_mode="torque")
+
+
+def test_velocity_action_space_bounds_arm_speeds_and_gripper_positions(toy_arm):
+    env = make_env(toy_arm, "cube_in_bowl", obs_mode="state", action_mode="velocity")
+    bound = 3.0 * env.rig.max_joint_speed
+    np.testing.assert_allclose(env.action_space.low, [-bound] * 3 + [0.0])
+    np.testing.assert_allclose(env.action_space.high, [bound] * 3 + [0.04])
+
+
+def test_velocity_action_moves_the_target_from_the_measured_position(toy_arm):
+    env = make_env(toy_arm, "cube_in_bowl", obs_mode="state", action_mode="velocity", control_hz=10)
+    obs, _ = env.reset(seed=0)
+    measured = env.data.qpos[env._qpos_adr].copy()
+    env.step(np.array([1.0, -0.5, 0.0, 0.01]))
+    np.testing.assert_allclose(env.data.ctrl, np.append(measured[:3] + [0.1, -0.05, 0.0], 0.01))  # gripper absolute
+    target = np.array([0.2, 0.4, 1.0, 0.03])
+    np.testing.assert_allclose(env.action_to_target(env.command_to_action(target)), target, atol=1e-12)
+
+
+def test_environment_state_is_object_then_target_pose_with_w_non_negative(toy_arm):
+    for mode in ("state", "rgb"):
+        env = make_env(toy_arm, "cube_in_bowl", obs_mode=mode, image_size=16)
+        obs, _ = env.reset(seed=3)
+        state = obs["environment_state"]
+        assert state.shape == (14,) and state.dtype == np.float32 and env.observation_space.contains(obs)
+        for pose, body in ((state[:7], "object"), (state[7:], "target")):
+            raw = env.body_pose(body)
+            np.testing.assert_allclose(pose[:3], raw[:3])
+            assert pose[3] >= 0 and np.allclose(np.abs(pose[3:]), np.abs(raw[3:]))
+            np.testing.assert_allclose(np.linalg.norm(pose[3:]), 1.0, atol=1e-6)
+    adr = env.model.jnt_qposadr[env.model.body_jntadr[env.model.body("object").id]]
+    env.data.qpos[adr + 3 : adr + 7] *= -1.0  # the same rotation with w < 0
+    mujoco.mj_forward(env.model, env.data)
+    assert env.body_pose("object")[3] < 0
+    np.testing.assert_allclose(env.environment_state(), state, atol=1e-6)

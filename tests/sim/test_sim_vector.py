@@ -9,6 +9,7 @@ def test_vector_env_batches_observations_and_holds_finished_episodes(toy_arm):
     vec = VectorEnv.make(3, toy_arm, "cube_in_bowl", obs_mode="rgb", image_size=16)
     obs, infos = vec.reset(seeds=[0, 1, 2])
     assert obs["state"].shape == (3, toy_arm.num_joints) and obs["images"]["scene"].shape == (3, 16, 16, 3)
+    assert obs["environment_state"].shape == (3, 14)
     assert obs["task"] == ["put the cube in the bowl"] * 3 and len(infos) == 3
     home = np.stack([env.home_position() for env in vec.envs])
     steps = 0

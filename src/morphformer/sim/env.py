@@ -1,9 +1,14 @@
 """The pick-and-place gymnasium env, registered as `morphformer/PickPlace-v0`.
 
-Observation: `{"state": [J] float32 joint positions, "images": {"scene", "wrist": [S, S, 3] uint8},
-"task": str}`; with `obs_mode="state"` no images but privileged `"object_poses"`
-(`{"object", "target": [7] float32 position + quaternion wxyz}`). Action: [J] absolute joint
-targets in action-joint order (a gripper is one scalar, its driving joint), clipped to the limits.
+Observation: `{"state": [J] float32 joint positions, "environment_state": [14] float32 object and
+target poses (ENV_STATE_NAMES), "images": {"scene", "wrist": [S, S, 3] uint8}, "task": str}`; with
+`obs_mode="state"` no images but `"object_poses"` (`{"object", "target": [7] float32 position +
+quaternion wxyz}`). Action: [J] in action-joint order (a gripper is one scalar, its driving joint),
+in one of two modes (default: the rig's):
+- "absolute": joint position targets, clipped to the limits;
+- "velocity": arm joints in rad/s, the target being the joint position measured at this step plus
+  velocity / control_hz (DROID's runtime turns joint velocities into targets this way); grippers
+  stay absolute positions. `command_to_action` converts absolute targets into the env's mode.
 Each reset draws a layout from the seed and compiles a fresh model, so a seed fixes the episode.
 """
 
@@ -26,6 +31,11 @@ from morphformer.sim.tasks import Layout, Task, get_task, sample_layout
 
 CAMERAS = ("scene", "wrist")
 OBS_MODES = ("rgb", "state")
+ACTION_MODES = ("absolute", "velocity")
+VELOCITY_BOUND = 3.0  # x RobotRig.max_joint_speed: the velocity action space's bound. The expert's
+# targets move at most max_joint_speed but lead the measured joints (a torque-limited Panda shoulder
+# lags ~0.25 rad), so its velocities reach ~2.6x; the bound must not clip them.
+ENV_STATE_NAMES = tuple(f"{body}_{axis}" for body in ("object", "target") for axis in ("x", "y", "z", "qw", "qx", "qy", "qz"))
 HOME_NOISE = 0.03  # rad (or m) uniform jitter of the initial arm posture per seed
 
 
@@ -46,19 +56,25 @@ class PickPlaceEnv(gymnasium.Env):
         task: str,
         obs_mode: str = "rgb",
         image_size: int = 64,
-        control_hz: float = 10.0,
+        control_hz: float | None = None,
         render_mode: str | None = "rgb_array",
         success: SuccessCriterion = SuccessCriterion(),
+        action_mode: str | None = None,
     ):
+        """control_hz, action_mode: None takes the rig's (`RobotRig.control_hz`, `.action_mode`)."""
+        self.embodiment = resolve_embodiment(embodiment)
+        self.task: Task = get_task(self.embodiment.name, task)
+        self.rig: RobotRig = get_rig(self.embodiment.name)
+        control_hz = self.rig.control_hz if control_hz is None else control_hz
+        self.action_mode = self.rig.action_mode if action_mode is None else action_mode
+        if self.action_mode not in ACTION_MODES:
+            raise SimError(f"action_mode={self.action_mode!r}; choose from {', '.join(ACTION_MODES)}")
         if obs_mode not in OBS_MODES:
             raise SimError(f"obs_mode={obs_mode!r}; choose from {', '.join(OBS_MODES)}")
         if not 8 <= image_size <= 480:
             raise SimError(f"image_size={image_size}: choose 8..480 pixels")
         if not 1 <= control_hz <= 50:
             raise SimError(f"control_hz={control_hz}: choose 1..50 Hz (the benchmark uses 10-15)")
-        self.embodiment = resolve_embodiment(embodiment)
-        self.task: Task = get_task(self.embodiment.name, task)
-        self.rig: RobotRig = get_rig(self.embodiment.name)
         self.obs_mode, self.image_size, self.render_mode = obs_mode, image_size, render_mode
         self.control_hz = float(control_hz)
         # An integer number of physics steps per control step, the timestep at most TIMESTEP.
@@ -79,9 +95,13 @@ class PickPlaceEnv(gymnasium.Env):
         num = self.embodiment.num_joints
         self.lower = self.embodiment.lower.astype(np.float32)
         self.upper = self.embodiment.upper.astype(np.float32)
-        self.action_space = spaces.Box(self.lower, self.upper, (num,), np.float32)
+        grippers = {arm.gripper for arm in self.rig.arms}
+        self._arm = np.array([name not in grippers for name in self.embodiment.joint_names])  # [J] bool
+        self._arm_mask = self._arm.astype(float)
+        self.action_space = self._action_space()
         obs: dict[str, spaces.Space] = {
             "state": spaces.Box(-np.inf, np.inf, (num,), np.float32),
+            "environment_state": spaces.Box(-np.inf, np.inf, (len(ENV_STATE_NAMES),), np.float32),
             "task": spaces.Text(max_length=256, charset=string.printable),
         }
         if obs_mode == "rgb":
@@ -91,6 +111,15 @@ class PickPlaceEnv(gymnasium.Env):
             pose = spaces.Box(-np.inf, np.inf, (7,), np.float32)
             obs["object_poses"] = spaces.Dict({"object": pose, "target": pose})
         self.observation_space = spaces.Dict(obs)
+
+    def _action_space(self) -> spaces.Box:
+        """Joint limits (absolute); velocity mode: +-VELOCITY_BOUND x max_joint_speed on the arm
+        joints, the limits on the grippers."""
+        if self.action_mode == "absolute":
+            return spaces.Box(self.lower, self.upper, (len(self.lower),), np.float32)
+        bound = VELOCITY_BOUND * self.rig.max_joint_speed
+        low, high = np.where(self._arm, -bound, self.lower), np.where(self._arm, bound, self.upper)
+        return spaces.Box(low.astype(np.float32), high.astype(np.float32), (len(low),), np.float32)
 
     @property
     def instruction(self) -> str:
@@ -130,7 +159,7 @@ class PickPlaceEnv(gymnasium.Env):
             raise SimError(f"action has {action.shape[0]} dims; {self.embodiment.name} takes {self.embodiment.num_joints}")
         if not np.all(np.isfinite(action)):
             raise SimError(f"action has non-finite values: {action}")
-        self.data.ctrl[:] = np.clip(action, self.lower, self.upper)
+        self.data.ctrl[:] = self.action_to_target(action)
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
         centre = self.object_centre()
         success = self._update_success(centre)
@@ -148,6 +177,26 @@ class PickPlaceEnv(gymnasium.Env):
             self._renderer.close()
             self._renderer = None
 
+    # --- action modes ----------------------------------------------------------------------------
+    def action_to_target(self, action: np.ndarray) -> np.ndarray:
+        """[J] action in the env's mode -> [J] float64 absolute joint targets (what `step` commands),
+        relative to the joint positions measured now; clipped to the action space, then the limits."""
+        action = np.clip(np.asarray(action, np.float64), self.action_space.low, self.action_space.high)
+        if self.action_mode == "velocity":
+            measured = self.data.qpos[self._qpos_adr]
+            action = np.where(self._arm, measured + action / self.control_hz, action)
+        return np.clip(action, self.lower, self.upper)
+
+    def command_to_action(self, target: np.ndarray) -> np.ndarray:
+        """[J] absolute joint targets -> [J] float64 action in the env's mode, for the state now:
+        velocity mode gives (target - measured) x control_hz on the arm joints, so that stepping
+        with it commands `target` again (grippers pass through)."""
+        target = np.asarray(target, np.float64)
+        if self.action_mode == "absolute":
+            return target.copy()
+        measured = self.data.qpos[self._qpos_adr]
+        return np.where(self._arm, (target - measured) * self.control_hz, target)
+
     # --- state, privileged information ----------------------------------------------------------
     def home_position(self) -> np.ndarray:
         """[J] the rig's home posture (grippers open), clipped to the joint limits."""
@@ -163,6 +212,12 @@ class PickPlaceEnv(gymnasium.Env):
         """[7] world position + quaternion (w, x, y, z) of a body."""
         body = self.model.body(name).id
         return np.concatenate([self.data.xpos[body], self.data.xquat[body]]).astype(np.float32)
+
+    def environment_state(self) -> np.ndarray:
+        """[14] float32 (ENV_STATE_NAMES): object then target container body pose, each position +
+        quaternion wxyz with w >= 0 (q and -q are one rotation; one sign keeps the feature smooth)."""
+        poses = [self.body_pose(name) for name in ("object", "target")]
+        return np.concatenate([np.concatenate([p[:3], p[3:] * (1.0 if p[3] >= 0 else -1.0)]) for p in poses])
 
     def object_centre(self) -> np.ndarray:
         return body_aabb_centre(self.model, self.data, self._object_body)
@@ -185,8 +240,6 @@ class PickPlaceEnv(gymnasium.Env):
         model = self.model
         joints = [model.joint(name) for name in self.embodiment.joint_names]
         self._qpos_adr = np.array([model.jnt_qposadr[j.id] for j in joints])
-        grippers = {arm.gripper for arm in self.rig.arms}
-        self._arm_mask = np.array([name not in grippers for name in self.embodiment.joint_names], float)
         self._object_body = model.body("object").id
         self._object_dof = model.jnt_dofadr[model.body_jntadr[self._object_body]]
         self._region = target_region(self.task, self.layout)
@@ -215,7 +268,9 @@ class PickPlaceEnv(gymnasium.Env):
         return self._renderer.render().copy()
 
     def _observation(self) -> dict[str, Any]:
-        obs: dict[str, Any] = {"state": self.joint_positions(), "task": self.task.instruction}
+        obs: dict[str, Any] = {
+            "state": self.joint_positions(), "environment_state": self.environment_state(), "task": self.task.instruction,
+        }  # fmt: skip
         if self.obs_mode == "rgb":
             obs["images"] = {name: self._render_camera(name) for name in CAMERAS}
         else:
@@ -240,11 +295,15 @@ def make_env(
     task: str,
     obs_mode: str = "rgb",
     image_size: int = 64,
-    control_hz: float = 10.0,
+    control_hz: float | None = None,
+    action_mode: str | None = None,
     **kwargs: Any,
 ) -> PickPlaceEnv:
-    """A `PickPlaceEnv` for a built-in embodiment/task pair (`morphformer sim list`)."""
-    return PickPlaceEnv(embodiment, task, obs_mode=obs_mode, image_size=image_size, control_hz=control_hz, **kwargs)
+    """A `PickPlaceEnv` for a built-in embodiment/task pair (`morphformer sim list`); control_hz and
+    action_mode None take the rig's defaults."""
+    return PickPlaceEnv(
+        embodiment, task, obs_mode=obs_mode, image_size=image_size, control_hz=control_hz, action_mode=action_mode, **kwargs
+    )
 
 
 ENV_ID = "morphformer/PickPlace-v0"

@@ -246,7 +246,12 @@ class PickPlaceExpert:
         return np.sin(self.tilt) * lean + np.array([0.0, 0.0, -np.cos(self.tilt)])
 
     # --- acting -----------------------------------------------------------------------------------
+    def action(self, obs: dict) -> np.ndarray:
+        """[J] float32 action in the env's action mode (`act`'s targets through `command_to_action`)."""
+        return self.env.command_to_action(self.act(obs)).astype(np.float32)
+
     def act(self, obs: dict) -> np.ndarray:
+        """[J] float32 absolute joint targets, whatever the env's action mode."""
         if self.env.episode != self._episode:
             self._start_episode()
         env = self.env
@@ -318,7 +323,7 @@ def run_expert_episode(env: PickPlaceEnv, seed: int) -> dict:
     obs, info = env.reset(seed=seed)
     expert = make_expert(env, seed)
     while True:
-        obs, _, terminated, truncated, info = env.step(expert.act(obs))
+        obs, _, terminated, truncated, info = env.step(expert.action(obs))
         if terminated or truncated:
             return info
 

@@ -44,6 +44,8 @@ class RobotRig:
     kp: joint -> position gain (N m/rad or N/m); `default_kp` otherwise; damping ratio `dampratio`.
     scene_camera: (position, look-at point) of the fixed camera, world frame.
     wrist_camera: (position, look-at point) in arms[0].ee_link's frame.
+    action_mode, control_hz: the env's defaults: "absolute" joint targets, or "velocity" (arm
+        joints in rad/s relative to the measured position, grippers absolute; DROID's convention).
     """
 
     base_pos: Vec3
@@ -51,6 +53,8 @@ class RobotRig:
     arms: tuple[Arm, ...]
     scene_camera: tuple[Vec3, Vec3]
     wrist_camera: tuple[Vec3, Vec3]
+    action_mode: str = "absolute"
+    control_hz: float = 10.0
     table_x: tuple[float, float] = (-0.4, 1.1)  # near and far edge of the table (m)
     idle: dict[str, float] = field(default_factory=dict)  # posture of a bimanual robot's unused arm
     ik_range: dict[str, tuple[float, float]] = field(default_factory=dict)  # joints the expert keeps
@@ -90,6 +94,7 @@ RIGS: dict[str, RobotRig] = {
         base_pos=(0.0, 0.0, 0.0),
         home={"panda_joint2": -0.6, "panda_joint4": -2.4, "panda_joint6": 1.8, "panda_joint7": 0.785},
         arms=(_PANDA_HAND,),
+        action_mode="velocity", control_hz=15.0,  # openpi pi05_droid: 7 joint velocities + gripper at 15 Hz
         scene_camera=((0.95, -0.42, 0.5), (0.42, 0.0, 0.05)),
         wrist_camera=((0.06, 0.0, 0.02), (0.0, 0.0, 0.25)),
         default_kp=400.0, kp={"panda_joint5": 150.0, "panda_joint6": 150.0, "panda_joint7": 150.0,

@@ -15,12 +15,14 @@ from morphformer.sim.env import PickPlaceEnv, make_env
 
 
 def stack_observations(observations: list[dict[str, Any]]) -> dict[str, Any]:
-    """Per-env observations -> `{"state": [n, J], "images": {cam: [n, H, W, 3]}, "task": [n] str,
-    "object_poses": {name: [n, 7]}}` (keys as present)."""
+    """Per-env observations -> `{"state": [n, J], "environment_state": [n, 14], "images": {cam:
+    [n, H, W, 3]}, "task": [n] str, "object_poses": {name: [n, 7]}}` (keys as present)."""
     batch: dict[str, Any] = {
         "state": np.stack([o["state"] for o in observations]),
         "task": [o["task"] for o in observations],
     }
+    if "environment_state" in observations[0]:
+        batch["environment_state"] = np.stack([o["environment_state"] for o in observations])
     for key in ("images", "object_poses"):
         if key in observations[0]:
             batch[key] = {name: np.stack([o[key][name] for o in observations]) for name in observations[0][key]}
