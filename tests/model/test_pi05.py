@@ -1,5 +1,7 @@
 """The pi0.5 model on the `tiny` preset: shapes, flow-matching loss, the prefix/suffix passes, KV cache, attention rows."""
 
+import dataclasses
+
 import pytest
 import torch
 import torch.nn.functional as F
@@ -67,20 +69,46 @@ def test_loss_is_per_sample_finite_and_backpropagates_to_every_parameter():
     assert sorted(no_grad) == sorted([last + u + ".weight" for u in unused] + ["vlm.norm.weight"])
 
 
-def test_loss_averages_over_real_action_dims_only_by_default():
+def test_loss_averages_over_all_32_dims_by_default_and_over_real_dims_for_lerobot_parity():
     policy = make_policy()
     obs = make_obs(policy)
     actions, dims = actions_and_dims(policy)
     noise, time = torch.randn(B, policy.config.horizon, 32), torch.tensor([0.3, 0.8])
     with torch.no_grad():
-        masked = policy.compute_loss(obs, actions, dims, noise=noise, time=time)
+        all_dims = policy.compute_loss(obs, actions, dims, noise=noise, time=time)
         v = policy.forward_velocity(obs, time[:, None, None] * noise + (1 - time[:, None, None]) * actions, time)
+    torch.testing.assert_close(all_dims, (v - (noise - actions)).square().mean(dim=(1, 2)))
+
+    lerobot = make_policy(loss_over_real_dims=True)
+    with torch.no_grad():
+        masked = lerobot.compute_loss(obs, actions, dims, noise=noise, time=time)
     torch.testing.assert_close(masked, (v - (noise - actions))[..., :7].square().mean(dim=(1, 2)))
 
-    openpi = make_policy(loss_over_real_dims=False)
-    with torch.no_grad():
-        all_dims = openpi.compute_loss(obs, actions, dims, noise=noise, time=time)
-    torch.testing.assert_close(all_dims, (v - (noise - actions)).square().mean(dim=(1, 2)))
+
+def _fit_and_sample(**overrides) -> tuple[torch.Tensor, torch.Tensor]:
+    """A tiny policy fitted for 150 steps to one observation's actions -> (sampled [B, H, 32], targets)."""
+    torch.manual_seed(0)
+    policy = Pi05Policy(get_config("tiny", **overrides))
+    obs = make_obs(policy)
+    actions, dims = actions_and_dims(policy)
+    optimizer = torch.optim.AdamW(policy.parameters(), lr=3e-3)
+    for _ in range(150):
+        optimizer.zero_grad()
+        policy.compute_loss(obs, actions, dims).mean().backward()
+        optimizer.step()
+    policy.eval()
+    torch.manual_seed(1)
+    return policy.sample_actions(obs), actions
+
+
+def test_sampling_ends_with_the_padded_dims_where_training_put_them():
+    """Trained over all 32 dims, the padded dims' velocity is learned: sampling brings them to 0
+    (their training target). Trained over the real dims only (LeRobot), they stay near their noise."""
+    sampled, _ = _fit_and_sample()
+    padded = sampled[..., 7:].abs().mean()
+    assert padded < 0.25
+    unsupervised, _ = _fit_and_sample(loss_over_real_dims=True)
+    assert unsupervised[..., 7:].abs().mean() > 3 * padded
 
 
 def panda_policy_and_inputs(variant: str):
@@ -290,3 +318,20 @@ def test_splitting_the_query_rows_of_a_learned_bias_changes_nothing(topology, pe
         assert scale > 0
         torch.testing.assert_close(grads[name], ref_grads[name], rtol=1e-5, atol=1e-5 * scale)
     assert topology
+
+
+def test_a_state_track_model_calls_no_vision_tower_and_reads_its_continuous_state_tokens(monkeypatch):
+    policy = make_policy(state_token=True, env_state_dim=14)
+    monkeypatch.setattr(policy.vision, "forward", lambda images: pytest.fail("the vision tower ran without cameras"))
+    g = torch.Generator().manual_seed(3)
+    base = make_obs(policy)
+    obs = Observation({}, {}, base.tokens, base.token_mask, state=torch.randn(B, 32, generator=g), env_state=torch.randn(B, 14, generator=g))
+    x_t, time = torch.randn(B, policy.config.horizon, 32, generator=g), torch.tensor([0.4, 0.9])
+    with torch.no_grad():
+        v = policy.forward_velocity(obs, x_t, time)
+        moved_object = dataclasses.replace(obs, env_state=obs.env_state + 0.5)
+        moved_robot = dataclasses.replace(obs, state=obs.state + 0.5)
+        assert not torch.allclose(policy.forward_velocity(moved_object, x_t, time), v)
+        assert not torch.allclose(policy.forward_velocity(moved_robot, x_t, time), v)
+    with pytest.raises(ValueError, match="env_state"):
+        policy.forward_velocity(dataclasses.replace(obs, env_state=None), x_t, time)

@@ -93,7 +93,15 @@ class Pi05Config:
     num_steps: int = 10  # Euler steps at sampling time
     time_min_period: float = 4e-3
     time_max_period: float = 4.0
-    loss_over_real_dims: bool = True  # LeRobot: average over real action dims; False = openpi (all 32)
+    # False (openpi, the default): the loss averages over all 32 dims, the padded ones with target 0, so
+    # their velocity is trained and sampling keeps them where training put them. True: LeRobot's
+    # average over the real dims only (parity); the padded dims then drift while sampling.
+    loss_over_real_dims: bool = False
+    # Continuous prefix tokens for policies trained from scratch (the CPU benchmark's state track;
+    # docs/design/learning.md). pi0.5 as published has neither: 0 / False.
+    env_state_dim: int = 0  # E > 0: the environment state [E] (object and target poses) as one prefix token
+    state_token: bool = False  # the normalised robot state [32] as one prefix token (besides the prompt)
+    env_state_in_prompt: bool = False  # the environment state discretised into the prompt (`Env: ...`) instead
     gradient_checkpointing: bool = False  # recompute each layer in backward (GPU training of full size)
     morphology: MorphologyConfig = field(default_factory=MorphologyConfig)
 
@@ -102,6 +110,10 @@ class Pi05Config:
             self.expert.depth, self.expert.num_heads, self.expert.num_kv_heads, self.expert.head_dim
         ):  # fmt: skip
             raise ConfigError("VLM and action expert must share depth, heads, kv heads and head_dim (one attention per layer)")
+        if self.env_state_dim < 0:
+            raise ConfigError(f"env_state_dim must be >= 0, got {self.env_state_dim}")
+        if self.env_state_dim and self.env_state_in_prompt:
+            raise ConfigError("the environment state goes in one way: env_state_dim (a token) or env_state_in_prompt")
         if self.horizon % self.morphology.chunks:
             raise ConfigError(f"horizon {self.horizon} is not divisible by chunks {self.morphology.chunks}")
 
@@ -129,6 +141,7 @@ PRESETS: dict[str, Pi05Config] = {
         vlm=GemmaConfig(width=2048, depth=2, mlp_dim=1024, num_heads=8, num_kv_heads=1, head_dim=256),
         expert=GemmaConfig(width=256, depth=2, mlp_dim=1024, num_heads=8, num_kv_heads=1, head_dim=256),
         horizon=8,
+        loss_over_real_dims=True,  # LeRobot's loss
     ),
     # Trains on a laptop CPU: same code path, small numbers.
     "tiny": Pi05Config(

@@ -107,6 +107,17 @@ def transformer_layer(
     return layer.finish(x, attention(q, k, v, mask, probs, kt_rows), gate, cond), new_kv
 
 
+class ContinuousToken(nn.Module):
+    """A vector [b, d_in] -> one prefix token [b, 1, w]: Linear -> SiLU -> Linear."""
+
+    def __init__(self, in_dim: int, width: int):
+        super().__init__()
+        self.fc_in, self.fc_out = nn.Linear(in_dim, width), nn.Linear(width, width)
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.fc_out(F.silu(self.fc_in(x)))[:, None]
+
+
 class Pi05Policy(nn.Module):
     """pi0.5 with optional morphology modules. See the module docstring for the sequence layout."""
 
@@ -122,6 +133,8 @@ class Pi05Policy(nn.Module):
         self.action_out_proj = nn.Linear(expert_width, action_dim)
         self.time_mlp_in = nn.Linear(expert_width, expert_width)
         self.time_mlp_out = nn.Linear(expert_width, expert_width)
+        self.state_proj = ContinuousToken(config.max_state_dim, config.vlm.width) if config.state_token else None
+        self.env_state_proj = ContinuousToken(config.env_state_dim, config.vlm.width) if config.env_state_dim else None
         self.morphology = None
         if config.morphology.enabled:
             e = config.expert
@@ -134,14 +147,23 @@ class Pi05Policy(nn.Module):
     # ---- embeddings -------------------------------------------------------------------------
 
     def embed_prefix(self, obs: Observation) -> tuple[Tensor, Tensor]:
-        """-> prefix [b, P, w_vlm] (image tokens of each camera, then prompt tokens), valid [b, P] bool."""
+        """-> prefix [b, P, w_vlm] (image tokens of each camera, the continuous state tokens if
+        configured, then the prompt tokens), valid [b, P] bool. No cameras: no vision tower call."""
         cameras = list(obs.images)
-        images = torch.cat([obs.images[c] for c in cameras], dim=0)  # all cameras in one tower call
-        image_tokens = self.projector(self.vision(images)).chunk(len(cameras), dim=0)
-        n = image_tokens[0].shape[1]
-        valid = [obs.image_masks[c][:, None].expand(-1, n) for c in cameras] + [obs.token_mask]
-        prefix = torch.cat([*image_tokens, self.vlm.embed(obs.tokens).to(image_tokens[0].dtype)], dim=1)
-        return prefix, torch.cat(valid, dim=1).bool()
+        tokens, valid = [], []
+        if cameras:
+            images = torch.cat([obs.images[c] for c in cameras], dim=0)  # all cameras in one tower call
+            tokens += self.projector(self.vision(images)).chunk(len(cameras), dim=0)
+            valid += [obs.image_masks[c][:, None].expand(-1, tokens[0].shape[1]) for c in cameras]
+        for proj, value, name in ((self.state_proj, obs.state, "state"), (self.env_state_proj, obs.env_state, "env_state")):
+            if proj is not None:
+                if value is None:
+                    raise ValueError(f"this model reads the observation's {name} (a continuous token); the batch has none")
+                tokens.append(proj(value.to(self.dtype)))
+                valid.append(torch.ones_like(obs.token_mask[:, :1]))
+        dtype = tokens[0].dtype if tokens else self.dtype
+        tokens.append(self.vlm.embed(obs.tokens).to(dtype))
+        return torch.cat(tokens, dim=1), torch.cat(valid + [obs.token_mask], dim=1).bool()
 
     def time_condition(self, time: Tensor) -> Tensor:
         """time [b] -> adaRMS condition [b, w_expert] = swish(mlp_out(swish(mlp_in(sincos(t)))))."""
@@ -275,8 +297,9 @@ class Pi05Policy(nn.Module):
     ) -> Tensor:
         """actions [b, H, 32] (zero-padded), action_dim_mask [b, 32] bool -> loss [b].
 
-        x_t = t * noise + (1 - t) * actions, target u = noise - actions; MSE averaged over the real
-        action dims of each sample (`loss_over_real_dims`, LeRobot) or over all 32 (openpi).
+        x_t = t * noise + (1 - t) * actions, target u = noise - actions; MSE averaged over all 32 dims
+        (openpi; padded targets are 0) or over the real action dims of each sample
+        (`loss_over_real_dims`, LeRobot).
         """
         actions = actions.float()
         noise = torch.randn_like(actions) if noise is None else noise
