@@ -13,7 +13,7 @@ def test_samples_carry_an_action_chunk_of_horizon_h(so101_dataset, so101):
     sample = dataset[3]
     assert sample["state"].shape == (6,) and sample["actions"].shape == (4, 6)
     assert set(sample["images"]) == {"scene", "wrist"} and sample["task"] == "pick up the red cube"
-    states, actions = dataset.state_action_arrays()
+    actions = dataset.statistics_arrays()["action"]
     np.testing.assert_allclose(sample["actions"][0], actions[3])  # the chunk starts at the frame
     np.testing.assert_allclose(sample["actions"][1], actions[4])
 
@@ -28,6 +28,24 @@ def test_chunks_equal_lerobots_delta_timestamps(so101_dataset, so101):
                                video_backend="pyav")  # fmt: skip
     for index in range(len(dataset)):  # every frame, across the episode boundary and the dataset's end
         np.testing.assert_array_equal(dataset[index]["actions"], reference[index]["action"].numpy())
+
+
+def test_delta_actions_are_relative_to_the_chunks_first_state_except_the_gripper(so101_dataset, so101):
+    spec = DatasetSpec("local/so101", "so101", root=str(so101_dataset))
+    absolute = EmbodimentDataset(spec, so101, horizon=4)
+    delta = EmbodimentDataset(dataclasses.replace(spec, action_space="delta"), so101, horizon=4)
+    sample, reference = delta[3], absolute[3]
+    relative = np.array([name != "gripper" for name in so101.joint_names])
+    np.testing.assert_allclose(sample["actions"], reference["actions"] - reference["state"] * relative, rtol=1e-6)
+    np.testing.assert_allclose(delta.action_space.to_robot(sample["actions"], sample["state"]), reference["actions"], rtol=1e-6)
+    stats = delta.statistics_arrays()["action"]  # every chunk entry, as the model predicts it
+    assert stats.shape == (len(delta) * 4, 6)
+    np.testing.assert_allclose(stats[3 * 4 : 4 * 4], sample["actions"], rtol=1e-6)
+
+
+def test_unknown_action_space_is_a_config_error(so101_dataset, so101):
+    with pytest.raises(ConfigError, match="choose from absolute, velocity, delta"):
+        EmbodimentDataset(DatasetSpec("local/so101", "so101", root=str(so101_dataset), action_space="joint"), so101, horizon=4)
 
 
 def test_chunk_past_episode_end_repeats_the_last_action(so101_dataset, so101):

@@ -3,7 +3,7 @@ import pytest
 
 from morphformer.data.dataset import DatasetSpec, EmbodimentDataset
 from morphformer.data.mixture import MixtureDataset, MixtureSampler, make_loader, make_sampler
-from morphformer.data.normalize import EmbodimentStats, QuantileStats
+from morphformer.data.normalize import EmbodimentStats
 from morphformer.data.tokenizer import WordTokenizer
 from morphformer.data.transforms import PolicyTransform
 
@@ -42,7 +42,7 @@ def mixture(panda_dataset, so101_dataset, panda, so101):
         EmbodimentDataset(DatasetSpec("local/panda", "panda", root=str(panda_dataset), weight=8), panda, horizon=4),
         EmbodimentDataset(DatasetSpec("local/so101", "so101", root=str(so101_dataset), weight=2), so101, horizon=4),
     ]
-    stats = {d.embodiment.name: EmbodimentStats(*(QuantileStats.from_data(x) for x in d.state_action_arrays())) for d in datasets}
+    stats = {d.embodiment.name: EmbodimentStats.from_arrays(d.statistics_arrays()) for d in datasets}
     transform = PolicyTransform(WordTokenizer.from_tasks(["pick up the red cube"]), stats, 16, ("scene", "wrist"), 32)
     return MixtureDataset(datasets, transform), make_sampler(datasets, batch_size=3, seed=0)
 

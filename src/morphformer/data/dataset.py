@@ -1,7 +1,8 @@
 """A LeRobot dataset bound to an embodiment: action chunks of horizon H, checked dims, raw samples.
 
 `DatasetSpec` says where the data is (a local `root` or a hub `repo_id`), which embodiment it
-drives and how its cameras map to the model's image slots. `EmbodimentDataset` checks that the
+drives, what its actions mean (`action_space`, data/actions.py), which column holds the
+environment state (the CPU benchmark's state track) and how its cameras map to the model's image slots. `EmbodimentDataset` checks that the
 dataset's state and action dims are the embodiment's action joints (by count, and by name when the
 dataset names them) and gives each frame the chunk of its H next actions.
 
@@ -15,11 +16,13 @@ from __future__ import annotations
 
 import functools
 import importlib
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from morphformer.data.actions import COMMAND_MODE, ActionSpace
 from morphformer.embodiment.core import Embodiment
 from morphformer.errors import ConfigError, DatasetMismatchError
 
@@ -43,6 +46,9 @@ class DatasetSpec:
     video_backend: str | None = None  # None: torchcodec when it loads, else pyav
     episode_fraction: float = 1.0  # train on this share of the episodes (the paper's DROID 1/8: 0.125)
     episode_seed: int = 0  # which episodes `episode_fraction` keeps: a fixed, seeded draw
+    action_space: str = "absolute"  # "absolute" | "velocity" | "delta" (data/actions.py)
+    absolute_joints: tuple[str, ...] | None = None  # dims `delta` keeps absolute (None: the grippers)
+    env_state_key: str | None = None  # e.g. "observation.environment_state" (None: no environment state)
 
     @property
     def label(self) -> str:
@@ -80,8 +86,13 @@ def _joint_key(name: str) -> str:
     return name.lower().removesuffix(".pos")
 
 
+# `morphformer collect`'s record of how a dataset was made (meta/morphformer.json): its env's action mode
+SIDECAR = "meta/morphformer.json"
+
+
 class EmbodimentDataset:
-    """Raw samples `{"state": [J], "actions": [H, J], "images": {camera: [3,h,w] float}, "task": str}`.
+    """Raw samples `{"state": [J], "actions": [H, J] (as the model predicts them, `action_space`),
+    "images": {camera: [3,h,w] float}, "task": str}` (+ `"environment_state": [E]` with `env_state_key`).
 
     Indexable and picklable (DataLoader workers); the transform to tensors is the caller's.
     """
@@ -90,6 +101,7 @@ class EmbodimentDataset:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
         self.spec, self.embodiment, self.horizon = spec, embodiment, horizon
+        self.action_space = ActionSpace.of(spec.action_space, embodiment, spec.absolute_joints)
         root = Path(spec.root).expanduser() if spec.root else None
         if root is not None and not (root / "meta" / "info.json").is_file():
             raise ConfigError(
@@ -104,20 +116,42 @@ class EmbodimentDataset:
                 "give a local root or check the hub id and your network"
             ) from err
         self._check_features(meta.features)
+        self._check_recorded_mode(root)
         self.episodes = select_episodes(meta.total_episodes, spec.episode_fraction, spec.episode_seed)
         self.lerobot = LeRobotDataset(spec.repo_id, root=root, episodes=self.episodes,
                                       video_backend=spec.video_backend or default_video_backend())  # fmt: skip
         self.cameras = [k.removeprefix(IMAGE_KEY_PREFIX) for k in meta.camera_keys]
-        columns = self.lerobot.hf_dataset.with_format("numpy").select_columns([spec.state_key, spec.action_key, "episode_index"])
+        keys = [spec.state_key, spec.action_key, "episode_index"] + ([spec.env_state_key] if spec.env_state_key else [])
+        columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
         self._states = np.stack(columns[spec.state_key]).astype(np.float32)  # [N, J]
         self._actions = np.stack(columns[spec.action_key]).astype(np.float32)  # [N, J]
+        self._env_states = np.stack(columns[spec.env_state_key]).astype(np.float32) if spec.env_state_key else None  # [N, E]
         episode = np.asarray(columns["episode_index"]).reshape(-1)
         starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
         lengths = np.diff(np.r_[starts, len(episode)])
         self._episode_last = np.repeat(starts + lengths - 1, lengths)  # [N] last row of each row's episode
 
+    def _check_recorded_mode(self, root: Path | None) -> None:
+        """A dataset `morphformer collect` wrote says which action mode its env ran in: it must be the
+        column `action_space` reads (velocities for `velocity`, position targets otherwise)."""
+        sidecar = root / SIDECAR if root is not None else None
+        if sidecar is None or not sidecar.is_file():
+            return
+        recorded = json.loads(sidecar.read_text()).get("action_mode")
+        if recorded is not None and recorded != COMMAND_MODE[self.spec.action_space]:
+            raise DatasetMismatchError(
+                f"dataset {self.spec.label}: its actions were recorded as {recorded!r} (meta/morphformer.json) but the "
+                f"binding reads them as action_space={self.spec.action_space!r}; set action_space to match, or collect "
+                f"again with --action-mode {COMMAND_MODE[self.spec.action_space]}"
+            )
+
     def _check_features(self, features: dict) -> None:
         spec, emb = self.spec, self.embodiment
+        if spec.env_state_key and spec.env_state_key not in features:
+            raise DatasetMismatchError(
+                f"dataset {spec.label}: no feature {spec.env_state_key!r} (has {', '.join(sorted(features))}); "
+                "collect it with `morphformer collect` (it records observation.environment_state) or set env_state_key=null"
+            )
         for key in (spec.state_key, spec.action_key):
             if key not in features:
                 raise DatasetMismatchError(
@@ -145,19 +179,38 @@ class EmbodimentDataset:
     def tasks(self) -> list[str]:
         return [str(t) for t in self.lerobot.meta.tasks.index]
 
-    def state_action_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """All frames' state [N, J] and action [N, J] (parquet columns only, no image decoding)."""
-        return self._states, self._actions
+    @property
+    def env_state_dim(self) -> int:
+        return 0 if self._env_states is None else self._env_states.shape[1]
 
-    def action_chunk(self, index: int) -> np.ndarray:
-        """Actions of frames index .. index+H-1, clamped to the episode's last frame -> [H, J]."""
-        return self._actions[np.minimum(np.arange(index, index + self.horizon), self._episode_last[index])]
+    def statistics_arrays(self) -> dict[str, np.ndarray]:
+        """What normalisation statistics are computed over (parquet columns only, no image decoding):
+        "state" [N, J], "action" [N * H, J] every chunk entry as the model predicts it (for
+        `absolute`/`velocity` the action column itself, [N, J]), "env_state" [N, E] if the binding has one."""
+        if self.action_space.kind == "delta":
+            chunks = self.action_chunks(np.arange(len(self._actions)))
+            actions = self.action_space.to_model(chunks, self._states).reshape(-1, self._actions.shape[1])
+        else:
+            actions = self._actions
+        out = {"state": self._states, "action": actions}
+        if self._env_states is not None:
+            out["env_state"] = self._env_states
+        return out
+
+    def action_chunks(self, index: np.ndarray) -> np.ndarray:
+        """Dataset actions of frames i .. i+H-1 for each i in `index` [n], clamped to each episode's last frame -> [n, H, J]."""
+        rows = np.minimum(index[:, None] + np.arange(self.horizon), self._episode_last[index][:, None])
+        return self._actions[rows]
 
     def __getitem__(self, index: int) -> dict:
         item = self.lerobot[index]
-        return {
-            "state": item[self.spec.state_key].numpy(),
-            "actions": self.action_chunk(index),
+        state = self._states[index]
+        sample = {
+            "state": state,
+            "actions": self.action_space.to_model(self.action_chunks(np.array([index]))[0], state),
             "images": {cam: item[IMAGE_KEY_PREFIX + cam] for cam in self.cameras},
             "task": item["task"],
         }
+        if self._env_states is not None:
+            sample["environment_state"] = self._env_states[index]
+        return sample

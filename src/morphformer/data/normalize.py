@@ -1,4 +1,5 @@
-"""Per-embodiment quantile normalisation (SPEC §1): q01 -> -1, q99 -> +1, for state and actions.
+"""Per-embodiment quantile normalisation (SPEC §1): q01 -> -1, q99 -> +1, for state, actions (as
+the model predicts them, data/actions.py) and the environment state when there is one.
 
 Statistics are computed once over the training data (a seeded sample of at most
 `max_samples` frames when the dataset is larger) and saved as `norm_stats.json` next to
@@ -66,16 +67,24 @@ class QuantileStats:
 
 @dataclass(frozen=True)
 class EmbodimentStats:
-    """The normaliser of one embodiment: state [J] and action [J] statistics."""
+    """The normaliser of one embodiment: state [J], action [J] and environment state [E] statistics."""
 
     state: QuantileStats
     action: QuantileStats
+    env_state: QuantileStats | None = None
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], max_samples: int = 100_000, seed: int = 0) -> "EmbodimentStats":
+        """{"state": [N, J], "action": [M, J], optional "env_state": [N, E]} -> the statistics of each."""
+        return cls(**{key: QuantileStats.from_data(values, max_samples, seed) for key, values in arrays.items()})
+
+    def to_json(self) -> dict:
+        return {key: getattr(self, key).to_json() for key in ("state", "action", "env_state") if getattr(self, key) is not None}
 
 
 def save_norm_stats(stats: dict[str, EmbodimentStats], directory: Path) -> Path:
     path = Path(directory) / NORM_STATS_FILE
-    data = {name: {"state": s.state.to_json(), "action": s.action.to_json()} for name, s in stats.items()}
-    path.write_text(json.dumps(data, indent=1))
+    path.write_text(json.dumps({name: s.to_json() for name, s in stats.items()}, indent=1))
     return path
 
 
@@ -83,9 +92,6 @@ def load_norm_stats(directory: Path) -> dict[str, EmbodimentStats]:
     path = Path(directory) / NORM_STATS_FILE
     try:
         data = json.loads(path.read_text())
-        return {
-            name: EmbodimentStats(QuantileStats.from_json(s["state"]), QuantileStats.from_json(s["action"]))
-            for name, s in data.items()
-        }
+        return {name: EmbodimentStats(**{key: QuantileStats.from_json(v) for key, v in s.items()}) for name, s in data.items()}
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise CheckpointError(f"{path}: unreadable normalisation statistics ({err}); re-save the checkpoint") from err

@@ -50,7 +50,7 @@ class WordTokenizer:
 
     @classmethod
     def from_tasks(cls, tasks: Iterable[str], state_bins: int = 256) -> "WordTokenizer":
-        fixed = [*SPECIAL_TOKENS, *PROMPT_PUNCTUATION, *map(str, range(state_bins)), "task", "state", "action"]
+        fixed = [*SPECIAL_TOKENS, *PROMPT_PUNCTUATION, *map(str, range(state_bins)), "task", "state", "action", "env"]
         seen = set(fixed)
         words = []
         for task in sorted(set(tasks)):

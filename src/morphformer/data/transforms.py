@@ -2,12 +2,16 @@
 
 A raw sample is what a LeRobot dataset row or a robot gives, in robot units:
 `{"state": [J], "images": {camera: HxWx3 uint8 | [3,H,W] float in [0,1]}, "task": str}`
+(+ `"environment_state": [E]`, the object and target poses, on the state track)
 (+ `"actions": [H, J]` when training). `PolicyTransform` normalises state/actions with the
 embodiment's quantile stats, writes the pi0.5 prompt
 `"Task: {task}, State: {s0 s1 ...};\\nAction: "` (normalised state in 256 bins, real dims only,
 as LeRobot's `Pi05PrepareStateTokenizerProcessorStep` / openpi's tokenizer do), tokenises and pads
 it, resizes/pads images to the preset's square resolution in [-1, 1] and pads actions to 32 dims
-with `action_dim_mask`. `collate` stacks samples of ONE embodiment into a `PolicyBatch`.
+with `action_dim_mask`. It also gives the normalised state [32] and environment state [E] as
+vectors, for models that read them as continuous tokens (the CPU benchmark's state track), and
+`robot_actions` turns the model's predictions back into robot commands (data/actions.py).
+`collate` stacks samples of ONE embodiment into a `PolicyBatch`.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from morphformer.data.actions import ActionSpace
 from morphformer.data.dataset import IMAGE_KEY_PREFIX
 from morphformer.data.normalize import EmbodimentStats
 from morphformer.data.tokenizer import PromptTokenizer
@@ -32,11 +37,13 @@ def discretize_state(state_norm: np.ndarray, bins: int = 256) -> np.ndarray:
     return np.digitize(np.clip(state_norm, -1.0, 1.0), bins=edges) - 1
 
 
-def build_prompt(task: str, state_norm: np.ndarray, bins: int = 256) -> str:
-    """The pi0.5 prompt; `state_norm`: [J] normalised state of the real dims only."""
+def build_prompt(task: str, state_norm: np.ndarray, bins: int = 256, env_state_norm: np.ndarray | None = None) -> str:
+    """The pi0.5 prompt; `state_norm`: [J] normalised state of the real dims only. `env_state_norm`
+    [E] (the state track's prompt option) is discretised the same way into an `Env:` field."""
     cleaned = task.strip().replace("_", " ").replace("\n", " ")
     state_str = " ".join(map(str, discretize_state(np.asarray(state_norm), bins)))
-    return f"Task: {cleaned}, State: {state_str};\nAction: "
+    env_str = "" if env_state_norm is None else ", Env: " + " ".join(map(str, discretize_state(np.asarray(env_state_norm), bins)))
+    return f"Task: {cleaned}, State: {state_str}{env_str};\nAction: "
 
 
 def resize_with_pad(image: np.ndarray | torch.Tensor, size: int) -> torch.Tensor:
@@ -90,6 +97,9 @@ class PolicyTransform:
     max_dim: int = 32
     state_bins: int = 256
     cameras: dict[str, dict[str, str]] = field(default_factory=dict)  # embodiment -> {camera: slot}
+    action_spaces: dict[str, ActionSpace] = field(default_factory=dict)  # embodiment -> its actions (absent: absolute)
+    env_state_dim: int = 0  # E of the model's environment-state token (0: none)
+    env_state_in_prompt: bool = False  # the environment state discretised into the prompt instead
 
     def slot_of(self, embodiment: str, camera: str) -> str | None:
         """The image slot of a camera (`scene` or `observation.images.scene`); None = not used.
@@ -118,7 +128,15 @@ class PolicyTransform:
             if slot not in out["images"]:
                 out["images"][slot] = torch.full((3, self.image_size, self.image_size), -1.0)
                 out["image_masks"][slot] = torch.tensor(False)
-        ids = self.tokenizer.encode(build_prompt(sample["task"], stats.state.normalize(state), self.state_bins))
+        state_norm = stats.state.normalize(state)
+        out["state"] = torch.zeros(self.max_dim)
+        out["state"][: len(state_norm)] = torch.from_numpy(state_norm)
+        env_norm = self._env_state(sample, embodiment, stats)
+        if self.env_state_dim:
+            out["env_state"] = torch.zeros(self.env_state_dim)
+            out["env_state"][: len(env_norm)] = torch.from_numpy(env_norm)
+        prompt_env = env_norm if self.env_state_in_prompt else None
+        ids = self.tokenizer.encode(build_prompt(sample["task"], state_norm, self.state_bins, prompt_env))
         if len(ids) > self.max_token_len:
             raise ConfigError(
                 f"the prompt of embodiment {embodiment!r} is {len(ids)} tokens, more than max_token_len="
@@ -142,6 +160,30 @@ class PolicyTransform:
         return out
 
 
+    def _env_state(self, sample: dict, embodiment: str, stats: EmbodimentStats) -> np.ndarray | None:
+        """[E] normalised environment state, or None when the model reads none."""
+        if not (self.env_state_dim or self.env_state_in_prompt):
+            return None
+        if sample.get("environment_state") is None or stats.env_state is None:
+            raise DatasetMismatchError(
+                f"the model reads the environment state (object and target poses) but the sample of {embodiment!r} has "
+                "none; bind its datasets with env_state_key=observation.environment_state (or send 'environment_state')"
+            )
+        env = np.asarray(sample["environment_state"], np.float64).reshape(-1)
+        if env.shape != (stats.env_state.dim,) or (self.env_state_dim and env.shape[0] > self.env_state_dim):
+            raise DatasetMismatchError(
+                f"environment state of shape {env.shape} for embodiment {embodiment!r}: expected ({stats.env_state.dim},)"
+                + (f", at most the model's env_state_dim={self.env_state_dim}" if self.env_state_dim else "")
+            )
+        return stats.env_state.normalize(env)
+
+    def robot_actions(self, actions_norm: np.ndarray, states: np.ndarray, embodiment: str) -> np.ndarray:
+        """The model's normalised predictions [b, H, J] for observations with states [b, J] -> robot commands [b, H, J]."""
+        actions = self.norm_stats[embodiment].action.unnormalize(actions_norm)
+        space = self.action_spaces.get(embodiment)
+        return actions if space is None else space.to_robot(actions, np.asarray(states, np.float32))
+
+
 def collate(items: list[dict], emb: EmbodimentBatch, sample_ids: tuple[str, ...] = ()) -> PolicyBatch:
     """Per-sample dicts of one embodiment (`emb` of batch size 1) -> a `PolicyBatch`."""
     slots = list(items[0]["images"])
@@ -150,6 +192,8 @@ def collate(items: list[dict], emb: EmbodimentBatch, sample_ids: tuple[str, ...]
         image_masks={s: torch.stack([it["image_masks"][s] for it in items]) for s in slots},
         tokens=torch.stack([it["tokens"] for it in items]),
         token_mask=torch.stack([it["token_mask"] for it in items]),
+        state=torch.stack([it["state"] for it in items]),
+        env_state=torch.stack([it["env_state"] for it in items]) if "env_state" in items[0] else None,
     )
     actions = torch.stack([it["actions"] for it in items]) if "actions" in items[0] else None
     mask = torch.stack([it["action_dim_mask"] for it in items])

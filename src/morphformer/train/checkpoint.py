@@ -28,6 +28,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import torch
 
+from morphformer.data.actions import COMMAND_MODE, ActionSpace
 from morphformer.data.normalize import EmbodimentStats, load_norm_stats, save_norm_stats
 from morphformer.data.tokenizer import PromptTokenizer, load_tokenizer
 from morphformer.data.transforms import PolicyTransform, collate
@@ -68,12 +69,16 @@ def resolve_checkpoint(path: Path) -> Path:
 
 def make_transform(config: TrainConfig, model_config: Pi05Config, tokenizer: PromptTokenizer,
                    norm_stats: dict[str, EmbodimentStats], embodiments: Mapping[str, Embodiment]) -> PolicyTransform:  # fmt: skip
-    """The one transform of a run; camera maps come from the datasets bound to each embodiment."""
+    """The one transform of a run; camera maps and action spaces come from the datasets bound to each embodiment."""
     cameras: dict[str, dict[str, str]] = {}
+    spaces: dict[str, tuple[str, tuple[str, ...] | None]] = {}
     for spec in config.datasets:
         name = embodiments[spec.embodiment].name
         if cameras.setdefault(name, dict(spec.cameras)) != dict(spec.cameras):
             raise ConfigError(f"datasets of embodiment {name!r} map cameras differently; give them the same cameras mapping")
+        if spaces.setdefault(name, (spec.action_space, spec.absolute_joints)) != (spec.action_space, spec.absolute_joints):
+            raise ConfigError(f"datasets of embodiment {name!r} have different action spaces; one embodiment has one (action_space, absolute_joints)")
+    by_name = {e.name: e for e in embodiments.values()}
     return PolicyTransform(
         tokenizer=tokenizer,
         norm_stats=norm_stats,
@@ -83,6 +88,9 @@ def make_transform(config: TrainConfig, model_config: Pi05Config, tokenizer: Pro
         max_dim=model_config.max_action_dim,
         state_bins=model_config.state_bins,
         cameras=cameras,
+        action_spaces={name: ActionSpace.of(kind, by_name[name], joints) for name, (kind, joints) in spaces.items()},
+        env_state_dim=model_config.env_state_dim,
+        env_state_in_prompt=model_config.env_state_in_prompt,
     )
 
 
@@ -235,7 +243,9 @@ def load_training_state(directory: Path, rank: int) -> tuple[dict, dict | None]:
 class RobotPolicy:
     """A trained policy for robots: raw observations in, action chunks in robot units out.
 
-    obs = {"state": [J], "images": {camera: HxWx3 uint8}, "task": str} (the sim env's keys).
+    obs = {"state": [J], "images": {camera: HxWx3 uint8}, "task": str} (+ "environment_state" [E] on
+    the state track; the sim env's keys). The chunks are what the robot is sent, in its action space
+    (`action_space`: joint velocities for a `velocity` binding, position targets otherwise).
     """
 
     model: Pi05Policy
@@ -262,7 +272,17 @@ class RobotPolicy:
         batch = collate(items, EmbodimentBatch.from_embodiments([emb])).to(self.device)
         noise = None if noise is None else noise.to(self.device)
         actions = self.model.sample_actions(batch.obs, batch.emb, noise=noise)[..., : emb.num_joints]
-        return self.transform.norm_stats[emb.name].action.unnormalize(actions.float().cpu().numpy())
+        states = np.stack([np.asarray(obs["state"], np.float32) for obs in observations])
+        return self.transform.robot_actions(actions.float().cpu().numpy(), states, emb.name)
+
+    @property
+    def reads_images(self) -> bool:
+        return bool(self.transform.image_slots)
+
+    def command_mode(self, embodiment: str | None = None) -> str:
+        """What the chunks are: "velocity" (joint velocities) or "absolute" (position targets; also for `delta`)."""
+        space = self.transform.action_spaces.get(self._embodiment(embodiment).name)
+        return "absolute" if space is None else COMMAND_MODE[space.kind]
 
     def infer(self, obs: Mapping[str, Any], embodiment: str | None = None) -> np.ndarray:
         """One observation -> actions [H, J] float32 in robot units."""

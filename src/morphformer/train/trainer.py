@@ -27,7 +27,7 @@ from torch import nn
 
 from morphformer.data.dataset import EmbodimentDataset
 from morphformer.data.mixture import MixtureDataset, make_loader, make_sampler
-from morphformer.data.normalize import EmbodimentStats, QuantileStats, load_norm_stats
+from morphformer.data.normalize import EmbodimentStats, load_norm_stats
 from morphformer.data.tokenizer import load_tokenizer, make_tokenizer
 from morphformer.data.transforms import PolicyBatch
 from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedError
@@ -76,16 +76,17 @@ def open_datasets(config: TrainConfig, embodiments: dict, horizon: int) -> list[
 
 
 def compute_norm_stats(datasets: list[EmbodimentDataset], max_samples: int, seed: int) -> dict[str, EmbodimentStats]:
-    """q01/q99 of state and action per embodiment, over all its datasets' frames."""
-    grouped: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    """q01/q99 of state, action (as the model predicts it) and environment state per embodiment, over
+    all its datasets' frames."""
+    grouped: dict[str, list[dict[str, np.ndarray]]] = {}
     for d in datasets:
-        grouped.setdefault(d.embodiment.name, []).append(d.state_action_arrays())
+        grouped.setdefault(d.embodiment.name, []).append(d.statistics_arrays())
+    for name, parts in grouped.items():
+        if len({tuple(sorted(p)) for p in parts}) > 1:
+            raise ConfigError(f"datasets of embodiment {name!r}: some have an environment state (env_state_key) and some not; bind them alike")
     return {
-        name: EmbodimentStats(
-            QuantileStats.from_data(np.concatenate([s for s, _ in arrays]), max_samples, seed),
-            QuantileStats.from_data(np.concatenate([a for _, a in arrays]), max_samples, seed),
-        )
-        for name, arrays in grouped.items()
+        name: EmbodimentStats.from_arrays({key: np.concatenate([p[key] for p in parts]) for key in parts[0]}, max_samples, seed)
+        for name, parts in grouped.items()
     }
 
 
