@@ -34,7 +34,9 @@ LIFT_HEIGHT = 0.03  # m: an object raised this far above its start was picked up
 
 class RobotPolicy(Protocol):
     """What a rollout needs of a policy: action chunks `[b, H, J]` in robot units for a batch
-    of env observations (`{"state", "images", "task"}` dicts)."""
+    of env observations (`{"state", "images", "task"}` dicts). Optional: `command_mode(embodiment)`
+    ("absolute" | "velocity", the env's action mode; default the env's own) and `reads_images`
+    (False: the env runs without cameras)."""
 
     def infer_batch(self, observations: Sequence[Mapping[str, Any]]) -> Any: ...
 
@@ -243,10 +245,14 @@ def run_trials(
     return sorted(results, key=lambda r: r.seed)
 
 
-def _sim_env_factory(embodiment: str, task: str, config: RolloutConfig) -> Callable[[], Any]:
+def _sim_env_factory(embodiment: str, task: str, config: RolloutConfig, policy: RobotPolicy) -> Callable[[], Any]:
+    """Envs that take the policy's commands (`command_mode`: joint velocities or position targets) and
+    render only for a policy that reads images (a state-track policy runs the env in state mode)."""
     from morphformer.sim import make_env
 
-    return lambda: make_env(embodiment, task, obs_mode=config.obs_mode, image_size=config.image_size)
+    action_mode = policy.command_mode(embodiment) if hasattr(policy, "command_mode") else None
+    obs_mode = config.obs_mode if getattr(policy, "reads_images", True) else "state"
+    return lambda: make_env(embodiment, task, obs_mode=obs_mode, image_size=config.image_size, action_mode=action_mode)
 
 
 def _seed_sampling(seed: int) -> None:
@@ -269,7 +275,7 @@ def _trials_in_process(policy: RobotPolicy, condition: Condition, seeds: Sequenc
         return Path(config.video_dir) / f"{embodiment}_{task}_seed{seed}.gif"
 
     _seed_sampling(seeds[0])
-    make_env = _sim_env_factory(embodiment, task, config)
+    make_env = _sim_env_factory(embodiment, task, config, policy)
     return run_trials(policy, make_env, seeds, config.replan_steps, config.num_envs, config.max_steps, record)
 
 
