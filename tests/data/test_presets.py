@@ -20,8 +20,10 @@ TASK = "put the marker in the cup"
 
 def write_preset_dataset(root, name: str, episodes: int = 2, frames: int = 10):
     preset = DATASET_PRESETS[name]
+    splits = {"action.joint_velocity": 7, "action.gripper_position": 1} if name == "droid" else None  # DROID's features
     return write_random_dataset(root / name, list(preset.state_names), episodes=episodes, frames=frames, image_size=16,
-                                cameras=tuple(preset.cameras), tasks=(TASK,), fps=preset.fps, robot_type=preset.robot_type)  # fmt: skip
+                                cameras=tuple(preset.cameras), tasks=(TASK,), fps=preset.fps, robot_type=preset.robot_type,
+                                action_splits=splits)  # fmt: skip
 
 
 @pytest.mark.parametrize("name", DATASET_PRESETS)
@@ -38,6 +40,19 @@ def test_preset_schema_matches_its_embodiment(name, tmp_path):
     sample = dataset[3]
     assert sample["actions"].shape == (4, len(preset.action_names)) and sample["task"] == TASK
     assert set(sample["images"]) == set(preset.cameras)
+
+
+def test_droid_trains_on_joint_velocities_and_the_gripper_position_as_openpi_pi05_droid(tmp_path):
+    root = write_preset_dataset(tmp_path, "droid", episodes=1, frames=6)
+    dataset = EmbodimentDataset(paper_dataset("droid", root=str(root), episode_fraction=1.0), load_embodiment("panda"), horizon=2)
+    assert dataset.action_space.kind == "velocity"
+    info = json.loads((root / "meta" / "info.json").read_text())["features"]
+    assert info["action.joint_velocity"]["shape"] == [7] and info["action.gripper_position"]["shape"] == [1]
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    row = LeRobotDataset("local/droid", root=root, video_backend="pyav")[2]
+    expected = np.concatenate([row["action.joint_velocity"].numpy(), row["action.gripper_position"].numpy().reshape(1)])
+    np.testing.assert_array_equal(dataset[2]["actions"][0], expected)
 
 
 def test_droid_subset_is_a_fixed_eighth_of_the_episodes(tmp_path):

@@ -41,7 +41,7 @@ class DatasetSpec:
     action_joints: tuple[str, ...] | None = None
     cameras: dict[str, str] = field(default_factory=dict)
     state_key: str = "observation.state"
-    action_key: str = "action"
+    action_key: str | tuple[str, ...] = "action"  # several keys: their columns concatenated
     check_joint_names: bool = True
     video_backend: str | None = None  # None: torchcodec when it loads, else pyav
     episode_fraction: float = 1.0  # train on this share of the episodes (the paper's DROID 1/8: 0.125)
@@ -80,6 +80,11 @@ def feature_names(feature: dict) -> list[str] | None:
     if isinstance(names, dict):  # {"motors": [...]} in older LeRobot datasets
         names = next(iter(names.values()), None)
     return list(names) if names else None
+
+
+def column_keys(key: str | tuple[str, ...]) -> tuple[str, ...]:
+    """An action column, or several concatenated in order (DROID: joint velocities + gripper position)."""
+    return (key,) if isinstance(key, str) else tuple(key)
 
 
 def _joint_key(name: str) -> str:
@@ -121,11 +126,15 @@ class EmbodimentDataset:
         self.lerobot = LeRobotDataset(spec.repo_id, root=root, episodes=self.episodes,
                                       video_backend=spec.video_backend or default_video_backend())  # fmt: skip
         self.cameras = [k.removeprefix(IMAGE_KEY_PREFIX) for k in meta.camera_keys]
-        keys = [spec.state_key, spec.action_key, "episode_index"] + ([spec.env_state_key] if spec.env_state_key else [])
+        action_keys = column_keys(spec.action_key)
+        keys = [spec.state_key, *action_keys, "episode_index", "task_index"] + ([spec.env_state_key] if spec.env_state_key else [])
         columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
         self._states = np.stack(columns[spec.state_key]).astype(np.float32)  # [N, J]
-        self._actions = np.stack(columns[spec.action_key]).astype(np.float32)  # [N, J]
+        parts = [np.stack(columns[k]).astype(np.float32) for k in action_keys]
+        self._actions = np.concatenate([p.reshape(len(p), -1) for p in parts], axis=1)  # [N, J]
         self._env_states = np.stack(columns[spec.env_state_key]).astype(np.float32) if spec.env_state_key else None  # [N, E]
+        self._task_index = np.asarray(columns["task_index"]).reshape(-1)
+        self._task_names = {int(i): str(task) for task, i in meta.tasks["task_index"].items()}
         episode = np.asarray(columns["episode_index"]).reshape(-1)
         starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
         lengths = np.diff(np.r_[starts, len(episode)])
@@ -152,23 +161,25 @@ class EmbodimentDataset:
                 f"dataset {spec.label}: no feature {spec.env_state_key!r} (has {', '.join(sorted(features))}); "
                 "collect it with `morphformer collect` (it records observation.environment_state) or set env_state_key=null"
             )
-        for key in (spec.state_key, spec.action_key):
-            if key not in features:
+        for field_name, keys in (("state_key", (spec.state_key,)), ("action_key", column_keys(spec.action_key))):
+            missing = [k for k in keys if k not in features]
+            if missing:
                 raise DatasetMismatchError(
-                    f"dataset {spec.label}: no feature {key!r} (has {', '.join(sorted(features))}); "
-                    f"set the dataset's {'state_key' if key == spec.state_key else 'action_key'}"
+                    f"dataset {spec.label}: no feature {missing[0]!r} (has {', '.join(sorted(features))}); set the dataset's {field_name}"
                 )
-            dims = int(np.prod(features[key]["shape"]))
+            label = "+".join(keys)
+            dims = sum(int(np.prod(features[k]["shape"])) for k in keys)
             if dims != emb.num_joints:
                 raise DatasetMismatchError(
-                    f"dataset {spec.label}: {key!r} has {dims} dims but embodiment {emb.name!r} has "
+                    f"dataset {spec.label}: {label!r} has {dims} dims but embodiment {emb.name!r} has "
                     f"{emb.num_joints} action joints ({', '.join(emb.joint_names)}); bind the dataset to the "
                     "embodiment it was recorded with, or choose matching action_joints"
                 )
-            names = feature_names(features[key])
+            names = [feature_names(features[k]) for k in keys]
+            names = None if None in names else [n for part in names for n in part]
             if spec.check_joint_names and names and list(map(_joint_key, names)) != list(map(_joint_key, emb.joint_names)):
                 raise DatasetMismatchError(
-                    f"dataset {spec.label}: {key!r} names {names} differ from embodiment {emb.name!r}'s action "
+                    f"dataset {spec.label}: {label!r} names {names} differ from embodiment {emb.name!r}'s action "
                     f"joints {emb.joint_names}; reorder with action_joints or set check_joint_names=false"
                 )
 
@@ -203,13 +214,14 @@ class EmbodimentDataset:
         return self._actions[rows]
 
     def __getitem__(self, index: int) -> dict:
-        item = self.lerobot[index]
         state = self._states[index]
+        # Only camera frames need LeRobot's row query (it decodes every column); the rest is held in memory.
+        item = self.lerobot[index] if self.cameras else {}
         sample = {
             "state": state,
             "actions": self.action_space.to_model(self.action_chunks(np.array([index]))[0], state),
             "images": {cam: item[IMAGE_KEY_PREFIX + cam] for cam in self.cameras},
-            "task": item["task"],
+            "task": self._task_names[int(self._task_index[index])],
         }
         if self._env_states is not None:
             sample["environment_state"] = self._env_states[index]

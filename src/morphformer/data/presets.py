@@ -5,7 +5,7 @@ could not be confirmed from a published `meta/info.json` says so in `unconfirmed
 
 | preset      | hub id                                                   | embodiment | dims | fps | cameras -> image slots                                   |
 |-------------|----------------------------------------------------------|------------|------|-----|----------------------------------------------------------|
-| droid       | lerobot/droid_1.0.1                                      | panda      | 8    | 15  | exterior_1_left -> base_0_rgb, wrist_left -> left_wrist_0_rgb |
+| droid       | lerobot/droid_1.0.1 (velocity: `action.joint_velocity` + `action.gripper_position`) | panda | 8 | 15 | exterior_1_left -> base_0_rgb, wrist_left -> left_wrist_0_rgb |
 | g1_dex1     | unitreerobotics/G1_Dex1_PickPlaceRedBlock_Dataset_Sim    | g1_dex1    | 16   | 30  | cam_left_high -> base, cam_left_wrist -> left wrist, cam_right_wrist -> right wrist |
 | so101_orange| LightwheelAI/leisaac-pick-orange                         | so101      | 6    | 30  | front -> base_0_rgb, wrist -> left_wrist_0_rgb            |
 
@@ -56,7 +56,8 @@ class DatasetPreset:
     source: str
     unconfirmed: str = ""
     state_key: str = "observation.state"
-    action_key: str = "action"
+    action_key: str | tuple[str, ...] = "action"
+    action_space: str = "absolute"  # data/actions.py
     check_joint_names: bool = True
 
     def spec(self, root: str | None = None, weight: float = 1.0, episode_fraction: float = 1.0,
@@ -64,7 +65,8 @@ class DatasetPreset:
         """The DatasetSpec that trains on this dataset (from `root` if it is downloaded there)."""
         return DatasetSpec(
             self.repo_id, self.embodiment, root=root, weight=weight, cameras=dict(self.cameras),
-            state_key=self.state_key, action_key=self.action_key, check_joint_names=self.check_joint_names,
+            state_key=self.state_key, action_key=self.action_key, action_space=self.action_space,
+            check_joint_names=self.check_joint_names,
             episode_fraction=episode_fraction, episode_seed=episode_seed,
         )  # fmt: skip
 
@@ -78,10 +80,14 @@ DATASET_PRESETS: dict[str, DatasetPreset] = {
         state_names=DROID_JOINTS, action_names=DROID_JOINTS,
         cameras={"exterior_1_left": "base_0_rgb", "wrist_left": "left_wrist_0_rgb"},
         image_shape=(180, 320, 3), codebase_version="v3.0", robot_type="Franka",
+        # openpi's pi05_droid acts in joint velocities + gripper position (its DROID runtime integrates them)
+        action_key=("action.joint_velocity", "action.gripper_position"), action_space="velocity",
         joint_order="joint_0..joint_6 = panda_joint1..panda_joint7, gripper = panda_finger_joint1 (gripper_position, 0 open .. 1 closed)",
         source="LeRobot's DROID port, examples/port_datasets/droid_rlds/port_droid.py (DROID_FEATURES, DROID_FPS=15, "
                "robot_type Franka), the script that writes lerobot/droid_1.0.1: observation.state = joint_position (7) + "
-               "gripper_position (1), action = action.joint_position + action.gripper_position (absolute), task = "
+               "gripper_position (1); actions as separate features action.joint_velocity (7), action.joint_position (7), "
+               "action.gripper_position (1) besides the concatenated absolute `action`; we read joint_velocity + "
+               "gripper_position, the action space of openpi's pi05_droid (15 Hz); task = "
                "language_instruction; a third camera exterior_2_left is published and left unused, as openpi's DROID "
                "policy does",
         unconfirmed="read from the writer script, not from the hub's meta/info.json (not reachable here)",

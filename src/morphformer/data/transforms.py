@@ -119,7 +119,7 @@ class PolicyTransform:
                 f"state of shape {state.shape} for embodiment {embodiment!r}: expected ({stats.state.dim},)"
             )
         out = {"images": {}, "image_masks": {}}
-        for camera, image in sample["images"].items():
+        for camera, image in sample.get("images", {}).items():
             slot = self.slot_of(embodiment, camera)
             if slot is not None:
                 out["images"][slot] = resize_with_pad(image, self.image_size)

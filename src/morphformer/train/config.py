@@ -133,8 +133,9 @@ def _dataset_spec(data: dict | DatasetSpec, where: str) -> DatasetSpec:
     if not isinstance(data, dict) or set(data) - known or not {"repo_id", "embodiment"} <= set(data):
         raise ConfigError(f"{where}: expected a mapping with repo_id, embodiment and optional {', '.join(sorted(known))}")
     data = dict(data)
-    if data.get("action_joints") is not None:
-        data["action_joints"] = tuple(data["action_joints"])
+    for name in ("action_joints", "absolute_joints", "action_key"):
+        if isinstance(data.get(name), list):
+            data[name] = tuple(data[name])
     return DatasetSpec(**data)
 
 
