@@ -36,22 +36,46 @@ DROID = paper_dataset("droid")
 G1_DEX1 = paper_dataset("g1_dex1")
 
 
-def sim_dataset(embodiment: str, task: str, weight: float = 1.0) -> DatasetSpec:
-    """A dataset `morphformer collect --embodiment E --task T --out data/E_T` writes."""
-    return DatasetSpec(f"local/{embodiment}_{task}", embodiment, root=f"data/{embodiment}_{task}", weight=weight)
+# How each simulated robot is commanded (the sim rigs' defaults, `morphformer sim list`): the Panda
+# as DROID (joint velocities + gripper position, 15 Hz), the SO-101 and G1 as their datasets (absolute).
+SIM_ACTION_SPACE = {"panda": "velocity", "so101": "absolute", "g1_dex1": "absolute"}
+ENV_STATE_KEY = "observation.environment_state"  # the object's and the target's poses [14]
+
+
+def sim_dataset(embodiment: str, task: str, weight: float = 1.0, track: str = "state") -> DatasetSpec:
+    """A dataset `morphformer collect --embodiment E --task T --out data/E_T` writes; the state track
+    reads its environment state, the rgb track its cameras (collected with `--obs-mode rgb`)."""
+    return DatasetSpec(f"local/{embodiment}_{task}", embodiment, root=f"data/{embodiment}_{task}", weight=weight,
+                       action_space=SIM_ACTION_SPACE[embodiment], env_state_key=ENV_STATE_KEY if track == "state" else None)  # fmt: skip
+
+
+def sim_datasets(tasks: tuple[tuple[str, str, float], ...], track: str) -> tuple[DatasetSpec, ...]:
+    return tuple(sim_dataset(e, t, w, track) for e, t, w in tasks)
 
 
 SIM_PANDA_TASKS = ("cube_in_bowl", "can_in_mug", "banana_in_bin")
-SIM_PANDA = tuple(sim_dataset("panda", t) for t in SIM_PANDA_TASKS)
+SIM_PANDA = tuple(("panda", t, 1.0) for t in SIM_PANDA_TASKS)
 # Panda : SO-101 = 8 : 2 as in the paper, Panda's share split over its three tasks.
-SIM_PANDA_SO101 = tuple(sim_dataset("panda", t, 8 / len(SIM_PANDA_TASKS)) for t in SIM_PANDA_TASKS) + (
-    sim_dataset("so101", "orange_on_plate", 2.0),
-)
+SIM_PANDA_SO101 = tuple(("panda", t, 8 / len(SIM_PANDA_TASKS)) for t in SIM_PANDA_TASKS) + (("so101", "orange_on_plate", 2.0),)
+SIM_G1 = (("g1_dex1", "red_block_in_yellow_box", 1.0),)
 
 _PAPER = dict(model="pi05", init_weights=PI05_BASE, tokenizer=PALIGEMMA_TOKENIZER, image_slots=PI05_SLOTS, lr=2.5e-5, min_lr=2.5e-6,
               warmup_steps=1000, save_interval=5000, log_interval=100, num_workers=8)  # fmt: skip
-_SIM = dict(model="small", finetune="full", batch_size=16, steps=3000, lr=3e-4, min_lr=3e-5, warmup_steps=100,
-            ema_decay=0.999, save_interval=500, log_interval=25, num_workers=1)  # fmt: skip
+# The CPU benchmark trains from scratch (docs/design/learning.md). Its state track reads the robot
+# state and the environment state as continuous prefix tokens and no camera; the rgb track reads
+# both cameras at 64 px (the objects are more than a few pixels there).
+_SIM = dict(finetune="full", lr=1e-3, min_lr=1e-4, warmup_steps=200, ema_decay=0.999, log_interval=50, num_workers=0)
+_SIM_STATE = dict(_SIM, model="tiny", image_slots=(), model_overrides={"state_token": True, "env_state_dim": 14},
+                  batch_size=32, steps=6000, save_interval=1500)  # fmt: skip
+_SIM_RGB = dict(_SIM, model="small", model_overrides={"state_token": True}, batch_size=16, steps=6000, save_interval=1500)
+
+
+def _sim_protocols(name: str, tasks) -> dict[str, TrainConfig]:
+    return {
+        name: TrainConfig(**_SIM_STATE, datasets=sim_datasets(tasks, "state")),
+        f"{name}_rgb": TrainConfig(**_SIM_RGB, datasets=sim_datasets(tasks, "rgb")),
+    }
+
 
 PROTOCOLS: dict[str, TrainConfig] = {
     "droid_apft": TrainConfig(**_PAPER, finetune="apft", batch_size=32, steps=100_000,
@@ -61,10 +85,11 @@ PROTOCOLS: dict[str, TrainConfig] = {
     "droid_so101_apft": TrainConfig(**_PAPER, finetune="apft", batch_size=32, steps=125_000,
                                     model_overrides={"horizon": 16},
                                     datasets=droid_so101_mixture()),
-    "sim_panda": TrainConfig(**_SIM, datasets=SIM_PANDA),
-    "sim_panda_so101": TrainConfig(**_SIM, datasets=SIM_PANDA_SO101),
+    **_sim_protocols("sim_panda", SIM_PANDA),
+    **_sim_protocols("sim_panda_so101", SIM_PANDA_SO101),
+    **_sim_protocols("sim_g1", SIM_G1),
     "sim_tiny": TrainConfig(model="tiny", batch_size=4, steps=20, lr=1e-3, warmup_steps=2, save_interval=10, log_interval=5,
-                            num_workers=0, datasets=(sim_dataset("panda", "cube_in_bowl"), sim_dataset("so101", "orange_on_plate"))),
+                            num_workers=0, datasets=sim_datasets((("panda", "cube_in_bowl", 1.0), ("so101", "orange_on_plate", 1.0)), "rgb")),
 }  # fmt: skip
 
 PRESETS: dict[str, TrainConfig] = {
