@@ -16,6 +16,7 @@ def test_smoke_quickstart_writes_the_report_and_a_json_last_line(tmp_path, capsy
     assert "about" in stdout[0] and "min in total" in stdout[0]  # the estimate comes first
     result = json.loads(stdout[-1])
     assert result["report"] == str(out)
+    assert set(result["macro_sr"]) == {"baseline", "kt_mix_film"} and all(0 <= m <= 1 for m in result["macro_sr"].values())
     assert set(result["variants"]) == {"baseline", "kt_mix_film"}
     for tasks in result["variants"].values():
         assert set(tasks) == {"panda/cube_in_bowl", "panda/can_in_mug", "panda/banana_in_bin", "so101/orange_on_plate"}
@@ -52,3 +53,24 @@ def test_side_by_side_training_reports_the_last_logged_step(tmp_path):
         json.dumps({"step": 30, "loss": 0.9}) + "\n" + json.dumps({"step": 60, "loss": 0.4567}) + "\n"
     )
     assert quickstart._progress("baseline", config) == "baseline 60/600 (loss 0.457)"
+
+
+def test_a_finished_report_is_replaced_only_with_overwrite(tmp_path, capsys):
+    (tmp_path / "summary.json").write_text("{}")
+    (tmp_path / "checkpoints" / "baseline").mkdir(parents=True)
+    (tmp_path / "data").mkdir()
+    assert main(["quickstart", "--smoke", "--out", str(tmp_path)]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert (tmp_path / "summary.json").is_file() and (tmp_path / "checkpoints" / "baseline").is_dir()  # untouched
+
+    from morphformer import quickstart
+
+    quickstart._check_output(tmp_path, overwrite=True)
+    assert not (tmp_path / "summary.json").exists() and not (tmp_path / "checkpoints").exists()
+    assert (tmp_path / "data").is_dir()  # collected data is kept for reuse
+
+
+def test_smoke_runs_write_to_their_own_default_folder():
+    from morphformer import quickstart
+
+    assert quickstart.DEFAULT_OUT["smoke"] != quickstart.DEFAULT_OUT["full"]

@@ -1,15 +1,16 @@
 """`morphformer quickstart`: the main job on one CPU machine, end to end.
 
-1. collect scripted-expert demonstrations for the Panda tasks and the SO-101 task,
-2. train the vanilla pi0.5 baseline and KT + Mix-Mask + FiLM on the Panda:SO-101 = 8:2 mixture
-   (the `sim_panda_so101` CPU preset, our datasets),
-3. evaluate both (seeded trials, Wilson 95 % intervals), also at intermediate checkpoints for
-   the learning curves,
+1. collect scripted-expert demonstrations (with DART noise) for the Panda tasks and the SO-101 task,
+2. train the vanilla pi0.5 baseline and KT + Mix-Mask + FiLM side by side on the Panda:SO-101 = 8:2
+   mixture (the `sim_panda_so101` preset: the state track, Panda commanded as DROID is),
+3. evaluate both on held-out scenes (seeded trials, Wilson 95 % intervals), also at intermediate
+   checkpoints for the learning curves,
 4. write the report folder: table.md, table.tex, sr_bar.png, learning_curves.png, lift_curves.png, trials/,
    data/, checkpoints/, logs/, summary.json.
 
-The plan's stage costs were measured on the reference 2-core machine (docs/design/evaluation.md);
-the job prints its time estimate before it starts and the measured time of each stage.
+The plan's stage costs were measured on the reference 2-core machine (docs/design/learning.md);
+the job prints its time estimate before it starts and the measured time of each stage. A finished
+report is never replaced without `--overwrite`; `--smoke` writes to its own folder.
 """
 
 from __future__ import annotations
@@ -31,21 +32,21 @@ from morphformer.errors import ConfigError
 
 VARIANTS = ("baseline", "kt_mix_film")
 PROGRESS_SECONDS = 60  # how often side-by-side training reports its steps
-PROTOCOL = "sim_panda_so101"  # train/presets.py: Full-FT, Panda:SO-101 = 8:2 (model size: the plan's)
-EMBODIMENT_WEIGHTS = {"panda": 8.0, "so101": 2.0}  # split evenly over an embodiment's tasks
-CONDITIONS = (
-    ("panda", "cube_in_bowl"),
-    ("panda", "can_in_mug"),
-    ("panda", "banana_in_bin"),
-    ("so101", "orange_on_plate"),
-)
+PROTOCOL = "sim_panda_so101"  # train/presets.py: the state track, Panda:SO-101 = 8:2
+
+
+def conditions() -> tuple[tuple[str, str], ...]:
+    """(embodiment, task) of the protocol's datasets, in its order."""
+    from morphformer.train.presets import SIM_PANDA_SO101
+
+    return tuple((e, t) for e, t, _ in SIM_PANDA_SO101)
 
 
 @dataclass(frozen=True)
 class StageCosts:
     """Seconds per unit of work on the reference 2-core machine, measured (see the design page)."""
 
-    per_episode: float  # one expert episode collected and written
+    per_episode: float  # one expert episode collected and written (state mode), wall time with `workers`
     per_train_step: float  # one step of the slower variant, `train_processes` variants side by side
     per_trial: float  # one evaluation trial (env steps + its share of batched inference), wall time
     overhead: float  # imports, process start-up, env and model construction, report
@@ -55,7 +56,6 @@ class StageCosts:
 class QuickstartPlan:
     name: str
     episodes: int  # successful demonstrations per task
-    model: str  # model preset
     train_steps: int
     batch_size: int
     trials: int  # final evaluation: trials per task per variant
@@ -65,46 +65,48 @@ class QuickstartPlan:
     num_envs: int
     workers: int  # processes for collection and evaluation
     train_processes: int  # variants trained side by side (1: one after the other, in this process)
-    image_size: int  # camera resolution of collection and evaluation
     max_steps: int | None  # cap on evaluation episode length (None: the task's time limit)
     costs: StageCosts
 
     def estimate(self) -> dict[str, float]:
         """Seconds per stage, from the measured unit costs."""
-        evaluations = len(VARIANTS) * len(CONDITIONS) * (self.trials + self.curve_points * self.curve_trials)
+        tasks = len(conditions())
+        evaluations = len(VARIANTS) * tasks * (self.trials + self.curve_points * self.curve_trials)
         return {
-            "collect": self.costs.per_episode * self.episodes * len(CONDITIONS),
+            "collect": self.costs.per_episode * self.episodes * tasks,
             "train": self.costs.per_train_step * self.train_steps * math.ceil(len(VARIANTS) / self.train_processes),
             "evaluate": self.costs.per_trial * evaluations,
             "other": self.costs.overhead,
         }
 
     def describe(self) -> str:
-        est = self.estimate()
+        est, tasks = self.estimate(), len(conditions())
         return (
-            f"quickstart ({self.name}): collect {len(CONDITIONS)} tasks x {self.episodes} episodes (~{est['collect'] / 60:.1f} min), "
+            f"quickstart ({self.name}): collect {tasks} tasks x {self.episodes} episodes (~{est['collect'] / 60:.1f} min), "
             f"train {' and '.join(VARIANTS)} for {self.train_steps} steps of batch {self.batch_size} (~{est['train'] / 60:.1f} min), "
-            f"evaluate {len(CONDITIONS)} tasks x {self.trials} trials per variant"
+            f"evaluate {tasks} tasks x {self.trials} trials per variant"
             + (f" + {self.curve_points} curve points x {self.curve_trials} trials" if self.curve_points else "")
             + f" (~{est['evaluate'] / 60:.1f} min): about {sum(est.values()) / 60:.0f} min in total on 2 CPU cores"
         )
 
 
 FULL = QuickstartPlan(
-    name="full", episodes=25, model="tiny", train_steps=1800, batch_size=16, trials=30, curve_points=2, curve_trials=10,
-    replan_steps=8, num_envs=8, workers=2, train_processes=2, image_size=32, max_steps=None,
-    costs=StageCosts(per_episode=0.7, per_train_step=0.45, per_trial=0.8, overhead=60),
+    name="full", episodes=100, train_steps=6000, batch_size=32, trials=50, curve_points=3, curve_trials=20,
+    replan_steps=8, num_envs=10, workers=2, train_processes=2, max_steps=None,
+    costs=StageCosts(per_episode=0.7, per_train_step=0.16, per_trial=0.35, overhead=60),
 )  # fmt: skip
 SMOKE = QuickstartPlan(
-    name="smoke", episodes=2, model="tiny", train_steps=6, batch_size=4, trials=2, curve_points=1, curve_trials=1,
-    replan_steps=8, num_envs=2, workers=1, train_processes=1, image_size=32, max_steps=24,
+    name="smoke", episodes=2, train_steps=6, batch_size=4, trials=2, curve_points=1, curve_trials=1,
+    replan_steps=8, num_envs=2, workers=1, train_processes=1, max_steps=24,
     costs=StageCosts(per_episode=1.2, per_train_step=0.5, per_trial=1.0, overhead=40),
 )  # fmt: skip
+DEFAULT_OUT = {"full": Path("runs/quickstart"), "smoke": Path("runs/quickstart_smoke")}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--smoke", action="store_true", help="tiny everything: the same pipeline in <= 3 min (CI)")
-    parser.add_argument("--out", type=Path, default=Path("runs/quickstart"), help="report folder (default runs/quickstart)")
+    parser.add_argument("--out", type=Path, default=None, help="report folder (default runs/quickstart; runs/quickstart_smoke with --smoke)")
+    parser.add_argument("--overwrite", action="store_true", help="replace a finished report in --out (its checkpoints, trials and summary)")
     parser.add_argument("--json", action="store_true", help="print one JSON object (per-variant, per-task SR and CI) as the last line")
 
 
@@ -124,25 +126,25 @@ class _Log:
 
 
 def _collect(plan: QuickstartPlan, out: Path, log: _Log) -> dict[tuple[str, str], Path]:
-    """One dataset per task under out/data; a dataset already there with enough episodes (at the
-    plan's image size, from demonstration seeds, not evaluation ones) is kept."""
+    """One state-track dataset per task under out/data; a dataset already there with enough episodes
+    (from demonstration seeds, not evaluation ones, collected the same way) is kept."""
     from morphformer.sim import collect
 
     roots = {}
-    for embodiment, task in CONDITIONS:
+    for embodiment, task in conditions():
         root = out / "data" / f"{embodiment}_{task}"
         roots[(embodiment, task)] = root
         sidecar = root / collect.SIDECAR
         made = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
         seeds = made.get("seeds", ())
-        if len(seeds) >= plan.episodes and min(seeds) >= collect.DEMO_SEED and made.get("image_size") == plan.image_size:
+        if len(seeds) >= plan.episodes and min(seeds) >= collect.DEMO_SEED and made.get("obs_mode") == "state":
             log(f"collect {embodiment}/{task}: reusing {root}")
             continue
         parser = argparse.ArgumentParser()
         collect.add_arguments(parser)
         args = parser.parse_args([
             "--embodiment", embodiment, "--task", task, "--episodes", str(plan.episodes), "--out", str(root),
-            "--workers", str(plan.workers), "--image-size", str(plan.image_size), "--overwrite",
+            "--workers", str(plan.workers), "--obs-mode", "state", "--overwrite",
         ])  # fmt: skip
         start = time.perf_counter()
         if collect.run(args) != 0:
@@ -152,23 +154,23 @@ def _collect(plan: QuickstartPlan, out: Path, log: _Log) -> dict[tuple[str, str]
 
 
 def train_config(plan: QuickstartPlan, variant: str, roots: Mapping[tuple[str, str], Path], out: Path):
-    """The `sim_panda_so101/<variant>` preset on our datasets, sized by the plan."""
-    from morphformer.data.dataset import DatasetSpec
+    """The `sim_panda_so101/<variant>` preset on the datasets collected into `roots`, sized by the plan."""
+    import dataclasses
+
     from morphformer.train.presets import PRESETS
 
-    tasks_per_embodiment = {e: sum(1 for c in roots if c[0] == e) for e in EMBODIMENT_WEIGHTS}
+    preset = PRESETS[f"{PROTOCOL}/{variant}"]
     datasets = tuple(
-        DatasetSpec(f"local/quickstart_{e}_{t}", e, root=str(root), weight=EMBODIMENT_WEIGHTS[e] / tasks_per_embodiment[e])
-        for (e, t), root in roots.items()
+        dataclasses.replace(spec, repo_id=f"local/quickstart_{e}_{t}", root=str(roots[(e, t)]))
+        for spec, (e, t) in zip(preset.datasets, conditions(), strict=True)
     )
     steps = plan.train_steps
     save_every = max(1, steps // (plan.curve_points + 1))
-    return PRESETS[f"{PROTOCOL}/{variant}"].replace(
-        model=plan.model,
+    return preset.replace(
         datasets=datasets,
         steps=steps,
         batch_size=plan.batch_size,
-        warmup_steps=min(steps // 10, 100),
+        warmup_steps=min(steps // 10, preset.warmup_steps),
         save_interval=save_every,
         log_interval=max(1, steps // 20),
         keep_checkpoints=0,
@@ -236,14 +238,14 @@ def _evaluate(plan: QuickstartPlan, variant: str, run_dir: Path, out: Path, log:
     curve = []
     for checkpoint in checkpoints[:-1][-plan.curve_points:] if plan.curve_points else []:
         config = RolloutConfig(trials=plan.curve_trials, replan_steps=plan.replan_steps, num_envs=plan.num_envs,
-                               workers=plan.workers, image_size=plan.image_size, max_steps=plan.max_steps)  # fmt: skip
-        results = evaluate_checkpoint(checkpoint, CONDITIONS, config)
+                               workers=plan.workers, max_steps=plan.max_steps)  # fmt: skip
+        results = evaluate_checkpoint(checkpoint, conditions(), config)
         curve.append((_step_of(checkpoint), results))
         log(f"evaluate {variant} @ step {curve[-1][0]}: {_sr_line(results)}")
     start = time.perf_counter()
     config = RolloutConfig(trials=plan.trials, replan_steps=plan.replan_steps, num_envs=plan.num_envs, workers=plan.workers,
-                           image_size=plan.image_size, max_steps=plan.max_steps, videos=1, video_dir=out / "videos" / variant)  # fmt: skip
-    results = evaluate_checkpoint(checkpoints[-1], CONDITIONS, config)
+                           max_steps=plan.max_steps, videos=1, video_dir=out / "videos" / variant)  # fmt: skip
+    results = evaluate_checkpoint(checkpoints[-1], conditions(), config)
     for result in results.values():
         result.save(out / "trials" / variant)
     curve.append((_step_of(checkpoints[-1]), results))
@@ -264,11 +266,25 @@ def _curves(curves, metric: str) -> dict:
     return {variant: [(step, {c: getattr(r, metric) for c, r in rows.items()}) for step, rows in curve] for variant, curve in curves.items()}
 
 
+def _check_output(out: Path, overwrite: bool) -> None:
+    """A finished report (its summary.json) is replaced only with --overwrite; then its run is cleared
+    (collected data that fits the plan is kept and reused)."""
+    if not (out / "summary.json").is_file():
+        return
+    if not overwrite:
+        raise ConfigError(f"{out} holds a finished quickstart report (summary.json); pass --overwrite to replace it or choose another --out")
+    for name in ("checkpoints", "trials", "videos", "summary.json"):
+        path = out / name
+        shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
+
+
 def run(args: argparse.Namespace) -> int:
+    from morphformer.evaluate.commands import results_summary
     from morphformer.evaluate.report import bar_chart, latex_table, learning_curves, report_markdown, success_rates
 
     plan = SMOKE if args.smoke else FULL
-    out: Path = args.out
+    out: Path = args.out or DEFAULT_OUT[plan.name]
+    _check_output(out, args.overwrite)
     log = _Log(out / "logs" / "quickstart.log")
     log(plan.describe())
     stage_seconds: dict[str, float] = {}
@@ -305,6 +321,7 @@ def run(args: argparse.Namespace) -> int:
         "variants": {
             variant: {f"{e}/{t}": r.summary() for (e, t), r in rows.items()} for variant, rows in results.items()
         },
+        "macro_sr": {variant: results_summary(rows)["macro_sr"] for variant, rows in results.items()},
         "learning_curves": {  # per point: SR, and the share of trials that lifted the object
             variant: [{"step": step, **{f"{e}/{t}": r.rate.sr for (e, t), r in rows.items()},
                        "lifted": {f"{e}/{t}": r.lift_rate.sr for (e, t), r in rows.items()}} for step, rows in curve]  # fmt: skip
@@ -317,6 +334,6 @@ def run(args: argparse.Namespace) -> int:
     log(f"done in {total / 60:.1f} min (collect {stage_seconds['collect']:.0f} s, train {stage_seconds['train']:.0f} s, "
         f"evaluate {stage_seconds['evaluate']:.0f} s); report in {out}")  # fmt: skip
     if args.json:
-        print(json.dumps({"report": summary["report"], "seconds": summary["seconds"], "variants": summary["variants"]}))
+        print(json.dumps({key: summary[key] for key in ("report", "seconds", "variants", "macro_sr")}))
     sys.stdout.flush()
     return 0

@@ -165,15 +165,18 @@ class _Slot:
         self.seed, self.steps, self.success, self.time_to_success = seed, 0, False, None
         self.plan.clear()
         self.obs, _ = self.env.reset(seed=seed)
-        self.frames = [_frame(self.obs)] if record else None
+        self.frames = [self.frame()] if record else None
 
-
-def _frame(obs: Mapping[str, Any]) -> np.ndarray:
-    """All cameras of an observation side by side: [H, W * cameras, 3] uint8."""
-    images = obs.get("images") or {}
-    if not images:
-        raise ConfigError("rollout videos need camera images: use obs_mode='rgb'")
-    return np.concatenate([np.asarray(image) for image in images.values()], axis=1)
+    def frame(self) -> np.ndarray:
+        """All cameras of the observation side by side: [H, W * cameras, 3] uint8; without cameras
+        (state mode) the env's own render of its scene camera."""
+        images = self.obs.get("images") or {}
+        if not images:
+            frame = self.env.render()
+            if frame is None:
+                raise ConfigError("rollout videos need camera images or an env that renders (render_mode='rgb_array')")
+            return frame
+        return np.concatenate([np.asarray(image) for image in images.values()], axis=1)
 
 
 def _save_gif(frames: Sequence[np.ndarray], path: Path, fps: int = 15) -> None:
@@ -222,7 +225,7 @@ def run_trials(
                 slot.obs, _, terminated, truncated, info = slot.env.step(slot.plan.popleft())
                 slot.steps += 1
                 if slot.frames is not None:
-                    slot.frames.append(_frame(slot.obs))
+                    slot.frames.append(slot.frame())
                 if info.get("success") and not slot.success:
                     slot.success = True
                     slot.time_to_success = info.get("time_to_success")
