@@ -12,6 +12,7 @@ of the preset's embodiments with 64x64 images, written to a temporary folder (or
 `--root DIR` to reuse them).
 
     OMP_NUM_THREADS=1 python bench/train_throughput.py [--preset P] [--steps 10] [--workers 1] [--json]
+        [--compare-step-modes ROUNDS]   # + the step in eager fp32 / bf16 autocast / torch.compile, side by side
 """
 
 from __future__ import annotations
@@ -41,12 +42,14 @@ def _datasets(config, root: Path, image_size: int):
         path = root / spec.embodiment
         if not (path / "meta" / "info.json").is_file():
             joints = load_embodiment(spec.embodiment).joint_names
-            write_random_dataset(path, joints, episodes=4, frames=40, image_size=image_size, tasks=("put the cube in the bowl",))
+            cameras = ("scene", "wrist") if config.image_slots else ()
+            write_random_dataset(path, joints, episodes=4, frames=40, image_size=image_size, tasks=("put the cube in the bowl",),
+                                 cameras=cameras, env_state_dims=14 if spec.env_state_key else 0)  # fmt: skip
         specs.append(replace(spec, root=str(path)))
     return config.replace(datasets=tuple(specs))
 
 
-def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int | None) -> dict:
+def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int | None, rounds: int = 0) -> dict:
     import torch
 
     from morphformer.data.mixture import MixtureDataset, make_loader, make_sampler
@@ -92,7 +95,9 @@ def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int |
     for batch in batches[1 : steps + 1]:
         train_step(batch)
     train_sps = steps * config.batch_size / (time.perf_counter() - start)
+    step_modes = compare_step_modes(model, policy, optimizer, config, batches[: steps + 1], rounds) if rounds else None
     return {
+        **({"step_modes": step_modes} if step_modes else {}),
         "preset": preset,
         "model": config.model,
         "batch_size": config.batch_size,
@@ -105,6 +110,45 @@ def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int |
     }
 
 
+STEP_MODES = ("eager", "bf16_autocast", "compile")
+
+
+def compare_step_modes(model, policy, optimizer, config, batches, rounds: int) -> dict:
+    """Training-step samples/s of each of STEP_MODES on the same batches, interleaved over `rounds`
+    (median per mode), and each mode's speed-up over eager fp32 measured side by side."""
+    import statistics
+
+    import torch
+
+    compiled = torch.compile(model)
+
+    def step(mode: str, batch) -> None:
+        forward = compiled if mode == "compile" else model
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=mode == "bf16_autocast"):
+            loss = forward(batch).mean()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), config.grad_clip)
+        optimizer.step()
+        optimizer.zero_grad(set_to_none=True)
+
+    start = time.perf_counter()
+    step("compile", batches[0])  # compilation is not throughput; reported on its own
+    compile_s = time.perf_counter() - start
+    times: dict[str, list[float]] = {mode: [] for mode in STEP_MODES}
+    for r in range(rounds):
+        for mode in STEP_MODES if r % 2 == 0 else reversed(STEP_MODES):
+            start = time.perf_counter()
+            for batch in batches[1:]:
+                step(mode, batch)
+            times[mode].append((time.perf_counter() - start) / (len(batches) - 1))
+    medians = {mode: statistics.median(t) for mode, t in times.items()}
+    return {
+        "compile_seconds": round(compile_s, 1),
+        **{mode: {"samples_per_s": round(config.batch_size / t, 1), "speedup_vs_eager": round(medians["eager"] / t, 3)}
+           for mode, t in medians.items()},  # fmt: skip
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="sim_panda_so101/kt_mix_film")
@@ -112,10 +156,12 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1, help="loader worker processes (the sim presets use 1)")
     parser.add_argument("--batch-size", type=int, default=None)
     parser.add_argument("--root", type=Path, default=None, help="folder for (or with) the random datasets")
+    parser.add_argument("--compare-step-modes", type=int, default=0, metavar="ROUNDS",
+                        help="also time the step eager / bf16 autocast / torch.compile side by side over ROUNDS interleaved rounds")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        result = measure(args.preset, args.steps, args.workers, args.root or Path(tmp), args.batch_size)
+        result = measure(args.preset, args.steps, args.workers, args.root or Path(tmp), args.batch_size, args.compare_step_modes)
     if args.json:
         print(json.dumps(result))
         return
@@ -124,6 +170,9 @@ def main() -> None:
     print(f"  loader     : {result['loader_samples_per_s']:8.1f} samples/s ({result['loader_workers']} worker(s))")
     verdict = "meets" if result["ratio"] >= TARGET_RATIO else "misses"
     print(f"  ratio      : {result['ratio']:8.1f}x ({verdict} the {TARGET_RATIO:g}x target)")
+    for mode, row in result.get("step_modes", {}).items():
+        if mode != "compile_seconds":
+            print(f"  step {mode:14s}: {row['samples_per_s']:8.1f} samples/s, {row['speedup_vs_eager']:.2f}x eager")
 
 
 if __name__ == "__main__":

@@ -21,13 +21,15 @@ def write_random_dataset(
     robot_type: str | None = None,
     nan_action_at: tuple[int, int] | None = None,
     action_splits: dict[str, int] | None = None,
+    env_state_dims: int = 0,
 ) -> Path:
     """`episodes` x `frames` of smooth random state/actions ([J], named by joint) and noise images.
 
     `action_dims` other than len(joint_names) writes a dataset that does not match its embodiment.
     Episode e uses task `tasks[e % len(tasks)]`. `nan_action_at=(episode, frame)` writes a NaN action there.
     `action_splits` {key: dims} also writes the action's consecutive dims as those features (DROID's
-    `action.joint_velocity` [7] + `action.gripper_position` [1]).
+    `action.joint_velocity` [7] + `action.gripper_position` [1]). `env_state_dims` > 0 adds a random
+    `observation.environment_state` of that width (the state track's object and target poses).
     """
     import datasets
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -40,6 +42,7 @@ def write_random_dataset(
         "observation.state": {"dtype": "float32", "shape": (num_joints,), "names": list(joint_names)},
         "action": {"dtype": "float32", "shape": (action_dims,), "names": action_names},
         **{key: {"dtype": "float32", "shape": (dims,), "names": None} for key, dims in (action_splits or {}).items()},
+        **({"observation.environment_state": {"dtype": "float32", "shape": (env_state_dims,), "names": None}} if env_state_dims else {}),
         **{
             f"observation.images.{cam}": {"dtype": "image", "shape": (image_size, image_size, 3), "names": ["height", "width", "channels"]}
             for cam in cameras
@@ -64,6 +67,8 @@ def write_random_dataset(
             bounds = np.cumsum([0, *(action_splits or {}).values()])
             for key, lo, hi in zip(action_splits or {}, bounds[:-1], bounds[1:]):
                 frame[key] = frame["action"][lo:hi]
+            if env_state_dims:
+                frame["observation.environment_state"] = rng.normal(size=env_state_dims).astype(np.float32)
             for cam in cameras:
                 frame[f"observation.images.{cam}"] = rng.integers(0, 256, (image_size, image_size, 3), dtype=np.uint8)
             dataset.add_frame(frame)
