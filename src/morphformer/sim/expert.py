@@ -2,11 +2,13 @@
 state machine (approach, descend, grasp, lift, carry, lower, release, retreat).
 
 The expert reads privileged state (object and container poses) from the env it was given and
-returns absolute joint targets, like a policy. Grasps hold by contact and friction only: the
-gripper closes past the object so its position actuator squeezes. Per-seed noise (grasp and place
-offsets, heights, speed) makes demonstrations diverse. A bimanual robot uses the arm nearest the
-object and the target (or the one IK reaches the task poses with) and moves the other to its idle
-posture.
+returns absolute joint targets (`act`), or actions in the env's action mode (`action`). Grasps
+hold by contact and friction only: the gripper closes past the object so its position actuator
+squeezes. Where the rig names a `grasp_yaw` (the Panda) the grasp yaw is a continuous function of
+the object's yaw (`grasp_yaw`); the per-seed noise (grasp and place offsets of a few mm, hover and
+carry heights within 5 mm) is small: nearby scenes get nearby demonstrations. A bimanual robot
+uses the arm nearest the object and the target (or the one IK reaches the task poses with) and
+moves the other to its idle posture.
 """
 
 from __future__ import annotations
@@ -24,12 +26,13 @@ from morphformer.sim.tasks import ObjectKind
 
 @dataclass(frozen=True)
 class ExpertNoise:
-    """Seeded variation of one demonstration (metres, m/s)."""
+    """Seeded variation of one demonstration (metres; speed: a factor on `RobotRig.speed`). Kept
+    small: what a policy cannot observe (how fast, how high) it can only average over."""
 
     grasp_xy: float = 0.004
     place_xy: float = 0.01
-    heights: float = 0.02
-    speed: tuple[float, float] = (0.8, 1.2)
+    heights: float = 0.005
+    speed: tuple[float, float] = (1.0, 1.0)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -56,6 +59,10 @@ class DlsIk:
         ranges = [env.rig.ik_range.get(name, self.model.jnt_range[j.id]) for name, j in zip(arm.joints, joints)]
         self.lower, self.upper = np.array(ranges, float).T
         self.local = _rotation(np.asarray(arm.approach, float), np.asarray(arm.closing, float))
+        moved = {self.model.jnt_bodyid[j.id] for j in joints}
+        self.clearance = [  # (body, lowest z) of this arm's links that must stay above the table
+            (self.model.body(name).id, z) for name, z in env.rig.link_clearance.items() if self.model.body(name).id in moved
+        ]
         self.damping, self.posture = damping, posture
         self._jacp, self._jacr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
         self._damp, self._eye = damping**2 * np.eye(6), np.eye(len(joints))
@@ -64,11 +71,13 @@ class DlsIk:
         return data.site_xpos[self.site].copy()
 
     def error(self, q: np.ndarray, pos: np.ndarray, approach: np.ndarray, closing: np.ndarray | None) -> float:
-        """Position error (m) plus 0.05 m per unit of axis misalignment at joint positions `q`."""
+        """Position error (m) plus 0.05 m per unit of axis misalignment at joint positions `q`, plus
+        how far (m) any `RobotRig.link_clearance` link dips below its height (the IK cannot see the table)."""
         self.data.qpos[self.qpos_adr] = q
         mujoco.mj_kinematics(self.model, self.data)
         frame = self.data.site_xmat[self.site].reshape(3, 3) @ self.local
         err = np.linalg.norm(self.data.site_xpos[self.site] - pos) + 0.05 * np.linalg.norm(frame[:, 0] - approach)
+        err += sum(max(0.0, z - self.data.xpos[body, 2]) for body, z in self.clearance)
         return float(err + (0.05 * np.linalg.norm(frame[:, 1] - closing) if closing is not None else 0.0))
 
     def solve(
@@ -98,13 +107,34 @@ class DlsIk:
         return q
 
 
-def _grasp_yaws(kind: ObjectKind, yaw: float) -> list[float] | None:
-    """World yaws of the closing axis that grasp the object across its narrow side (None: any)."""
+def grasp_period(kind: ObjectKind) -> float | None:
+    """rad between the closing yaws that grasp the object across its narrow side (boxes: 90 deg,
+    lying capsules: 180 deg); None when any yaw grasps (round objects)."""
     if kind.shape == "box":
-        return [yaw + k * np.pi / 2 for k in range(4)]
+        return np.pi / 2
     if kind.lying:  # capsule/cylinder axis along the body's y: close across it (body x)
-        return [yaw, yaw + np.pi]
+        return np.pi
     return None
+
+
+def grasp_yaw(kind: ObjectKind, yaw: float, reference: float) -> float | None:
+    """World yaw of the closing axis that grasps an object at `yaw`: of its symmetric grasps the
+    nearest `reference` (None: round, any yaw). Continuous in `yaw` while the object's yaw stays
+    within half a period of the reference (`Task.obj_yaw`)."""
+    period = grasp_period(kind)
+    if period is None:
+        return None
+    return float(reference + (yaw - reference + period / 2) % period - period / 2)
+
+
+def grasp_options(kind: ObjectKind, yaw: float, reference: float | None, current: float) -> list[float | None]:
+    """Closing yaws the expert considers: the one nearest the rig's `reference`; with no reference
+    every symmetric grasp, nearest the hand's `current` yaw first (IK reachability picks one)."""
+    period = grasp_period(kind)
+    if period is None or reference is not None:
+        return [None if period is None else grasp_yaw(kind, yaw, reference)]
+    options = [yaw + k * period for k in range(round(2 * np.pi / period))]
+    return sorted(options, key=lambda y: abs(np.angle(np.exp(1j * (y - current)))))
 
 
 def _yaw_of(xmat: np.ndarray) -> float:
@@ -183,26 +213,25 @@ class PickPlaceExpert:
         grasp_z = centre[2] + (half_h - 0.03 if half_h > 0.035 else 0.0)
         self.grasp = np.array([centre[0], centre[1], max(grasp_z, env.rig.min_grasp_height)]) + self.grasp_offset
         self.hold_offset = centre[2] - self.grasp[2]  # object centre below (+) / above the TCP
-        yaws = _grasp_yaws(kind, _yaw_of(env.data.xmat[body]))
         frame = env.data.site_xmat[self.ik.site].reshape(3, 3) @ self.ik.local
         current = np.arctan2(frame[1, 1], frame[0, 1])
+        yaws = grasp_options(kind, _yaw_of(env.data.xmat[body]), env.rig.grasp_yaw, current)
         lo, hi = env.target_region()
         container = env.task.container
         wall_top = container.floor_thickness + container.wall_height * env.layout.container.scale
         self.carry_z = wall_top + 2 * half_h + env.rig.clearance + self.carry_extra
         self.drop = np.append((lo[:2] + hi[:2]) / 2 + self.place_offset[:2], lo[2] + half_h + 0.02)
         self._set_hold(np.array([0.0, 0.0, self.hold_offset]))
-        score = self._choose_grasp_yaw(yaws, current)
+        score = self._choose_grasp(yaws)
         self.phase, self.phase_steps = 0, 0
         return score
 
-    def _choose_grasp_yaw(self, yaws: list[float] | None, current: float) -> float:
-        """Of the closing directions that grasp the object and the rig's approach tilts, the pair whose
-        waypoints (`_poses`) IK reaches best (from the current command or from home), then the
-        least wrist rotation. Keeps those poses' solutions as IK seeds for the phases (joint limits
-        make local minima). Returns the worst waypoint's error (m)."""
+    def _choose_grasp(self, yaws: list[float | None]) -> float:
+        """Of the closing yaws (`grasp_options`, None: free) and the rig's approach tilts, the pair
+        whose waypoints (`_poses`) IK reaches best (from the current command or from home, and from
+        the previous waypoint's solution: the path's next pose lies near it), the earlier on ties. Keeps those poses' solutions as IK seeds for the phases (joint limits make
+        local minima). Returns the worst waypoint's error (m)."""
         arm = self.arm_idx
-        yaws = [None] if yaws is None else sorted(yaws, key=lambda y: abs(np.angle(np.exp(1j * (y - current)))))
         options = [(yaw, tilt) for tilt in self.env.rig.approach_tilts for yaw in yaws]
         starts = [self.home[arm]] if np.allclose(self.command[arm], self.home[arm]) else [self.command[arm], self.home[arm]]
         scored, best = [], np.inf
@@ -212,7 +241,9 @@ class PickPlaceExpert:
             error, seeds = 0.0, []
             for pose in self._poses():
                 approach = self._approach(pose)
-                solutions = [self.ik.solve(q, pose, approach, self.closing, self.home[arm], iterations=25) for q in starts]
+                solutions = [
+                    self.ik.solve(q, pose, approach, self.closing, self.home[arm], iterations=25) for q in starts + seeds[-1:]
+                ]
                 errors = [self.ik.error(q, pose, approach, self.closing) for q in solutions]
                 error = max(error, min(errors))
                 seeds.append(solutions[int(np.argmin(errors))])

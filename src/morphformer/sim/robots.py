@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from morphformer.errors import SimError
 
 Vec3 = tuple[float, float, float]
@@ -61,11 +63,18 @@ class RobotRig:
     # inside part of their range (e.g. a humanoid's shoulder roll, so the arm stays off the torso)
     hover: float = 0.1  # m above the grasp point where the expert starts its descent
     clearance: float = 0.06  # m the carried object clears the container's rim by
+    grasp_yaw: float | None = None  # rad, world yaw of the closing axis the expert grasps nearest to
+    # (about where the hand's points at home): of an object's symmetric grasps it takes the nearest,
+    # so the grasp turns continuously with the object. None: the grasp IK reaches best (the G1's
+    # reach differs so much across its workspace that no one reference serves both arms)
     approach_tilts: tuple[float, ...] = (0.0,)  # rad the grasp approach may lean from vertical, away
     # from the base; the expert takes the one whose grasp and place poses IK reaches best
+    link_clearance: dict[str, float] = field(default_factory=dict)  # link -> lowest z (m) of its origin
+    # that the expert's grasp choice accepts (a seated G1's elbows reach the table top otherwise)
     min_grasp_height: float = 0.012  # m, lowest TCP height when grasping (fingertips clear the table)
     max_joint_speed: float = 1.5  # rad/s (m/s) the expert's joint targets move at most
     speed: float = 0.3  # m/s of the expert's TCP setpoint (times a per-seed factor)
+    action_noise: float = 0.0  # rad, `morphformer collect`'s default DART noise on the arm targets
     default_kp: float = 300.0
     kp: dict[str, float] = field(default_factory=dict)
     dampratio: float = 1.0
@@ -95,6 +104,7 @@ RIGS: dict[str, RobotRig] = {
         home={"panda_joint2": -0.6, "panda_joint4": -2.4, "panda_joint6": 1.8, "panda_joint7": 0.785},
         arms=(_PANDA_HAND,),
         action_mode="velocity", control_hz=15.0,  # openpi pi05_droid: 7 joint velocities + gripper at 15 Hz
+        grasp_yaw=-np.pi / 2,
         scene_camera=((0.95, -0.42, 0.5), (0.42, 0.0, 0.05)),
         wrist_camera=((0.06, 0.0, 0.02), (0.0, 0.0, 0.25)),
         default_kp=400.0, kp={"panda_joint5": 150.0, "panda_joint6": 150.0, "panda_joint7": 150.0,
@@ -103,8 +113,10 @@ RIGS: dict[str, RobotRig] = {
     "so101": RobotRig(
         base_pos=(0.0, 0.0, 0.0),
         home={"shoulder_lift": -0.3, "elbow_flex": 0.3, "wrist_flex": 1.2, "gripper": 0.2},
+        # TCP 2 cm off the fixed jaw's face: the fruit (r 1.9 cm) is grasped lying against it, so the
+        # closing revolute jaw does not sweep it out towards the tips (3 cm: 92 % expert successes)
         arms=(Arm(("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"), "gripper",
-                  tcp=(0.07, 0.03, 0.0), approach=(1.0, 0.0, 0.0), closing=(0.0, 1.0, 0.0), gripper="gripper",
+                  tcp=(0.07, 0.02, 0.0), approach=(1.0, 0.0, 0.0), closing=(0.0, 1.0, 0.0), gripper="gripper",
                   gripper_open=1.5, gripper_closed=0.0),),
         scene_camera=((0.5, -0.32, 0.3), (0.2, 0.0, 0.02)),
         wrist_camera=((0.0, 0.0, 0.035), (0.1, 0.012, 0.0)),
@@ -120,6 +132,7 @@ RIGS: dict[str, RobotRig] = {
         ik_range={"left_shoulder_roll_joint": (-0.45, 1.2), "right_shoulder_roll_joint": (-1.2, 0.45)},
         idle={"left_shoulder_roll_joint": 0.7, "right_shoulder_roll_joint": -0.7, "left_shoulder_pitch_joint": -0.5,
               "right_shoulder_pitch_joint": -0.5},
+        link_clearance={"left_elbow_link": 0.04, "right_elbow_link": 0.04},  # elbow sphere r 2.6 cm
         hover=0.07, approach_tilts=(0.3, 0.6, 0.9, 1.2), default_kp=200.0, kp={"left_gripper_joint": 1000.0, "right_gripper_joint": 1000.0},
     ),
 }  # fmt: skip

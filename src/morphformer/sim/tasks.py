@@ -91,6 +91,10 @@ class Task:
     """One embodiment/task pair: instruction, object, target container, distractors, limits.
 
     workspace: ((x_lo, x_hi), (y_lo, y_hi)) of the table where things are placed (world frame).
+    obj_yaw: (lo, hi) rad of the object's yaw. Boxes and lying capsules have a few grasp yaws; a
+        range narrower than their symmetry period (centred on the rig's `grasp_yaw`) lets the
+        expert grasp at a yaw that is a continuous function of the object's, so that nearby scenes
+        get nearby demonstrations. Distractors turn freely.
     """
 
     embodiment: str
@@ -106,6 +110,7 @@ class Task:
     time_limit: float = 15.0  # seconds of simulated time
     max_separation: float = np.inf  # m between object and container (one arm must reach both)
     min_gap: float = 0.02  # m between footprints (room for the fingers)
+    obj_yaw: tuple[float, float] = (-np.pi, np.pi)
 
 
 @dataclass(frozen=True)
@@ -139,7 +144,7 @@ def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) ->
 
     def place(
         kind: ObjectKind | ContainerKind, size_jitter: float, required: bool = True,
-        near: tuple[float, float] | None = None,
+        near: tuple[float, float] | None = None, yaw_range: tuple[float, float] = (-np.pi, np.pi),
     ) -> Placed | None:  # fmt: skip
         scale = float(rng.uniform(1.0 - size_jitter, 1.0 + size_jitter))
         radius = kind.footprint(scale)
@@ -158,14 +163,14 @@ def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) ->
             if all(np.hypot(x - tx, y - ty) > radius + tr + task.min_gap for tx, ty, tr in taken):
                 taken.append((x, y, radius))
                 # Square containers stay axis-aligned so that their target AABB is exact.
-                yaw = 0.0 if isinstance(kind, ContainerKind) else float(rng.uniform(-np.pi, np.pi))
+                yaw = 0.0 if isinstance(kind, ContainerKind) else float(rng.uniform(*yaw_range))
                 return Placed(kind, (x, y), yaw, scale, _jitter_rgba(kind.rgba, rng))
         if not required:  # a crowded table goes without this distractor
             return None
         raise SimError(f"task {task.embodiment}/{task.name}: could not place {kind.name!r} in the workspace")
 
     container = place(task.container, 0.05)
-    obj = place(task.obj, 0.08, near=container.xy)
+    obj = place(task.obj, 0.08, near=container.xy, yaw_range=task.obj_yaw)
     extra_containers: list[Placed] = []
     if task.distractor_containers and rng.uniform() < task.p_distractor_container:
         kind = task.distractor_containers[rng.integers(len(task.distractor_containers))]
@@ -204,9 +209,18 @@ _PANDA_OBJECTS = (CUBE, CAN, BANANA, BALL)
 _PANDA_CONTAINERS = (BOWL, MUG, BIN)
 
 
-def _panda_task(name: str, instruction: str, obj: ObjectKind, container: ContainerKind) -> Task:
+# Object yaws within +-45 deg of the grasp the rig's hand makes without turning its wrist (the Panda's
+# and G1's fingers close along world y at home): a cube is grasped across the faces nearest that
+# direction, a lying banana (its axis along its body y) across its axis; both then turn with the object.
+_BOX_YAW = (-np.pi / 4, np.pi / 4)
+_LYING_YAW = (-3 * np.pi / 4, -np.pi / 4)  # the banana points away from the robot, +-45 deg
+
+
+def _panda_task(
+    name: str, instruction: str, obj: ObjectKind, container: ContainerKind, obj_yaw: tuple[float, float] = (-np.pi, np.pi)
+) -> Task:
     return Task(
-        "panda", name, instruction, obj, container, _PANDA_WORKSPACE,
+        "panda", name, instruction, obj, container, _PANDA_WORKSPACE, obj_yaw=obj_yaw,
         distractor_objects=tuple(o for o in _PANDA_OBJECTS if o is not obj),
         distractor_containers=tuple(c for c in _PANDA_CONTAINERS if c is not container),
     )  # fmt: skip
@@ -215,9 +229,9 @@ def _panda_task(name: str, instruction: str, obj: ObjectKind, container: Contain
 TASKS: dict[tuple[str, str], Task] = {
     (t.embodiment, t.name): t
     for t in (
-        _panda_task("cube_in_bowl", "put the cube in the bowl", CUBE, BOWL),
+        _panda_task("cube_in_bowl", "put the cube in the bowl", CUBE, BOWL, _BOX_YAW),
         _panda_task("can_in_mug", "put the can in the mug", CAN, MUG),
-        _panda_task("banana_in_bin", "put the banana in the bin", BANANA, BIN),
+        _panda_task("banana_in_bin", "put the banana in the bin", BANANA, BIN, _LYING_YAW),
         Task(
             "so101", "orange_on_plate", "grab the orange and place it into the plate", ORANGE, PLATE,
             workspace=((0.12, 0.34), (-0.2, 0.2)), distractor_objects=(LIME, SMALL_BLOCK),
@@ -225,7 +239,7 @@ TASKS: dict[tuple[str, str], Task] = {
         ),
         Task(
             "g1_dex1", "red_block_in_yellow_box", "pick up the red block and place it inside the yellow box",
-            RED_BLOCK, YELLOW_BOX, workspace=((0.22, 0.42), (-0.26, 0.26)), max_separation=0.28, min_gap=0.05,
+            RED_BLOCK, YELLOW_BOX, workspace=((0.22, 0.42), (-0.26, 0.26)), max_separation=0.28, min_gap=0.05, obj_yaw=_BOX_YAW,
             distractor_objects=(BLUE_BLOCK, GREEN_BLOCK), distractor_containers=(BLUE_BOX,),
         ),
     )
