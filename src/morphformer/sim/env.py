@@ -35,7 +35,8 @@ ACTION_MODES = ("absolute", "velocity")
 VELOCITY_BOUND = 3.0  # x RobotRig.max_joint_speed: the velocity action space's bound. The expert's
 # targets move at most max_joint_speed but lead the measured joints (a torque-limited Panda shoulder
 # lags ~0.25 rad), so its velocities reach ~2.6x; the bound must not clip them.
-ENV_STATE_NAMES = tuple(f"{body}_{axis}" for body in ("object", "target") for axis in ("x", "y", "z", "qw", "qx", "qy", "qz"))
+_POSE_AXES = ("x", "y", "z", "qw", "qx", "qy", "qz")
+ENV_STATE_NAMES = tuple(f"{body}_{axis}" for body in ("object", "target") for axis in _POSE_AXES)  # [14]
 HOME_NOISE = 0.03  # rad (or m) uniform jitter of the initial arm posture per seed
 
 

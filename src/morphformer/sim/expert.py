@@ -229,8 +229,9 @@ class PickPlaceExpert:
     def _choose_grasp(self, yaws: list[float | None]) -> float:
         """Of the closing yaws (`grasp_options`, None: free) and the rig's approach tilts, the pair
         whose waypoints (`_poses`) IK reaches best (from the current command or from home, and from
-        the previous waypoint's solution: the path's next pose lies near it), the earlier on ties. Keeps those poses' solutions as IK seeds for the phases (joint limits make
-        local minima). Returns the worst waypoint's error (m)."""
+        the previous waypoint's solution: the path's next pose lies near it), the earlier on ties.
+        Keeps those poses' solutions as IK seeds for the phases (joint limits make local minima).
+        Returns the worst waypoint's error (m)."""
         arm = self.arm_idx
         options = [(yaw, tilt) for tilt in self.env.rig.approach_tilts for yaw in yaws]
         starts = [self.home[arm]] if np.allclose(self.command[arm], self.home[arm]) else [self.command[arm], self.home[arm]]
@@ -241,9 +242,8 @@ class PickPlaceExpert:
             error, seeds = 0.0, []
             for pose in self._poses():
                 approach = self._approach(pose)
-                solutions = [
-                    self.ik.solve(q, pose, approach, self.closing, self.home[arm], iterations=25) for q in starts + seeds[-1:]
-                ]
+                rest, tries = self.home[arm], starts + seeds[-1:]
+                solutions = [self.ik.solve(q, pose, approach, self.closing, rest, iterations=25) for q in tries]
                 errors = [self.ik.error(q, pose, approach, self.closing) for q in solutions]
                 error = max(error, min(errors))
                 seeds.append(solutions[int(np.argmin(errors))])

@@ -239,7 +239,8 @@ TASKS: dict[tuple[str, str], Task] = {
         ),
         Task(
             "g1_dex1", "red_block_in_yellow_box", "pick up the red block and place it inside the yellow box",
-            RED_BLOCK, YELLOW_BOX, workspace=((0.22, 0.42), (-0.26, 0.26)), max_separation=0.28, min_gap=0.05, obj_yaw=_BOX_YAW,
+            RED_BLOCK, YELLOW_BOX, workspace=((0.22, 0.42), (-0.26, 0.26)), max_separation=0.28, min_gap=0.05,
+            obj_yaw=_BOX_YAW,
             distractor_objects=(BLUE_BLOCK, GREEN_BLOCK), distractor_containers=(BLUE_BOX,),
         ),
     )
