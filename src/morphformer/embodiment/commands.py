@@ -20,6 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     show = sub.add_parser("show", help="joint table, adjacency and SPD matrices of one embodiment")
     show.add_argument("embodiment", metavar="NAME_OR_PATH", help=f"built-in ({', '.join(BUILTIN_EMBODIMENTS)}) or a .urdf / MJCF .xml file")
     show.add_argument("--action-joints", help="comma-separated joint names, in action order (default: see docs)")
+    show.add_argument("--axis-frame", choices=("joint", "base"), default="joint",
+                      help="frame of the descriptors' axes: joint (as written, the paper's; default) or base (robot base frame at q=0)")
     show.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     show.add_argument("--plot", type=Path, metavar="OUT.png", help="also save the kinematic graph beside the Full-Mask and SPD matrices")
 
@@ -28,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     action_joints = None
     if args.action_joints is not None:
         action_joints = [n.strip() for n in args.action_joints.split(",") if n.strip()]
-    emb = load_embodiment(args.embodiment, action_joints)
+    emb = load_embodiment(args.embodiment, action_joints, axis_frame=args.axis_frame)
     if args.plot is not None:
         plot_embodiment(emb, args.plot)
     if args.json:
@@ -50,10 +52,12 @@ def embodiment_summary(emb: Embodiment) -> dict:
         "spd": emb.spd.tolist(),
         "spd_unreachable": SPD_UNREACHABLE,
         "descriptor_features": list(DESCRIPTOR_FEATURES),
+        "axis_frame": emb.axis_frame,
         "descriptors": emb.descriptors.tolist(),
         "joint_details": [
             {
-                "name": j.name, "type": j.type, "axis": list(j.axis), "lower": j.lower, "upper": j.upper,
+                "name": j.name, "type": j.type, "axis": list(j.axis),
+                "axis_base": None if j.axis_base is None else list(j.axis_base), "lower": j.lower, "upper": j.upper,
                 "parent_link": j.parent_link, "child_link": j.child_link,
                 "contact": dataclasses.asdict(j.contact),
             }

@@ -56,6 +56,7 @@ class Joint:
     parent_link: str
     child_link: str
     contact: ContactParams
+    axis_base: tuple[float, float, float] | None = None  # unit vector in the robot's base frame at q = 0 (frames.py)
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,7 +65,9 @@ class Embodiment:
 
     adjacency:   [J, J] bool, M_ij: i == j or (i, j) an edge of the contracted kinematic tree.
     spd:         [J, J] int64 shortest-path distances, SPD_UNREACHABLE where no path.
-    descriptors: [J, 12] float64 raw s_j, columns in DESCRIPTOR_FEATURES order.
+    descriptors: [J, 12] float64 raw s_j, columns in DESCRIPTOR_FEATURES order, with the axis
+                 columns in `axis_frame` ("joint": as the description writes it, the paper's;
+                 "base": in the robot's base frame at the zero configuration).
     """
 
     name: str
@@ -74,6 +77,17 @@ class Embodiment:
     descriptors: np.ndarray
     source: Path | None = None
     cameras: tuple[str, ...] = field(default_factory=tuple)
+    axis_frame: str = "joint"
+
+    def in_axis_frame(self, axis_frame: str) -> "Embodiment":
+        """The same robot with its descriptors' axis columns in `axis_frame` ("joint" or "base")."""
+        if axis_frame == self.axis_frame:
+            return self
+        from dataclasses import replace
+
+        from morphformer.embodiment.descriptors import descriptor_matrix
+
+        return replace(self, descriptors=descriptor_matrix(self.joints, axis_frame), axis_frame=axis_frame)
 
     @property
     def num_joints(self) -> int:

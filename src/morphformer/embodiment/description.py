@@ -13,6 +13,9 @@ from morphformer.embodiment.core import ContactParams
 MOVABLE_TYPES = ("revolute", "continuous", "prismatic")  # one scalar DoF: may be an action joint
 # Joints that connect a body to nothing kinematically (free-floating objects, floating bases).
 FLOATING_TYPES = ("floating",)  # MJCF free joints are read as "floating"
+# An axis shorter than this is a typo, not a direction (descriptions write unit vectors); normalising
+# it would blow rounding noise up into the descriptor, or divide by zero.
+MIN_AXIS_LENGTH = 1e-6
 
 
 @dataclass(frozen=True)
@@ -32,6 +35,11 @@ class JointSpec:
     lower: float | None
     upper: float | None
     mimic: str | None = None  # name of the joint this one copies
+    # Rotation from the parent link's frame to this joint's frame at the zero configuration, row-major
+    # 3x3 (URDF `<origin rpy>`; MJCF: the body's orientation in its parent body for a body's first
+    # joint, identity for the others and for bodies directly below the world). Only `axis_frame="base"`
+    # descriptors use it (`frames.py`).
+    rotation: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -24,11 +24,21 @@ DEFAULT_CONTACT = ContactParams(
 )  # fmt: skip
 
 
-def joint_descriptor(joint: Joint) -> np.ndarray:
-    """[12] raw s_j of one action joint. Requires stiffness, damping > 0 (checked by the loader)."""
+def joint_descriptor(joint: Joint, axis_frame: str = "joint") -> np.ndarray:
+    """[12] raw s_j of one action joint. Requires stiffness, damping > 0 (checked by the loader).
+    axis_frame "joint": the axis as the description writes it (the paper's); "base": in the robot's
+    base frame at the zero configuration (`frames.py`)."""
     c = joint.contact
+    if axis_frame == "joint":
+        axis = joint.axis
+    elif axis_frame == "base":
+        if joint.axis_base is None:
+            raise ValueError(f"joint {joint.name!r} has no base-frame axis (an Embodiment built without its description)")
+        axis = joint.axis_base
+    else:
+        raise ValueError(f"axis_frame must be 'joint' or 'base', got {axis_frame!r}")
     row = [
-        float(joint.type == "prismatic"), float(joint.type in ("revolute", "continuous")), *joint.axis,
+        float(joint.type == "prismatic"), float(joint.type in ("revolute", "continuous")), *axis,
         joint.lower, joint.upper, math.log(c.damping), float(c.friction_anchor),
         c.lateral_friction, c.spinning_friction, math.log(c.stiffness),
     ]  # fmt: skip
@@ -36,6 +46,6 @@ def joint_descriptor(joint: Joint) -> np.ndarray:
     return np.array(row, dtype=np.float64)
 
 
-def descriptor_matrix(joints: tuple[Joint, ...]) -> np.ndarray:
+def descriptor_matrix(joints: tuple[Joint, ...], axis_frame: str = "joint") -> np.ndarray:
     """[J, 12] raw descriptors of the action joints."""
-    return np.stack([joint_descriptor(j) for j in joints])
+    return np.stack([joint_descriptor(j, axis_frame) for j in joints])

@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
 from morphformer.embodiment.core import ContactParams, Embodiment, Joint
-from morphformer.embodiment.description import MOVABLE_TYPES, JointSpec, RobotDescription
+from morphformer.embodiment.description import MIN_AXIS_LENGTH, MOVABLE_TYPES, JointSpec, RobotDescription
 from morphformer.embodiment.descriptors import DEFAULT_CONTACT, descriptor_matrix
 from morphformer.embodiment.errors import (
     DescriptionNotFoundError, InvalidDescriptionError, JointLimitError, NoMovableJointError, UnknownEmbodimentError,
     UnknownJointError,
 )  # fmt: skip
-from morphformer.embodiment.graph import adjacency_and_spd, contracted_edges
+from morphformer.embodiment.frames import AXIS_FRAMES, base_axes
+from morphformer.embodiment.graph import adjacency_and_spd, contracted_edges, parent_joints
 from morphformer.embodiment.xml import parse_xml
+from morphformer.errors import ConfigError
 
 ASSETS = Path(__file__).parent / "assets"
 # Built-in embodiments: our own URDFs (sources in each folder's SOURCES.md).
@@ -22,12 +25,16 @@ BUILTIN_EMBODIMENTS: dict[str, Path] = {
 }
 
 
-def load_embodiment(name_or_path: str | Path, action_joints: list[str] | None = None) -> Embodiment:
+def load_embodiment(name_or_path: str | Path, action_joints: list[str] | None = None, axis_frame: str = "joint") -> Embodiment:
     """A built-in name (`BUILTIN_EMBODIMENTS`) or a `.urdf` / MJCF `.xml` path -> Embodiment.
 
     action_joints: the joints the action vector drives, in action order; default: URDF movable
     non-mimic joints in file order, MJCF actuator-driven joints in actuator order.
+    axis_frame: the frame of the descriptors' axis columns: "joint" (as written, the paper's) or
+    "base" (the robot's base frame at the zero configuration; see `frames.py`).
     """
+    if axis_frame not in AXIS_FRAMES:
+        raise ConfigError(f"axis_frame {axis_frame!r}: choose 'joint' (the paper's) or 'base'")
     path, name = _resolve(name_or_path)
     root = parse_xml(path)
     if root.tag == "robot":
@@ -40,7 +47,7 @@ def load_embodiment(name_or_path: str | Path, action_joints: list[str] | None = 
         description = read_mjcf(path)
     else:
         raise InvalidDescriptionError(f"{path}: root element <{root.tag}> is neither URDF <robot> nor MJCF <mujoco>")
-    return build_embodiment(description, action_joints, name or description.name, path)
+    return build_embodiment(description, action_joints, name or description.name, path, axis_frame)
 
 
 def _resolve(name_or_path: str | Path) -> tuple[Path, str | None]:
@@ -56,7 +63,8 @@ def _resolve(name_or_path: str | Path) -> tuple[Path, str | None]:
     )
 
 
-def build_embodiment(description: RobotDescription, action_joints: list[str] | None, name: str, source: Path) -> Embodiment:
+def build_embodiment(description: RobotDescription, action_joints: list[str] | None, name: str, source: Path,
+                     axis_frame: str = "joint") -> Embodiment:  # fmt: skip
     where = str(source)
     by_name = {j.name: j for j in description.joints}
     movable = [j.name for j in description.joints if j.type in MOVABLE_TYPES and j.mimic is None]
@@ -71,10 +79,12 @@ def build_embodiment(description: RobotDescription, action_joints: list[str] | N
     _check_selection(selected, by_name, movable, where)
     joints = tuple(_action_joint(by_name[n], description, where) for n in selected)
     edges, root_groups = contracted_edges(description.joints, selected, where)
+    axes = base_axes(description.joints, selected, parent_joints(description.joints, where))
+    joints = tuple(dataclasses.replace(j, axis_base=axes[j.name]) for j in joints)
     adjacency, spd = adjacency_and_spd(len(selected), edges, root_groups)
     return Embodiment(
-        name=name, joints=joints, adjacency=adjacency, spd=spd, descriptors=descriptor_matrix(joints),
-        source=source, cameras=description.cameras,
+        name=name, joints=joints, adjacency=adjacency, spd=spd, descriptors=descriptor_matrix(joints, axis_frame),
+        source=source, cameras=description.cameras, axis_frame=axis_frame,
     )  # fmt: skip
 
 
@@ -107,7 +117,9 @@ def _action_joint(spec: JointSpec, description: RobotDescription, where: str) ->
         raise JointLimitError(f"{where}: joint {spec.name!r} has lower {lower} > upper {upper}; swap them")
     contact = description.contacts.get(spec.child) or description.robot_contact or DEFAULT_CONTACT
     _check_contact(contact, spec.name, where)
-    norm = math.sqrt(sum(a * a for a in spec.axis))
+    if not all(math.isfinite(a) for a in spec.axis) or math.hypot(*spec.axis) < MIN_AXIS_LENGTH:
+        raise InvalidDescriptionError(f"{where}: joint {spec.name!r} has axis {spec.axis}, not a direction; give a finite unit vector")
+    norm = math.hypot(*spec.axis)  # no underflow for tiny components (sqrt of squares gave 0 for 1e-320)
     return Joint(
         name=spec.name, type=spec.type, axis=tuple(a / norm for a in spec.axis), lower=lower, upper=upper,  # type: ignore[arg-type]
         parent_link=spec.parent, child_link=spec.child, contact=contact,
@@ -119,4 +131,12 @@ def _check_contact(contact: ContactParams, joint: str, where: str) -> None:
     if not all(math.isfinite(v) for v in values) or contact.stiffness <= 0 or contact.damping <= 0:
         raise InvalidDescriptionError(
             f"{where}: contact values of joint {joint!r} ({contact.source}) must be finite with stiffness, damping > 0; got {values}"
+        )
+    frictions = {"lateral_friction": contact.lateral_friction, "spinning_friction": contact.spinning_friction,
+                 "rolling_friction": contact.rolling_friction}  # fmt: skip
+    negative = [f"{name} {value:g}" for name, value in frictions.items() if value < 0]
+    if negative:
+        raise InvalidDescriptionError(
+            f"{where}: contact of joint {joint!r} ({contact.source}) has negative {', '.join(negative)}; "
+            "friction coefficients are >= 0 (fix the <contact> values)"
         )

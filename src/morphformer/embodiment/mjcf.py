@@ -77,16 +77,20 @@ def read_mjcf(path: Path) -> RobotDescription:
     }
     joints: list[JointSpec] = []
     child_body: dict[str, int] = {}  # child link name -> MuJoCo body id
+    identity = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     for b in range(1, model.nbody):
         parent = body_name[model.body_parentid[b]]
+        # the body's frame in its parent's (at qpos0); the robot's top body defines the base frame
+        rotation = identity if model.body_parentid[b] == 0 else _quat_matrix(model.body_quat[b])
         first, num = model.body_jntadr[b], model.body_jntnum[b]
         if num == 0:
-            joints.append(JointSpec(f"<weld {body_name[b]}>", "fixed", parent, body_name[b], (0.0, 0.0, 1.0), None, None))
+            joints.append(JointSpec(f"<weld {body_name[b]}>", "fixed", parent, body_name[b], (0.0, 0.0, 1.0), None, None, rotation=rotation))
         for k, j in enumerate(range(first, first + num)):
             child = body_name[b] if k == num - 1 else f"{body_name[b]}/{joint_name[j]}"
             type_, lower, upper = _joint_type(model, j)
             axis = tuple(float(x) for x in model.jnt_axis[j])
-            joints.append(JointSpec(joint_name[j], type_, parent, child, axis, lower, upper, mimic.get(j)))  # type: ignore[arg-type]
+            joints.append(JointSpec(joint_name[j], type_, parent, child, axis, lower, upper, mimic.get(j),  # type: ignore[arg-type]
+                                    rotation=rotation if k == 0 else identity))  # fmt: skip
             child_body[child] = b
             parent = child
     # every joint of a body (the chained ones too) reads that body's first geom
@@ -105,6 +109,12 @@ def read_mjcf(path: Path) -> RobotDescription:
         robot_contact=robot_contact,
         cameras=tuple(_name(model, mujoco.mjtObj.mjOBJ_CAMERA, c, "camera") for c in range(model.ncam)),
     )
+
+
+def _quat_matrix(quat: np.ndarray) -> tuple[float, ...]:
+    matrix = np.zeros(9)
+    mujoco.mju_quat2Mat(matrix, np.asarray(quat, np.float64))
+    return tuple(float(x) for x in matrix)
 
 
 def _joint_type(model: mujoco.MjModel, j: int) -> tuple[str, float | None, float | None]:

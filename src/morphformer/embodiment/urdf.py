@@ -13,9 +13,10 @@ from pathlib import Path
 from lxml import etree
 
 from morphformer.embodiment.core import ContactParams
-from morphformer.embodiment.description import MOVABLE_TYPES, JointSpec, RobotDescription
+from morphformer.embodiment.description import MIN_AXIS_LENGTH, MOVABLE_TYPES, JointSpec, RobotDescription
 from morphformer.embodiment.descriptors import DEFAULT_CONTACT
 from morphformer.embodiment.errors import InvalidDescriptionError
+from morphformer.embodiment.frames import rpy_matrix
 
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 CONTACT_VALUE_FIELDS = ("lateral_friction", "spinning_friction", "rolling_friction", "stiffness", "damping")
@@ -30,6 +31,14 @@ def _float(text: str | None, where: str) -> float:
 
 def _floats(text: str, where: str) -> tuple[float, ...]:
     return tuple(_float(t, where) for t in text.split())
+
+
+def _vector3(text: str, where: str) -> tuple[float, float, float]:
+    """Three finite numbers (an axis, an rpy) or InvalidDescriptionError."""
+    values = _floats(text, where)
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise InvalidDescriptionError(f"{where}: expected 3 finite numbers, got {text!r}")
+    return values  # type: ignore[return-value]
 
 
 def read_contact(element: etree._Element, where: str) -> ContactParams:
@@ -60,9 +69,14 @@ def _read_joint(element: etree._Element, path: Path) -> JointSpec:
             raise InvalidDescriptionError(f"{where}: missing <{tag} link=\"...\"/>")
         links[tag] = ref.get("link")
     axis_el = element.find("axis")
-    axis = (1.0, 0.0, 0.0) if axis_el is None else _floats(axis_el.get("xyz", "1 0 0"), f"{where} <axis>")
-    if len(axis) != 3 or (type_ in MOVABLE_TYPES and math.hypot(*axis) == 0.0):
-        raise InvalidDescriptionError(f"{where}: <axis xyz> must be a non-zero 3-vector, got {axis}")
+    axis = (1.0, 0.0, 0.0) if axis_el is None else _vector3(axis_el.get("xyz", "1 0 0"), f"{where} <axis xyz>")
+    if type_ in MOVABLE_TYPES and math.hypot(*axis) < MIN_AXIS_LENGTH:
+        raise InvalidDescriptionError(
+            f"{where}: <axis xyz> {' '.join(f'{a:g}' for a in axis)} has length {math.hypot(*axis):.3g}, "
+            f"too short to be a direction (< {MIN_AXIS_LENGTH:g}); give a unit vector such as \"0 0 1\""
+        )
+    origin = element.find("origin")
+    rpy = (0.0, 0.0, 0.0) if origin is None else _vector3(origin.get("rpy", "0 0 0"), f"{where} <origin rpy>")
     limit = element.find("limit")
     lower = upper = None
     if limit is not None and type_ in ("revolute", "prismatic"):
@@ -71,7 +85,7 @@ def _read_joint(element: etree._Element, path: Path) -> JointSpec:
     mimic = element.find("mimic")
     return JointSpec(
         name=name, type=type_, parent=links["parent"], child=links["child"], axis=axis,  # type: ignore[arg-type]
-        lower=lower, upper=upper, mimic=None if mimic is None else mimic.get("joint"),
+        lower=lower, upper=upper, mimic=None if mimic is None else mimic.get("joint"), rotation=rpy_matrix(*rpy),
     )  # fmt: skip
 
 
@@ -92,6 +106,14 @@ def read_urdf(root: etree._Element, path: Path) -> RobotDescription:
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise InvalidDescriptionError(f"{path}: joint names used twice: {', '.join(duplicates)}")
+    declared = {link.get("name") for link in root.findall("link")}
+    for j in joints:
+        for role, link in (("parent", j.parent), ("child", j.child)):
+            if link not in declared:
+                raise InvalidDescriptionError(
+                    f"{path}: joint {j.name!r} has {role} link {link!r}, which no <link name=...> declares; "
+                    f"add <link name=\"{link}\"/> or fix the joint's <{role} link=...>"
+                )
     default = tuple(j.name for j in joints if j.type in MOVABLE_TYPES and j.mimic is None)
     return RobotDescription(
         name=root.get("name") or path.stem, joints=joints, default_action_joints=default,

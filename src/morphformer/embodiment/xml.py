@@ -30,6 +30,13 @@ def parse_xml(path: Path) -> etree._Element:
         if "entity" in str(err).lower():  # libxml2 stops amplification bombs itself
             raise unsafe from None
         raise InvalidDescriptionError(f"{path}: not well-formed XML ({err}); fix the file") from None
+    except (OSError, UnicodeError) as err:  # libxml2 reports bad bytes for the declared encoding as a read error
+        if "encoding" in str(err).lower() or isinstance(err, UnicodeError):
+            raise InvalidDescriptionError(
+                f"{path}: bytes that are not valid in the file's encoding (UTF-8 unless <?xml ... encoding=...?> says "
+                f"otherwise; {str(err).splitlines()[0]}); save the file as UTF-8"
+            ) from None
+        raise InvalidDescriptionError(f"{path}: cannot be read ({str(err).splitlines()[0]})") from None
     dtd = tree.docinfo.internalDTD
     if dtd is not None and any(True for _ in dtd.iterentities()):
         raise unsafe
