@@ -2,7 +2,8 @@
 
 Each command module defines `add_arguments(parser)` and `run(args) -> int`. Only the module of
 the command being run is imported, so `morphformer embodiment show` never pays for torch's import.
-User errors (`MorphformerError`) become one line on stderr and exit status 2.
+User errors (`MorphformerError`) become one line on stderr and exit status 2; so do argparse's
+own errors (a missing or malformed flag) and a negative `--seed` of any command.
 """
 
 from __future__ import annotations
@@ -25,6 +26,24 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "quickstart": ("morphformer.quickstart", "collect, train, evaluate baseline vs morphology on CPU"),
     "serve": ("morphformer.serve.commands", "serve a checkpoint over the openpi websocket protocol"),
 }
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a bad flag is one `error: ...` line (no usage block), exit status 2.
+    Sub-command parsers (`add_subparsers`) inherit the class."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"error: {message} (`{self.prog} --help` lists the options)\n")
+
+
+def check_common(args: argparse.Namespace) -> None:
+    """Rules every command shares: seeds are >= 0 (numpy's and the simulator's seeding refuse
+    negative ones, deep inside a run)."""
+    from morphformer.errors import ConfigError
+
+    seed = getattr(args, "seed", None)
+    if isinstance(seed, int) and seed < 0:
+        raise ConfigError(f"--seed {seed}: seeds must be >= 0; give 0 or a positive integer")
 
 
 def _top_level_help() -> str:
@@ -50,10 +69,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: unknown command {name!r}; choose from {', '.join(COMMANDS)}", file=sys.stderr)
         return 2
     module = importlib.import_module(COMMANDS[name][0])
-    parser = argparse.ArgumentParser(prog=f"morphformer {name}", description=COMMANDS[name][1])
+    parser = OneLineParser(prog=f"morphformer {name}", description=COMMANDS[name][1])
     module.add_arguments(parser)
-    args = parser.parse_args(rest)
     try:
+        args = parser.parse_args(rest)
+    except SystemExit as exit_:  # --help (0) or a bad flag (2, its line already printed)
+        return exit_.code if isinstance(exit_.code, int) else 2
+    try:
+        check_common(args)
         return int(module.run(args) or 0)
     except MorphformerError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -60,9 +60,15 @@ class RolloutConfig:
     video_dir: Path | None = None  # None: no videos
 
     def __post_init__(self) -> None:
-        for name in ("trials", "replan_steps", "num_envs", "workers"):
+        for name in ("trials", "replan_steps", "num_envs", "workers", "image_size"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(self, name)}")
+        if self.base_seed < 0:
+            raise ConfigError(f"--seed must be >= 0, got {self.base_seed}; trial i uses seed SEED+i")
+        if self.max_steps is not None and self.max_steps < 1:
+            raise ConfigError(f"--max-steps must be >= 1 (or left out for the task's time limit), got {self.max_steps}")
+        if self.videos < 0:
+            raise ConfigError(f"--videos must be >= 0, got {self.videos}")
 
     def seeds(self) -> list[int]:
         return list(range(self.base_seed, self.base_seed + self.trials))
