@@ -59,7 +59,7 @@ def test_yaml_numbers_take_the_field_type(tmp_path):
     path.write_text("preset: sim_tiny\nlr: 3e-4\nsteps: 1e3\nema_decay: 0.99\n")  # PyYAML reads 3e-4 as a string
     cfg = load_config(str(path))
     assert (cfg.lr, cfg.steps, cfg.ema_decay) == (3e-4, 1000, 0.99) and isinstance(cfg.steps, int)
-    with pytest.raises(ConfigError, match="steps: expected a number"):
+    with pytest.raises(ConfigError, match="steps: expected an integer"):
         load_config("sim_tiny", ["steps=1.5"])
 
 
