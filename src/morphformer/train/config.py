@@ -189,28 +189,30 @@ def check_dataset_spec(spec: DatasetSpec, where: str) -> None:
         raise ConfigError(f"{where}.cameras must map dataset camera names to image slots (strings), got {spec.cameras!r}")
 
 
+def _fields_of(cls: type) -> dict[str, tuple[Any, Any]]:
+    """name -> (type, default) of a config dataclass."""
+    hints = typing.get_type_hints(cls)
+    return {f.name: (hints[f.name], f.default) for f in dataclasses.fields(cls)}
+
+
 @functools.cache
-def _model_fields() -> dict[str, Any]:
+def _model_fields() -> dict[str, tuple[Any, Any]]:
     from morphformer.model.configuration import Pi05Config
 
-    return typing.get_type_hints(Pi05Config)
+    return _fields_of(Pi05Config)
 
 
 @functools.cache
-def _morphology_fields() -> dict[str, Any]:
+def _morphology_fields() -> dict[str, tuple[Any, Any]]:
     from morphformer.model.configuration import MorphologyConfig
 
-    return typing.get_type_hints(MorphologyConfig)
+    return _fields_of(MorphologyConfig)
 
 
-# Override fields whose smallest sensible value is 0 (the other integers count something: >= 1).
-ZERO_ALLOWED = ("aux_tokens",)
-
-
-def _checked_overrides(overrides: Any, where: str, fields: dict[str, Any]) -> dict[str, Any]:
+def _checked_overrides(overrides: Any, where: str, fields: dict[str, tuple[Any, Any]]) -> dict[str, Any]:
     """`model_overrides` / `morphology_overrides`: known scalar fields with values of their type
-    (ints >= 1, floats finite > 0, Literal fields one of their choices); ints and YAML strings
-    are converted where a float is meant."""
+    (numbers finite and > 0, or >= 0 where the field's default is 0, e.g. aux_tokens; Literal
+    fields one of their choices); ints and YAML strings are converted where a float is meant."""
     if not isinstance(overrides, dict):
         raise ConfigError(f"{where} must be a mapping of field: value, got {overrides!r}")
     out = {}
@@ -218,7 +220,8 @@ def _checked_overrides(overrides: Any, where: str, fields: dict[str, Any]) -> di
         name = f"{where}.{key}"
         if key not in fields:
             raise ConfigError(f"{name}: unknown field; known: {', '.join(sorted(fields))}")
-        kind = fields[key]
+        kind, default = fields[key]
+        zero_ok = isinstance(default, (int, float)) and not isinstance(default, bool) and default == 0
         choices = typing.get_args(kind) if typing.get_origin(kind) is typing.Literal else None
         if choices:
             if value not in choices:
@@ -227,10 +230,13 @@ def _checked_overrides(overrides: Any, where: str, fields: dict[str, Any]) -> di
             _check_type(value, bool, name)
         elif kind is int:
             value = _coerce(value, "int", name)
-            _check_int(value, name, 0 if key in ZERO_ALLOWED else 1)
+            _check_int(value, name, 0 if zero_ok else 1)
         elif kind is float:
             value = _coerce(value, "float", name)
-            _check_float(value, name, "> 0", lambda x: 0 < x < math.inf)
+            if zero_ok:
+                _check_float(value, name, ">= 0", lambda x: 0 <= x < math.inf)
+            else:
+                _check_float(value, name, "> 0", lambda x: 0 < x < math.inf)
         elif kind is str:
             _check_type(value, str, name)
         else:
