@@ -31,3 +31,7 @@ class TrainingDivergedError(MorphformerError):
 
 class RequestError(MorphformerError):
     """A policy-server request that is not a valid observation (keys, shapes, dtypes, size)."""
+
+
+class TooManyJointsError(ConfigError, ValueError):
+    """A robot with more action joints than the model has action dims (a ValueError too, as before)."""

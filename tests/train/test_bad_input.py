@@ -123,7 +123,7 @@ def test_resuming_from_a_corrupt_training_state_is_a_one_line_error(trained, tmp
 
     config, run = trained
     shutil.copytree(run, tmp_path / "run")
-    state = list_checkpoints(tmp_path / "run")[-1] / "training_state.pt"
+    state = list_checkpoints(tmp_path / "run")[-1] / "training_state.safetensors"
     state.write_bytes(state.read_bytes()[:100])
     code, lines = _train(capsys, "--config", str(config), "--output", str(tmp_path / "run"), "--resume", "steps=6")
     assert code == 2 and "corrupt" in _error_line(lines) and "training state" in _error_line(lines)

@@ -17,5 +17,5 @@ def test_two_process_cpu_run_with_accelerate_launch(tmp_path, datasets):
     done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     final = tmp_path / "run" / "checkpoints" / "step_00000003"
-    assert (final / "rng_state_0.pt").is_file() and (final / "rng_state_1.pt").is_file()  # both processes took part
+    assert (final / "rng_state_0.safetensors").is_file() and (final / "rng_state_1.safetensors").is_file()  # both processes took part
     assert done.stdout.count("checkpoint:") == 1  # one report, from the main process

@@ -106,6 +106,20 @@ class Embodiment:
         return np.array([j.upper for j in self.joints])
 
 
+def check_action_dims(embodiments: "list[Embodiment]", action_dims: int, model: str = "the model") -> None:
+    """Every robot must fit the model's action slots (one joint per action dim): a clear error at
+    the binding of robot and model, instead of a reshape error deep inside the kinematic tokens."""
+    from morphformer.errors import TooManyJointsError
+
+    for e in embodiments:
+        if e.num_joints > action_dims:
+            raise TooManyJointsError(
+                f"embodiment {e.name!r} has {e.num_joints} action joints, more than the {action_dims} action dims of {model}; "
+                f"use a model with more action dims (model_overrides.max_action_dim={e.num_joints}) "
+                f"or drive at most {action_dims} of its joints (action_joints)"
+            )
+
+
 def standardise_descriptors(descriptors: np.ndarray) -> np.ndarray:
     """[..., 12] raw s_j -> fixed-statistics standardised s_j (FiLM's input)."""
     return (descriptors - DESCRIPTOR_MEAN) / DESCRIPTOR_STD
@@ -134,7 +148,8 @@ class EmbodimentBatch:
         num = max(e.num_joints for e in embodiments)
         max_joints = num if max_joints is None else max_joints
         if max_joints < num:
-            raise ValueError(f"max_joints={max_joints} is smaller than the largest embodiment ({num} joints)")
+            largest = max(embodiments, key=lambda e: e.num_joints)
+            check_action_dims([largest], max_joints, f"this batch (max_joints={max_joints})")
         b = len(embodiments)
         joint_mask = np.zeros((b, max_joints), bool)
         adjacency = np.zeros((b, max_joints, max_joints), bool)

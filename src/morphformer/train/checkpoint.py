@@ -8,8 +8,15 @@ so a folder named `step_*` is always complete):
     config.json            {"format", "step", "train": TrainConfig, "model": Pi05Config, "embodiments"}
     norm_stats.json        per-embodiment q01/q99 of state and actions
     tokenizer.json         (+ tokenizer.model for SentencePiece)
-    training_state.pt      optimizer, LR scheduler
-    rng_state_<rank>.pt    torch / numpy / python RNG states of each process
+    embodiments.json       every robot the run binds, resolved (joints, graph, descriptors): the
+                           checkpoint needs no robot description file to load
+    training_state.safetensors   optimizer, LR scheduler (tensors + a JSON header, `state_io.py`)
+    rng_state_<rank>.safetensors torch / numpy / python RNG states of each process, the same way
+
+Nothing in a checkpoint is a pickle: loading one from someone else cannot run code. Format 1
+checkpoints (pickled `training_state.pt`) still load for inference, never for `--resume`.
+Old step folders are pruned by renaming them to `.pruned-step_*` first, so a kill at any moment
+never leaves a half-deleted `step_*` folder; leftovers are removed by the next prune.
 
 `load_policy(dir)` accepts a step folder or a run folder (then its latest step).
 """
@@ -18,7 +25,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import pickle
 import random
 import shutil
 from dataclasses import dataclass
@@ -33,13 +39,20 @@ from morphformer.data.normalize import EmbodimentStats, load_norm_stats, save_no
 from morphformer.data.tokenizer import PromptTokenizer, load_tokenizer
 from morphformer.data.transforms import PolicyTransform, collate
 from morphformer.embodiment import Embodiment, EmbodimentBatch, load_embodiment
-from morphformer.errors import CheckpointError, ConfigError
+from morphformer.embodiment.core import check_action_dims
+from morphformer.embodiment.serialize import embodiment_from_dict, embodiment_to_dict, same_robot
+from morphformer.errors import CheckpointError, ConfigError, EmbodimentError
 from morphformer.model import Pi05Config, Pi05Policy
 from morphformer.train.config import MODEL_FIELDS, TrainConfig
+from morphformer.train.state_io import load_state, save_state
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_FORMATS = (1, 2)  # 1: pickled training state (inference only), no embodiments.json
 STEP_PREFIX = "step_"
 TMP_SUFFIX = ".tmp"
+PRUNED_PREFIX = ".pruned-"  # an old step folder being deleted: never a step_* name
+EMBODIMENTS_FILE = "embodiments.json"
+TRAINING_STATE_FILE = "training_state.safetensors"
 
 
 def step_dir(run_dir: Path, step: int) -> Path:
@@ -94,14 +107,27 @@ def make_transform(config: TrainConfig, model_config: Pi05Config, tokenizer: Pro
     )
 
 
+def axis_frame_of(model_config: Pi05Config) -> str:
+    """The descriptor axis frame the model is trained with (`MorphologyConfig.axis_frame` where the
+    model config has it; the paper's "joint" otherwise)."""
+    return getattr(model_config.morphology, "axis_frame", "joint")
+
+
+def check_fits_model(embodiments: Mapping[str, Embodiment], model_config: Pi05Config, config: TrainConfig) -> None:
+    """Each robot has at most as many action joints as the model has action dims."""
+    check_action_dims(list(embodiments.values()), model_config.max_action_dim, f"model {config.model!r} (max_action_dim)")
+
+
 def load_embodiments(config: TrainConfig) -> dict[str, Embodiment]:
-    """Dataset `embodiment` field (built-in name or path) -> Embodiment, one per distinct binding."""
+    """Dataset `embodiment` field (built-in name or path) -> Embodiment, one per distinct binding,
+    checked against the model's action dims."""
+    model_config = config.model_config()
     out: dict[str, Embodiment] = {}
     selections: dict[str, tuple[str, ...] | None] = {}
     for spec in config.datasets:
         if spec.embodiment not in out:
             joints = list(spec.action_joints) if spec.action_joints else None
-            out[spec.embodiment] = load_embodiment(spec.embodiment, action_joints=joints)
+            out[spec.embodiment] = load_embodiment(spec.embodiment, action_joints=joints, axis_frame=axis_frame_of(model_config))
             selections[spec.embodiment] = spec.action_joints
         elif selections[spec.embodiment] != spec.action_joints:
             raise ConfigError(f"embodiment {spec.embodiment!r} is bound with two action_joints selections; "
@@ -109,27 +135,75 @@ def load_embodiments(config: TrainConfig) -> dict[str, Embodiment]:
     names = [e.name for e in out.values()]
     if len(set(names)) != len(names):
         raise ConfigError(f"datasets bind different descriptions with the same embodiment name ({', '.join(names)})")
+    check_fits_model(out, model_config, config)
     return out
+
+
+def save_embodiments(embodiments: Mapping[str, Embodiment], directory: Path) -> None:
+    data = {key: embodiment_to_dict(e) for key, e in embodiments.items()}
+    (Path(directory) / EMBODIMENTS_FILE).write_text(json.dumps(data, indent=1))
+
+
+def stored_embodiments(directory: Path) -> dict[str, Embodiment] | None:
+    """The robots a checkpoint was trained with, by dataset binding; None for a format-1 checkpoint."""
+    path = Path(directory) / EMBODIMENTS_FILE
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict):
+            raise ValueError("not a mapping")
+        return {key: embodiment_from_dict(value, f"{path} [{key!r}]") for key, value in data.items()}
+    except (OSError, ValueError, EmbodimentError) as err:
+        raise CheckpointError(f"{path}: unreadable embodiments ({err}); the checkpoint is corrupt, use an earlier one") from None
+
+
+def check_same_embodiments(directory: Path, embodiments: Mapping[str, Embodiment]) -> None:
+    """A resumed run must bind the robots its checkpoint was trained with (a description edited
+    since would silently change the FiLM inputs and graph)."""
+    stored = stored_embodiments(directory)
+    if stored is None:
+        return
+    for key, e in embodiments.items():
+        if key in stored and not same_robot(stored[key], e):
+            raise CheckpointError(
+                f"{directory}: embodiment {key!r} ({e.source}) is not the robot this checkpoint was trained with "
+                "(joints, graph or descriptors differ); restore its description or start a new run (a new --output)"
+            )
 
 
 # ---- writing ------------------------------------------------------------------------------
 
 
 def _rng_state() -> dict:
+    """This process's RNG states as tensors and plain lists/ints/floats (no numpy, no pickle)."""
+    kind, keys, pos, has_gauss, cached_gaussian = np.random.get_state()
+    version, internal, gauss_next = random.getstate()
     return {
         "torch": torch.get_rng_state(),
         "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
-        "numpy": np.random.get_state(),
-        "python": random.getstate(),
+        "numpy": [str(kind), [int(k) for k in keys], int(pos), int(has_gauss), float(cached_gaussian)],
+        "python": [int(version), [int(i) for i in internal], gauss_next],
     }
 
 
 def set_rng_state(state: dict) -> None:
-    torch.set_rng_state(state["torch"])
-    if state["cuda"] and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(state["cuda"])
-    np.random.set_state(state["numpy"])
-    random.setstate(state["python"])
+    """Restores `_rng_state()`; a malformed state is a CheckpointError (nothing is set)."""
+    try:
+        kind, keys, pos, has_gauss, cached_gaussian = state["numpy"]
+        numpy_state = (str(kind), np.asarray(keys, dtype=np.uint32), int(pos), int(has_gauss), float(cached_gaussian))
+        version, internal, gauss_next = state["python"]
+        python_state = (int(version), tuple(int(i) for i in internal), None if gauss_next is None else float(gauss_next))
+        torch_state, cuda_state = state["torch"], list(state["cuda"])
+        if not isinstance(torch_state, torch.Tensor) or not all(isinstance(t, torch.Tensor) for t in cuda_state):
+            raise TypeError("torch RNG states are not tensors")
+    except (KeyError, TypeError, ValueError, OverflowError) as err:
+        raise CheckpointError(f"unusable RNG state in the checkpoint ({type(err).__name__}: {err}); the checkpoint is corrupt, use an earlier one") from None
+    torch.set_rng_state(torch_state)
+    if cuda_state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(cuda_state)
+    np.random.set_state(numpy_state)
+    random.setstate(python_state)
 
 
 def tmp_dir_of(final: Path) -> Path:
@@ -140,7 +214,7 @@ def write_rank_state(final: Path, rank: int) -> None:
     """Every process writes its RNG state into the temporary folder (before the rank-0 rename)."""
     tmp = tmp_dir_of(final)
     tmp.mkdir(parents=True, exist_ok=True)
-    torch.save(_rng_state(), tmp / f"rng_state_{rank}.pt")
+    save_state(_rng_state(), tmp / f"rng_state_{rank}.safetensors")
 
 
 def write_checkpoint(final: Path, step: int, config: TrainConfig, model_config: Pi05Config, weights: Mapping[str, torch.Tensor],
@@ -165,17 +239,33 @@ def write_checkpoint(final: Path, step: int, config: TrainConfig, model_config: 
     (tmp / "config.json").write_text(json.dumps(meta, indent=1))
     save_norm_stats(norm_stats, tmp)
     tokenizer.save(tmp)
-    torch.save(training_state, tmp / "training_state.pt")
+    save_embodiments(embodiments, tmp)
+    save_state(training_state, tmp / TRAINING_STATE_FILE)
     if final.exists():  # a re-save of the same step (e.g. after a resume that ended at once)
-        shutil.rmtree(final)
+        _delete(final)
     tmp.rename(final)
     return final
 
 
+def _delete(folder: Path) -> None:
+    """Rename out of the `step_*` namespace, then delete: a kill during the deletion leaves a
+    `.pruned-*` folder (ignored, removed by the next prune), never a half-deleted step folder."""
+    doomed = folder.with_name(PRUNED_PREFIX + folder.name)
+    if doomed.exists():
+        shutil.rmtree(doomed, ignore_errors=True)
+    folder.rename(doomed)
+    shutil.rmtree(doomed, ignore_errors=True)
+
+
 def prune_checkpoints(run_dir: Path, keep: int) -> None:
+    """Keep the `keep` latest step folders (0 = all); also removes leftovers of an interrupted prune."""
+    root = Path(run_dir) / "checkpoints"
+    if root.is_dir():
+        for leftover in root.glob(PRUNED_PREFIX + "*"):
+            shutil.rmtree(leftover, ignore_errors=True)
     if keep > 0:
         for old in list_checkpoints(run_dir)[:-keep]:
-            shutil.rmtree(old, ignore_errors=True)
+            _delete(old)
 
 
 # ---- reading ------------------------------------------------------------------------------
@@ -187,8 +277,8 @@ def read_meta(directory: Path) -> dict:
         meta = json.loads(path.read_text())
     except (OSError, ValueError) as err:
         raise CheckpointError(f"{path}: unreadable checkpoint config ({err})") from err
-    if meta.get("format") != FORMAT_VERSION or "train" not in meta:
-        raise CheckpointError(f"{path}: not a morphformer checkpoint of format {FORMAT_VERSION}")
+    if not isinstance(meta, dict) or meta.get("format") not in READABLE_FORMATS or "train" not in meta:
+        raise CheckpointError(f"{path}: not a morphformer checkpoint (format {' or '.join(map(str, READABLE_FORMATS))})")
     return meta
 
 
@@ -226,13 +316,22 @@ def load_into(policy: torch.nn.Module, weights: dict[str, torch.Tensor], where: 
 
 def load_training_state(directory: Path, rank: int) -> tuple[dict, dict | None]:
     """(optimizer/scheduler state, this rank's RNG state or None when the checkpoint was written by
-    fewer processes). Our own files: full unpickling."""
-    rng_file = directory / f"rng_state_{rank}.pt"
-    try:
-        state = torch.load(directory / "training_state.pt", weights_only=False)
-        rng = torch.load(rng_file, weights_only=False) if rng_file.is_file() else None
-    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as err:
-        raise CheckpointError(f"{directory}: unreadable training state ({err}); the checkpoint is corrupt, use an earlier one") from err
+    fewer processes). Safetensors + JSON only: nothing is unpickled, so nothing in a run folder
+    handed over by someone else can run."""
+    directory = Path(directory)
+    if read_meta(directory)["format"] != FORMAT_VERSION or not (directory / TRAINING_STATE_FILE).is_file():
+        legacy = " (its training_state.pt is a pickle, which is never loaded: it could run code)" if (directory / "training_state.pt").exists() else ""
+        raise CheckpointError(
+            f"{directory}: no {TRAINING_STATE_FILE}{legacy}; --resume needs a checkpoint written by this version: "
+            "start a new run (a new --output) or resume from a complete checkpoint"
+        )
+    state = load_state(directory / TRAINING_STATE_FILE)
+    if not isinstance(state, dict) or not {"optimizer", "scheduler"} <= set(state):
+        raise CheckpointError(f"{directory / TRAINING_STATE_FILE}: unreadable training state (no optimizer/scheduler); the checkpoint is corrupt, use an earlier one")
+    rng_file = directory / f"rng_state_{rank}.safetensors"
+    rng = load_state(rng_file) if rng_file.is_file() else None
+    if rng is not None and not isinstance(rng, dict):
+        raise CheckpointError(f"{rng_file}: unreadable RNG state; the checkpoint is corrupt, use an earlier one")
     return state, rng
 
 
@@ -299,7 +398,13 @@ def load_policy(checkpoint_dir: str | Path, device: str | torch.device = "cpu", 
     rebuilt = json.loads(json.dumps(dataclasses.asdict(model_config)))
     if rebuilt != {**meta["model"], "gradient_checkpointing": False}:
         raise CheckpointError(f"{directory}: its model config no longer matches preset {config.model!r}/{config.variant!r} of this version")
-    by_key = load_embodiments(config)
+    by_key = stored_embodiments(directory)  # self-contained: the robot description files are not read
+    if by_key is None:  # format 1: re-read the descriptions the config names
+        by_key = load_embodiments(config)
+    elif set(by_key) != {spec.embodiment for spec in config.datasets}:
+        raise CheckpointError(f"{directory / EMBODIMENTS_FILE}: holds {sorted(by_key)}, but the config binds "
+                              f"{sorted({spec.embodiment for spec in config.datasets})}; the checkpoint is corrupt")  # fmt: skip
+    check_fits_model(by_key, model_config, config)
     model = Pi05Policy(model_config)
     load_into(model, load_weights(directory), directory)
     if use_ema and (directory / "ema.safetensors").is_file():

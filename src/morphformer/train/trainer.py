@@ -232,6 +232,8 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     bf16 = use_bf16(config.mixed_precision, accelerator.device)
     model_config = config.model_config().replace(gradient_checkpointing=on_gpu and config.gradient_checkpointing)
     embodiments = ckpt.load_embodiments(config)
+    if start_dir is not None:
+        ckpt.check_same_embodiments(start_dir, embodiments)
     datasets = open_datasets(config, embodiments, model_config.horizon)
     tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start_dir)
     transform = ckpt.make_transform(config, model_config, tokenizer, norm_stats, embodiments)
