@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import importlib
 import json
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -118,18 +119,53 @@ class EmbodimentDataset:
         self._check_features(meta.features)
         self._check_recorded_mode(root)
         self.episodes = select_episodes(meta.total_episodes, spec.episode_fraction, spec.episode_seed)
-        self.lerobot = LeRobotDataset(spec.repo_id, root=root, episodes=self.episodes,
-                                      video_backend=spec.video_backend or default_video_backend())  # fmt: skip
-        self.cameras = [k.removeprefix(IMAGE_KEY_PREFIX) for k in meta.camera_keys]
         keys = [spec.state_key, spec.action_key, "episode_index"] + ([spec.env_state_key] if spec.env_state_key else [])
-        columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
-        self._states = np.stack(columns[spec.state_key]).astype(np.float32)  # [N, J]
-        self._actions = np.stack(columns[spec.action_key]).astype(np.float32)  # [N, J]
-        self._env_states = np.stack(columns[spec.env_state_key]).astype(np.float32) if spec.env_state_key else None  # [N, E]
-        episode = np.asarray(columns["episode_index"]).reshape(-1)
+        datasets_log = logging.getLogger("datasets")  # it logs a broken file's traceback before raising
+        level = datasets_log.level
+        datasets_log.setLevel(logging.CRITICAL)
+        try:  # a truncated or garbled data file fails here, in pyarrow/datasets, with many error types
+            self.lerobot = LeRobotDataset(spec.repo_id, root=root, episodes=self.episodes,
+                                          video_backend=spec.video_backend or default_video_backend())  # fmt: skip
+            columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
+            arrays = {k: np.asarray(np.stack(columns[k]) if len(columns) else []) for k in keys}
+        except Exception as err:
+            while err.__cause__ is not None or err.__context__ is not None:  # the reader's own error says what is wrong
+                err = err.__cause__ or err.__context__
+            first = next(iter(str(err).strip().splitlines()), "")
+            fix = ("a parquet file under data/ is truncated or corrupt: record or download the dataset again" if root is not None
+                   else "check the hub id and your network, or give a local root")  # fmt: skip
+            raise DatasetMismatchError(f"dataset {spec.label}: cannot read its data files ({type(err).__name__}: {first}); {fix}") from None
+        finally:
+            datasets_log.setLevel(level)
+        n = len(arrays["episode_index"])
+        if n == 0:
+            raise DatasetMismatchError(f"dataset {spec.label}: has no frames; record at least one episode")
+        # [N, D]; a feature of shape (1,) comes back as one scalar per frame (a one-joint robot)
+        self._states = arrays[spec.state_key].astype(np.float32).reshape(n, -1)
+        self._actions = arrays[spec.action_key].astype(np.float32).reshape(n, -1)
+        self._env_states = arrays[spec.env_state_key].astype(np.float32).reshape(n, -1) if spec.env_state_key else None  # [N, E]
+        episode = arrays["episode_index"].reshape(-1)
+        self.cameras = [k.removeprefix(IMAGE_KEY_PREFIX) for k in meta.camera_keys]
+        self._check_finite()
         starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
         lengths = np.diff(np.r_[starts, len(episode)])
         self._episode_last = np.repeat(starts + lengths - 1, lengths)  # [N] last row of each row's episode
+
+    def _check_finite(self) -> None:
+        """NaN/inf in the state (or environment state) column is refused when the dataset opens: the
+        state reaches the model only as prompt bins (NaN would silently become the top bin), so the
+        trainer's batch check, which covers actions, images and the loss, cannot see it."""
+        columns = [(self.spec.state_key, self._states)]
+        if self._env_states is not None:
+            columns.append((self.spec.env_state_key, self._env_states))
+        for key, values in columns:
+            bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+            if len(bad):
+                frame = int(bad[0])
+                raise DatasetMismatchError(
+                    f"dataset {self.spec.label}: non-finite {key!r} values in {len(bad)} frame(s), the first is frame {frame} "
+                    f"({values[frame].tolist()}); fix or drop those frames"
+                )
 
     def _check_recorded_mode(self, root: Path | None) -> None:
         """A dataset `morphformer collect` wrote says which action mode its env ran in: it must be the
