@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
+import socket
+from pathlib import Path
 
 from morphformer.serve.server import DEFAULT_MAX_MESSAGE_BYTES
 
@@ -22,13 +25,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
+def check_arguments(args: argparse.Namespace) -> int:
+    """Flag values, before anything is loaded; returns the message size limit in bytes."""
+    from morphformer.errors import ConfigError
+
+    if not 0 <= args.port <= 65535:
+        raise ConfigError(f"--port {args.port}: give a TCP port in 0..65535 (0 picks a free one)")
+    if not math.isfinite(args.max_message_mb) or args.max_message_mb <= 0 or int(args.max_message_mb * 2**20) < 1:
+        raise ConfigError(f"--max-message-mb {args.max_message_mb:g}: give a size > 0 in MiB (default {DEFAULT_MAX_MESSAGE_BYTES / 2**20:g})")
+    return int(args.max_message_mb * 2**20)
+
+
+def listen(host: str, port: int) -> socket.socket:
+    """The server's listening socket, bound now: a port in use fails in milliseconds, not after the model load."""
+    from morphformer.errors import ConfigError
+
+    try:
+        return socket.create_server((host, port), family=socket.AF_INET6 if ":" in host else socket.AF_INET)
+    except OSError as err:
+        reason = err.strerror or str(err)
+        raise ConfigError(f"cannot listen on {host}:{port} ({reason}); pick another --port (0 picks a free one) "
+                          "or stop the process that holds it")  # fmt: skip
+
+
 def run(args: argparse.Namespace) -> int:
     from morphformer.serve.server import policy_server_for
+    from morphformer.train.checkpoint import resolve_checkpoint
 
+    max_message_bytes = check_arguments(args)
+    resolve_checkpoint(Path(args.checkpoint))  # a wrong folder fails before the port is taken
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    server = policy_server_for(args.checkpoint, args.device, args.embodiment, max_message_bytes=int(args.max_message_mb * 2**20))
-    with server.make_server(args.host, args.port) as websocket_server:
-        port = websocket_server.socket.getsockname()[1]
-        print(f"serving {args.checkpoint} on ws://{args.host}:{port} (metadata: {server.metadata})", flush=True)
-        websocket_server.serve_forever()
+    with listen(args.host, args.port) as sock:
+        server = policy_server_for(args.checkpoint, args.device, args.embodiment, max_message_bytes=max_message_bytes)
+        with server.make_server(sock=sock) as websocket_server:
+            port = websocket_server.socket.getsockname()[1]
+            print(f"serving {args.checkpoint} on ws://{args.host}:{port} (metadata: {server.metadata})", flush=True)
+            websocket_server.serve_forever()
     return 0

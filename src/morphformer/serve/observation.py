@@ -83,6 +83,8 @@ def _image(key: str, value: Any) -> np.ndarray:
     if value.ndim != 3 or 3 not in (value.shape[0], value.shape[-1]):
         raise RequestError(f"{key!r} must be H x W x 3 or 3 x H x W, got shape {value.shape}")
     image = value if value.shape[-1] == 3 else np.moveaxis(value, 0, -1)
+    if image.shape[0] < 1 or image.shape[1] < 1:
+        raise RequestError(f"{key!r} is an empty image ({image.shape[0]} x {image.shape[1]} pixels); send at least 1 x 1")
     if image.dtype == np.uint8:
         return np.array(image)  # a writable copy: decoded arrays are read-only views of the frame
     if image.dtype.kind == "f" and np.isfinite(image).all() and 0.0 <= image.min() and image.max() <= 1.0:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import http
 import logging
+import socket
 import threading
 import time
 from collections.abc import Iterator, Mapping
@@ -96,6 +97,8 @@ class PolicyServer:
             return next(iter(self.embodiments))
         if name is None:
             raise RequestError(f"this server drives {', '.join(self.embodiments)}: add 'embodiment': <one of them> to the request")
+        if not isinstance(name, str):
+            raise RequestError(f"'embodiment' must be a string, one of {', '.join(self.embodiments)}; got {type(name).__name__} {name!r:.80}")
         if name not in self.embodiments:
             raise RequestError(f"'embodiment' {name!r} is not served here; choose from {', '.join(self.embodiments)}")
         return name
@@ -145,13 +148,16 @@ class PolicyServer:
             pass
         log.info("client %s disconnected (code %s)", peer, connection.close_code)
 
-    def make_server(self, host: str = "127.0.0.1", port: int = 8000) -> Server:
+    def make_server(self, host: str = "127.0.0.1", port: int = 8000, sock: socket.socket | None = None) -> Server:
+        """A websocket server on (host, port), or on `sock`, a socket already listening."""
+        if sock is not None:
+            host = sock.getsockname()[0]
         if host not in LOOPBACK_HOSTS:
             log.warning("binding %s: the policy server has no authentication; anyone who can reach this address can drive it", host)
+        where = {"sock": sock} if sock is not None else {"host": host, "port": port}
         return serve(
             self._handle,
-            host,
-            port,
+            **where,
             compression=None,
             max_size=self.max_message_bytes,
             max_queue=MAX_QUEUED_FRAMES,
