@@ -37,6 +37,9 @@ class MorphPi05Config(PreTrainedConfig):
     max_joints: int = 32
     film: bool = False
     kt_attend_actions: bool = True
+    # descriptor axes: "joint" (as written, the paper's) or "base" (the robot's base frame at q = 0;
+    # docs/design/embodiment.md); passed on once MorphologyConfig has the field
+    axis_frame: str = "joint"
 
     n_obs_steps: int = 1
     chunk_size: int = 16  # H

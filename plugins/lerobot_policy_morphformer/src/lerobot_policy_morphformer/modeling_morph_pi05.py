@@ -19,7 +19,7 @@ from lerobot_policy_morphformer.configuration_morph_pi05 import MorphPi05Config
 from morphformer.data.tokenizer import PromptTokenizer, SentencePieceTokenizer, WordTokenizer
 from morphformer.data.transforms import build_prompt, resize_with_pad
 from morphformer.embodiment import load_embodiment
-from morphformer.embodiment.core import EmbodimentBatch
+from morphformer.embodiment.core import EmbodimentBatch, check_action_dims
 from morphformer.model import Observation, Pi05Policy, get_config
 from morphformer.model.configuration import MorphologyConfig
 
@@ -42,11 +42,13 @@ class MorphPi05Policy(PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self.tokenizer = _tokenizer(config, dataset_meta)
-        self.embodiment = load_embodiment(config.embodiment)
         self.model_config = get_config(config.model_preset).replace(
             horizon=config.chunk_size, num_steps=config.num_inference_steps, max_token_len=config.max_token_len,
             morphology=MorphologyConfig(**config.morphology_fields()),
         )  # fmt: skip
+        axis_frame = getattr(self.model_config.morphology, "axis_frame", "joint")
+        self.embodiment = load_embodiment(config.embodiment, axis_frame=axis_frame)
+        check_action_dims([self.embodiment], self.model_config.max_action_dim, f"model_preset {config.model_preset!r}")
         if self.tokenizer.vocab_size > self.model_config.vocab_size:
             raise ValueError(f"--policy.tokenizer={config.tokenizer} has {self.tokenizer.vocab_size} ids but model_preset "
                              f"{config.model_preset!r} embeds {self.model_config.vocab_size}; use --policy.model_preset=pi05")  # fmt: skip
