@@ -110,3 +110,15 @@ def _poke_parquet(root: Path, column: str, frame: int, value: float) -> None:
     table = table.set_column(index, table.schema.field(index), pa.array(rows, type=table.schema.field(index).type))
     pq.write_table(table, path)
 
+
+
+@pytest.mark.parametrize("target", ["meta/info.json", "meta/episodes"])
+def test_broken_meta_file_is_one_line(target, capsys, workdir):
+    joints = load_embodiment("so101").joint_names
+    data = write_random_dataset(workdir / "broken", joints, episodes=1, frames=4, tasks=(TASK,))
+    path = data / target if target.endswith(".json") else sorted((data / target).rglob("*.parquet"))[0]
+    path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
+    config = config_file(workdir / "c.json", [{"repo_id": "local/b", "embodiment": "so101", "root": str(data)}], steps=1, batch_size=2)
+    assert_bad_input(train(capsys, config, workdir / "run"), f"dataset {data}: cannot read its meta/ files",
+                     "truncated or corrupt: record or download the dataset again")  # fmt: skip
+    assert not (workdir / "run").exists()

@@ -14,6 +14,7 @@ camera images included, which made loading 5x slower than the training step at 6
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
 import json
@@ -76,6 +77,28 @@ def select_episodes(total: int, fraction: float, seed: int) -> list[int] | None:
     return sorted(int(i) for i in np.random.default_rng(seed).choice(total, size=count, replace=False))
 
 
+@contextlib.contextmanager
+def _quiet_datasets_log():
+    """The `datasets` library logs a broken file's traceback (sometimes as a logging error) before it
+    raises; the caller reports the error itself, in one line."""
+    log = logging.getLogger("datasets")
+    level, raise_exceptions = log.level, logging.raiseExceptions
+    log.setLevel(logging.CRITICAL)
+    logging.raiseExceptions = False  # a log call whose formatting fails prints nothing
+    try:
+        yield
+    finally:
+        log.setLevel(level)
+        logging.raiseExceptions = raise_exceptions
+
+
+def _reason(err: BaseException) -> str:
+    """`Type: first line` of the innermost cause (the reader's own error says what is wrong)."""
+    while err.__cause__ is not None or err.__context__ is not None:
+        err = err.__cause__ or err.__context__
+    return f"{type(err).__name__}: {next(iter(str(err).strip().splitlines()), '')}"
+
+
 def feature_names(feature: dict) -> list[str] | None:
     names = feature.get("names")
     if isinstance(names, dict):  # {"motors": [...]} in older LeRobot datasets
@@ -110,33 +133,32 @@ class EmbodimentDataset:
                 "record it with `morphformer collect` or fix the dataset's root"
             )
         try:
-            meta = LeRobotDatasetMetadata(spec.repo_id, root=root)
+            with _quiet_datasets_log():
+                meta = LeRobotDatasetMetadata(spec.repo_id, root=root)
         except Exception as err:  # hub errors come in many types; the fix is the same
+            if root is not None:  # a local dataset whose meta/ files do not read
+                raise DatasetMismatchError(
+                    f"dataset {spec.label}: cannot read its meta/ files ({_reason(err)}); they are truncated or corrupt: "
+                    "record or download the dataset again"
+                ) from None
             raise ConfigError(
-                f"dataset {spec.repo_id!r}: cannot open it ({type(err).__name__}: {err}); "
+                f"dataset {spec.repo_id!r}: cannot open it ({_reason(err)}); "
                 "give a local root or check the hub id and your network"
             ) from err
         self._check_features(meta.features)
         self._check_recorded_mode(root)
         self.episodes = select_episodes(meta.total_episodes, spec.episode_fraction, spec.episode_seed)
         keys = [spec.state_key, spec.action_key, "episode_index"] + ([spec.env_state_key] if spec.env_state_key else [])
-        datasets_log = logging.getLogger("datasets")  # it logs a broken file's traceback before raising
-        level = datasets_log.level
-        datasets_log.setLevel(logging.CRITICAL)
         try:  # a truncated or garbled data file fails here, in pyarrow/datasets, with many error types
-            self.lerobot = LeRobotDataset(spec.repo_id, root=root, episodes=self.episodes,
-                                          video_backend=spec.video_backend or default_video_backend())  # fmt: skip
-            columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
-            arrays = {k: np.asarray(np.stack(columns[k]) if len(columns) else []) for k in keys}
+            with _quiet_datasets_log():
+                self.lerobot = LeRobotDataset(spec.repo_id, root=root, episodes=self.episodes,
+                                              video_backend=spec.video_backend or default_video_backend())  # fmt: skip
+                columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
+                arrays = {k: np.asarray(np.stack(columns[k]) if len(columns) else []) for k in keys}
         except Exception as err:
-            while err.__cause__ is not None or err.__context__ is not None:  # the reader's own error says what is wrong
-                err = err.__cause__ or err.__context__
-            first = next(iter(str(err).strip().splitlines()), "")
             fix = ("a parquet file under data/ is truncated or corrupt: record or download the dataset again" if root is not None
                    else "check the hub id and your network, or give a local root")  # fmt: skip
-            raise DatasetMismatchError(f"dataset {spec.label}: cannot read its data files ({type(err).__name__}: {first}); {fix}") from None
-        finally:
-            datasets_log.setLevel(level)
+            raise DatasetMismatchError(f"dataset {spec.label}: cannot read its data files ({_reason(err)}); {fix}") from None
         n = len(arrays["episode_index"])
         if n == 0:
             raise DatasetMismatchError(f"dataset {spec.label}: has no frames; record at least one episode")
