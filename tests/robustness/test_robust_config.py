@@ -82,3 +82,8 @@ def test_direct_construction_is_checked_too():
     with pytest.raises(ConfigError, match="batch_size must be an integer"):
         TrainConfig(batch_size=True)
     assert TrainConfig(grad_clip=float("inf")).grad_clip == float("inf")  # no clipping
+
+
+def test_python_lists_are_accepted_as_tuples():
+    config = TrainConfig(image_slots=["scene"], betas=[0.9, 0.99])
+    assert config.image_slots == ("scene",) and config.betas == (0.9, 0.99)

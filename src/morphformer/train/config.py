@@ -63,6 +63,9 @@ class TrainConfig:
     def __post_init__(self) -> None:
         """Every field's type and range (docs/design/robustness.md); the model overrides are
         type-checked and the model config is built once, so a bad one fails here, not in training."""
+        for name in ("datasets", "image_slots", "betas"):  # lists from Python callers are fine too
+            if isinstance(getattr(self, name), list):
+                object.__setattr__(self, name, tuple(getattr(self, name)))
         for name in STRING_FIELDS:
             _check_type(getattr(self, name), str, name)
         if not self.name:
