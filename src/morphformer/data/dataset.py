@@ -14,9 +14,11 @@ camera images included, which made loading 5x slower than the training step at 6
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
 import json
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -75,6 +77,28 @@ def select_episodes(total: int, fraction: float, seed: int) -> list[int] | None:
     return sorted(int(i) for i in np.random.default_rng(seed).choice(total, size=count, replace=False))
 
 
+@contextlib.contextmanager
+def _quiet_datasets_log():
+    """The `datasets` library logs a broken file's traceback (sometimes as a logging error) before it
+    raises; the caller reports the error itself, in one line."""
+    log = logging.getLogger("datasets")
+    level, raise_exceptions = log.level, logging.raiseExceptions
+    log.setLevel(logging.CRITICAL)
+    logging.raiseExceptions = False  # a log call whose formatting fails prints nothing
+    try:
+        yield
+    finally:
+        log.setLevel(level)
+        logging.raiseExceptions = raise_exceptions
+
+
+def _reason(err: BaseException) -> str:
+    """`Type: first line` of the innermost cause (the reader's own error says what is wrong)."""
+    while err.__cause__ is not None or err.__context__ is not None:
+        err = err.__cause__ or err.__context__
+    return f"{type(err).__name__}: {next(iter(str(err).strip().splitlines()), '')}"
+
+
 def feature_names(feature: dict) -> list[str] | None:
     names = feature.get("names")
     if isinstance(names, dict):  # {"motors": [...]} in older LeRobot datasets
@@ -114,31 +138,64 @@ class EmbodimentDataset:
                 "record it with `morphformer collect` or fix the dataset's root"
             )
         try:
-            meta = LeRobotDatasetMetadata(spec.repo_id, root=root)
+            with _quiet_datasets_log():
+                meta = LeRobotDatasetMetadata(spec.repo_id, root=root)
         except Exception as err:  # hub errors come in many types; the fix is the same
+            if root is not None:  # a local dataset whose meta/ files do not read
+                raise DatasetMismatchError(
+                    f"dataset {spec.label}: cannot read its meta/ files ({_reason(err)}); they are truncated or corrupt: "
+                    "record or download the dataset again"
+                ) from None
             raise ConfigError(
-                f"dataset {spec.repo_id!r}: cannot open it ({type(err).__name__}: {err}); "
+                f"dataset {spec.repo_id!r}: cannot open it ({_reason(err)}); "
                 "give a local root or check the hub id and your network"
             ) from err
         self._check_features(meta.features)
         self._check_recorded_mode(root)
         self.episodes = select_episodes(meta.total_episodes, spec.episode_fraction, spec.episode_seed)
-        self.lerobot = LeRobotDataset(spec.repo_id, root=root, episodes=self.episodes,
-                                      video_backend=spec.video_backend or default_video_backend())  # fmt: skip
-        self.cameras = [k.removeprefix(IMAGE_KEY_PREFIX) for k in meta.camera_keys]
         action_keys = column_keys(spec.action_key)
         keys = [spec.state_key, *action_keys, "episode_index", "task_index"] + ([spec.env_state_key] if spec.env_state_key else [])
-        columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
-        self._states = np.stack(columns[spec.state_key]).astype(np.float32)  # [N, J]
-        parts = [np.stack(columns[k]).astype(np.float32) for k in action_keys]
-        self._actions = np.concatenate([p.reshape(len(p), -1) for p in parts], axis=1)  # [N, J]
-        self._env_states = np.stack(columns[spec.env_state_key]).astype(np.float32) if spec.env_state_key else None  # [N, E]
-        self._task_index = np.asarray(columns["task_index"]).reshape(-1)
+        try:  # a truncated or garbled data file fails here, in pyarrow/datasets, with many error types
+            with _quiet_datasets_log():
+                self.lerobot = LeRobotDataset(spec.repo_id, root=root, episodes=self.episodes,
+                                              video_backend=spec.video_backend or default_video_backend())  # fmt: skip
+                columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
+                arrays = {k: np.asarray(np.stack(columns[k]) if len(columns) else []) for k in keys}
+        except Exception as err:
+            fix = ("a parquet file under data/ is truncated or corrupt: record or download the dataset again" if root is not None
+                   else "check the hub id and your network, or give a local root")  # fmt: skip
+            raise DatasetMismatchError(f"dataset {spec.label}: cannot read its data files ({_reason(err)}); {fix}") from None
+        n = len(arrays["episode_index"])
+        if n == 0:
+            raise DatasetMismatchError(f"dataset {spec.label}: has no frames; record at least one episode")
+        # [N, D]; a feature of shape (1,) comes back as one scalar per frame (a one-joint robot)
+        self._states = arrays[spec.state_key].astype(np.float32).reshape(n, -1)
+        self._actions = np.concatenate([arrays[k].astype(np.float32).reshape(n, -1) for k in action_keys], axis=1)
+        self._env_states = arrays[spec.env_state_key].astype(np.float32).reshape(n, -1) if spec.env_state_key else None  # [N, E]
+        self._task_index = arrays["task_index"].reshape(-1)
         self._task_names = {int(i): str(task) for task, i in meta.tasks["task_index"].items()}
-        episode = np.asarray(columns["episode_index"]).reshape(-1)
+        episode = arrays["episode_index"].reshape(-1)
+        self.cameras = [k.removeprefix(IMAGE_KEY_PREFIX) for k in meta.camera_keys]
+        self._check_finite()
         starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
         lengths = np.diff(np.r_[starts, len(episode)])
         self._episode_last = np.repeat(starts + lengths - 1, lengths)  # [N] last row of each row's episode
+
+    def _check_finite(self) -> None:
+        """NaN/inf in the state (or environment state) column is refused when the dataset opens: the
+        state reaches the model only as prompt bins (NaN would silently become the top bin), so the
+        trainer's batch check, which covers actions, images and the loss, cannot see it."""
+        columns = [(self.spec.state_key, self._states)]
+        if self._env_states is not None:
+            columns.append((self.spec.env_state_key, self._env_states))
+        for key, values in columns:
+            bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+            if len(bad):
+                frame = int(bad[0])
+                raise DatasetMismatchError(
+                    f"dataset {self.spec.label}: non-finite {key!r} values in {len(bad)} frame(s), the first is frame {frame} "
+                    f"({values[frame].tolist()}); fix or drop those frames"
+                )
 
     def _check_recorded_mode(self, root: Path | None) -> None:
         """A dataset `morphformer collect` wrote says which action mode its env ran in: it must be the

@@ -56,6 +56,7 @@ class Joint:
     parent_link: str
     child_link: str
     contact: ContactParams
+    axis_base: tuple[float, float, float] | None = None  # unit vector in the robot's base frame at q = 0 (frames.py)
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,7 +65,9 @@ class Embodiment:
 
     adjacency:   [J, J] bool, M_ij: i == j or (i, j) an edge of the contracted kinematic tree.
     spd:         [J, J] int64 shortest-path distances, SPD_UNREACHABLE where no path.
-    descriptors: [J, 12] float64 raw s_j, columns in DESCRIPTOR_FEATURES order.
+    descriptors: [J, 12] float64 raw s_j, columns in DESCRIPTOR_FEATURES order, with the axis
+                 columns in `axis_frame` ("joint": as the description writes it, the paper's;
+                 "base": in the robot's base frame at the zero configuration).
     """
 
     name: str
@@ -74,6 +77,17 @@ class Embodiment:
     descriptors: np.ndarray
     source: Path | None = None
     cameras: tuple[str, ...] = field(default_factory=tuple)
+    axis_frame: str = "joint"
+
+    def in_axis_frame(self, axis_frame: str) -> "Embodiment":
+        """The same robot with its descriptors' axis columns in `axis_frame` ("joint" or "base")."""
+        if axis_frame == self.axis_frame:
+            return self
+        from dataclasses import replace
+
+        from morphformer.embodiment.descriptors import descriptor_matrix
+
+        return replace(self, descriptors=descriptor_matrix(self.joints, axis_frame), axis_frame=axis_frame)
 
     @property
     def num_joints(self) -> int:
@@ -90,6 +104,20 @@ class Embodiment:
     @property
     def upper(self) -> np.ndarray:
         return np.array([j.upper for j in self.joints])
+
+
+def check_action_dims(embodiments: "list[Embodiment]", action_dims: int, model: str = "the model") -> None:
+    """Every robot must fit the model's action slots (one joint per action dim): a clear error at
+    the binding of robot and model, instead of a reshape error deep inside the kinematic tokens."""
+    from morphformer.errors import TooManyJointsError
+
+    for e in embodiments:
+        if e.num_joints > action_dims:
+            raise TooManyJointsError(
+                f"embodiment {e.name!r} has {e.num_joints} action joints, more than the {action_dims} action dims of {model}; "
+                f"use a model with more action dims (model_overrides.max_action_dim={e.num_joints}) "
+                f"or drive at most {action_dims} of its joints (action_joints)"
+            )
 
 
 def standardise_descriptors(descriptors: np.ndarray) -> np.ndarray:
@@ -120,7 +148,8 @@ class EmbodimentBatch:
         num = max(e.num_joints for e in embodiments)
         max_joints = num if max_joints is None else max_joints
         if max_joints < num:
-            raise ValueError(f"max_joints={max_joints} is smaller than the largest embodiment ({num} joints)")
+            largest = max(embodiments, key=lambda e: e.num_joints)
+            check_action_dims([largest], max_joints, f"this batch (max_joints={max_joints})")
         b = len(embodiments)
         joint_mask = np.zeros((b, max_joints), bool)
         adjacency = np.zeros((b, max_joints, max_joints), bool)

@@ -58,6 +58,10 @@ class MorphologyConfig:
     max_joints: int = 32  # size of adj_v1_0's per-joint-pair theta table (one joint per action dim)
     film: bool = False
     kt_attend_actions: bool = True  # KT tokens see the action tokens (the pi0.5 suffix block)
+    # FiLM descriptors' joint axes: in each joint's own frame (the paper's), or in the robot's base
+    # frame at the zero configuration (the same physical robot gives the same descriptors whatever
+    # its file's frame conventions; docs/design/embodiment.md)
+    axis_frame: Literal["joint", "base"] = "joint"
 
     def __post_init__(self) -> None:
         uses_tokens = self.topology != "none" or self.film or self.aux_tokens > 0
@@ -69,6 +73,8 @@ class MorphologyConfig:
             raise ConfigError(f"aux_tokens must be >= 0, got {self.aux_tokens}")
         if self.topology_init in ("mix", "linear") and self.topology != "soft":
             raise ConfigError(f"topology_init={self.topology_init!r} applies to topology='soft' only")
+        if self.axis_frame not in ("joint", "base"):
+            raise ConfigError(f"axis_frame must be 'joint' or 'base', got {self.axis_frame!r}")
         if self.soft_per_head and self.topology not in ("soft", "adj_v1_0", "adj_v1_1", "adj_v2_0"):
             raise ConfigError("soft_per_head applies to the learned biases (topology='soft' or 'adj_*') only")
 
