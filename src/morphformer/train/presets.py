@@ -8,17 +8,20 @@ baseline. The protocols are data, one row each:
 | droid_apft          | pi05  | AP-FT     | 32 | 16 | 100k  | DROID 1/8 (panda)                          |
 | g1_dex1_fullft      | pi05  | Full-FT   | 8  | 32 | 60k   | Unitree G1 Dex1 (g1_dex1)                  |
 | droid_so101_apft    | pi05  | AP-FT     | 32 | 16 | 125k  | DROID 1/8 (panda: 8) + leisaac orange (so101: 2) |
-| sim_panda           | small | Full-FT   | 16 | 16 | 3k    | our sim: panda's 3 tasks                   |
-| sim_panda_so101     | small | Full-FT   | 16 | 16 | 3k    | our sim: panda's 3 tasks (8) + so101 (2)   |
+| sim_panda           | tiny  | Full-FT   | 32 | 16 | 6k    | our sim, state track: panda's 3 tasks      |
+| sim_panda_so101     | tiny  | Full-FT   | 32 | 16 | 6k    | our sim, state track: panda's 3 tasks (8) + so101 (2) |
+| sim_g1              | tiny  | Full-FT   | 32 | 16 | 6k    | our sim, state track: g1_dex1's task       |
+| sim_*_rgb           | small | Full-FT   | 16 | 16 | 6k    | the same tasks, rgb track (cameras at 64 px) |
 | sim_tiny            | tiny  | Full-FT   | 4  | 16 | 20    | panda cube_in_bowl + so101, smoke size     |
 
 The paper presets start from the pi05 base weights (`init_weights`, LeRobot's `lerobot/pi05_base`;
 the morphology modules are newly initialised, zero-init where SPEC §2 says so); the sim presets
 train from scratch and keep an EMA of the weights (decay 0.999), which is what `load_policy`
-evaluates: on the quickstart's data and budget (tiny, 1800 steps) the EMA weights of one run
-lifted the object in 17 of 120 trials, its raw weights in 1 (docs/design/training.md). The sim
-presets read the datasets `morphformer collect` writes as `data/<embodiment>_<task>` (override
-`datasets.N.root=...` to point elsewhere).
+evaluates. The sim presets read the datasets `morphformer collect` writes as
+`data/<embodiment>_<task>` (override `datasets.N.root=...` to point elsewhere): the state track's
+with `--obs-mode state`, the rgb track's with `--obs-mode rgb --image-size 64`. The Panda is
+commanded as DROID is (joint velocities + gripper position at 15 Hz), the SO-101 and the G1 in
+absolute joint positions, as their datasets (docs/design/learning.md has what each choice measured).
 """
 
 from __future__ import annotations
