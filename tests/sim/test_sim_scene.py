@@ -61,3 +61,18 @@ def test_no_shadows_and_no_msaa():
     assert env.model.vis.quality.shadowsize == 0 and env.model.vis.quality.offsamples == 0
     assert not any(env.model.light_castshadow)
     assert env.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+
+
+@pytest.mark.parametrize(("embodiment", "task"), [("panda", "cube_in_bowl"), ("panda", "banana_in_bin"), ("so101", "orange_on_plate")])
+def test_layouts_keep_the_task_object_yaw_range_and_reach(embodiment, task):
+    from morphformer.sim.tasks import get_task, sample_layout
+
+    spec = get_task(embodiment, task)
+    rng = np.random.default_rng(0)
+    layouts = [sample_layout(spec, rng) for _ in range(200)]
+    yaws = np.array([layout.obj.yaw for layout in layouts])
+    lo, hi = spec.obj_yaw
+    assert yaws.min() >= lo and yaws.max() <= hi and yaws.max() - yaws.min() > 0.9 * (hi - lo)
+    for layout in layouts:
+        for placed in (layout.obj, layout.container, *layout.distractors):
+            assert np.hypot(*placed.xy) <= spec.reach

@@ -110,6 +110,7 @@ class Task:
     time_limit: float = 15.0  # seconds of simulated time
     max_separation: float = np.inf  # m between object and container (one arm must reach both)
     min_gap: float = 0.02  # m between footprints (room for the fingers)
+    reach: float = np.inf  # m from the robot's base (the world origin) within which things are placed
     obj_yaw: tuple[float, float] = (-np.pi, np.pi)
 
 
@@ -159,6 +160,8 @@ def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) ->
             x = float(rng.uniform(x_lo + ex, x_hi - ex))
             y = float(rng.uniform(y_lo + ey, y_hi - ey))
             if near is not None and np.hypot(x - near[0], y - near[1]) > task.max_separation:
+                continue
+            if np.hypot(x, y) > task.reach:
                 continue
             if all(np.hypot(x - tx, y - ty) > radius + tr + task.min_gap for tx, ty, tr in taken):
                 taken.append((x, y, radius))
@@ -232,14 +235,18 @@ TASKS: dict[tuple[str, str], Task] = {
         _panda_task("cube_in_bowl", "put the cube in the bowl", CUBE, BOWL, _BOX_YAW),
         _panda_task("can_in_mug", "put the can in the mug", CAN, MUG),
         _panda_task("banana_in_bin", "put the banana in the bin", BANANA, BIN, _LYING_YAW),
+        # The SO-101's table corners lie past 34 cm, where its 5-DoF arm no longer gets the jaws deep
+        # enough around the fruit (its remaining expert failures were all there).
         Task(
             "so101", "orange_on_plate", "grab the orange and place it into the plate", ORANGE, PLATE,
-            workspace=((0.12, 0.34), (-0.2, 0.2)), distractor_objects=(LIME, SMALL_BLOCK),
+            workspace=((0.12, 0.34), (-0.2, 0.2)), reach=0.34, distractor_objects=(LIME, SMALL_BLOCK),
             num_distractors=(1, 1), p_distractor_container=0.0,
         ),
+        # The G1 carries with one arm, so block and box lie within 25 cm of each other and 38 cm of
+        # its base (further, its expert failed on reach: carries that could not lower into the box).
         Task(
             "g1_dex1", "red_block_in_yellow_box", "pick up the red block and place it inside the yellow box",
-            RED_BLOCK, YELLOW_BOX, workspace=((0.22, 0.42), (-0.26, 0.26)), max_separation=0.28, min_gap=0.05,
+            RED_BLOCK, YELLOW_BOX, workspace=((0.22, 0.38), (-0.26, 0.26)), max_separation=0.25, min_gap=0.05,
             obj_yaw=_BOX_YAW,
             distractor_objects=(BLUE_BLOCK, GREEN_BLOCK), distractor_containers=(BLUE_BOX,),
         ),
