@@ -18,16 +18,18 @@ import numpy as np
 import pytest
 
 from morphformer.cli import main
-from morphformer.sim import collect
+from morphformer.sim import collect, make_env
+from morphformer.sim.env import ENV_STATE_NAMES
+from morphformer.sim.robots import get_rig
 
 EMBODIMENT, TASK = "panda", "cube_in_bowl"
 IMAGE_SIZE = 32
 CHUNK = 16
 
 
-def _collect(out: Path, *extra: str, episodes: int = 2) -> list[str]:
+def _collect(out: Path, *extra: str, episodes: int = 2, embodiment: str = EMBODIMENT, task: str = TASK) -> list[str]:
     return [
-        "collect", "--embodiment", EMBODIMENT, "--task", TASK, "--episodes", str(episodes),
+        "collect", "--embodiment", embodiment, "--task", task, "--episodes", str(episodes),
         "--image-size", str(IMAGE_SIZE), "--out", str(out), *extra,
     ]  # fmt: skip
 
@@ -57,6 +59,8 @@ def test_dataset_loads_offline_with_a_16_step_action_chunk(collected):
     assert dataset.meta.robot_type == EMBODIMENT
     joint_names = dataset.features["observation.state"]["names"]
     sample = dataset[0]
+    assert dataset.features["observation.environment_state"]["names"] == list(ENV_STATE_NAMES)
+    assert sample["observation.environment_state"].shape == (14,)
     assert sample["action"].shape == (CHUNK, len(joint_names))
     assert not sample["action_is_pad"].any()  # an expert episode is longer than one chunk
     assert sample["observation.state"].shape == (len(joint_names),)
@@ -79,23 +83,28 @@ def test_dataset_holds_the_expert_rollouts_of_the_recorded_seeds(collected):
     out, _ = collected
     sidecar = json.loads((out / collect.SIDECAR).read_text())
     assert sidecar["embodiment"] == EMBODIMENT and sidecar["task"] == TASK
+    rig = get_rig(EMBODIMENT)
+    assert (sidecar["action_mode"], sidecar["control_hz"], sidecar["fps"]) == ("velocity", 15.0, 15)
+    assert (sidecar["obs_mode"], sidecar["image_size"], sidecar["action_noise"]) == ("rgb", IMAGE_SIZE, rig.action_noise)
     dataset = _load(out)
+    assert dataset.fps == 15
     from morphformer.sim import make_env
 
     env = make_env(EMBODIMENT, TASK, obs_mode="rgb", image_size=IMAGE_SIZE)
-    replay = collect.rollout(env, sidecar["seeds"][0])
+    replay = collect.rollout(env, sidecar["seeds"][0], sidecar["action_noise"])  # the same DART noise
     env.close()
     assert replay.success
     first = dataset.hf_dataset.filter(lambda row: row["episode_index"] == 0)
     np.testing.assert_array_equal(np.stack(first["action"]), replay.actions)
     np.testing.assert_array_equal(np.stack(first["observation.state"]), replay.states)
+    np.testing.assert_array_equal(np.stack(first["observation.environment_state"]), replay.env_states)
 
 
 def test_failed_episodes_are_dropped_and_new_seeds_tried(tmp_path, monkeypatch, capsys):
     real_rollout = collect.rollout
 
-    def odd_seeds_fail(env, seed):
-        episode = real_rollout(env, seed)
+    def odd_seeds_fail(env, seed, *noise):
+        episode = real_rollout(env, seed, *noise)
         return dataclasses.replace(episode, success=episode.success and seed % 2 == 0)
 
     monkeypatch.setattr(collect, "rollout", odd_seeds_fail)
@@ -111,7 +120,7 @@ def test_failed_episodes_are_dropped_and_new_seeds_tried(tmp_path, monkeypatch, 
 def test_falling_short_within_max_attempts_writes_what_succeeded_and_exits_1(tmp_path, monkeypatch, capsys):
     real_rollout = collect.rollout
     monkeypatch.setattr(
-        collect, "rollout", lambda env, seed: dataclasses.replace(real_rollout(env, seed), success=seed == collect.DEMO_SEED)
+        collect, "rollout", lambda env, seed, *n: dataclasses.replace(real_rollout(env, seed, *n), success=seed == collect.DEMO_SEED)
     )
     out = tmp_path / "ds"
     assert main(_collect(out, "--max-attempts", "2", "--json")) == 1
@@ -123,7 +132,7 @@ def test_falling_short_within_max_attempts_writes_what_succeeded_and_exits_1(tmp
 
 def test_no_success_within_max_attempts_is_an_error_and_writes_nothing(tmp_path, monkeypatch, capsys):
     real_rollout = collect.rollout
-    monkeypatch.setattr(collect, "rollout", lambda env, seed: dataclasses.replace(real_rollout(env, seed), success=False))
+    monkeypatch.setattr(collect, "rollout", lambda env, seed, *n: dataclasses.replace(real_rollout(env, seed, *n), success=False))
     out = tmp_path / "ds"
     assert main(_collect(out, "--max-attempts", "2")) == 2
     assert "none of 2 attempts" in capsys.readouterr().err
@@ -218,3 +227,37 @@ def test_killed_collect_leaves_no_loadable_dataset(tmp_path):
     # the next collect at the same place sweeps the dead run's staging dir
     assert main(_collect(out, episodes=1)) == 0
     assert [p.name for p in tmp_path.iterdir()] == ["ds"]
+
+
+@pytest.mark.parametrize(("embodiment", "task", "mode"), [("panda", "cube_in_bowl", "velocity"), ("so101", "orange_on_plate", "absolute")])
+def test_a_recorded_demo_replayed_in_its_action_mode_succeeds(embodiment, task, mode, tmp_path):
+    """State mode, no DART noise: the action column alone drives the env through the demo again."""
+    out = tmp_path / "ds"
+    argv = _collect(out, "--obs-mode", "state", "--action-noise", "0", episodes=1, embodiment=embodiment, task=task)
+    assert main(argv) == 0
+    sidecar = json.loads((out / collect.SIDECAR).read_text())
+    assert (sidecar["action_mode"], sidecar["obs_mode"], sidecar["image_size"]) == (mode, "state", None)
+    dataset = _load(out)
+    assert not [key for key in dataset.features if key.startswith("observation.images")]
+    actions = np.stack(dataset.hf_dataset["action"])
+    env = make_env(embodiment, task, obs_mode="state")
+    assert env.action_mode == mode
+    env.reset(seed=sidecar["seeds"][0])
+    for action in actions:
+        _, _, terminated, _, info = env.step(action)
+    assert terminated and info["success"]
+
+
+def test_dart_noise_perturbs_the_executed_actions_not_the_labels():
+    env = make_env(EMBODIMENT, TASK, obs_mode="state")
+    sigma = 0.02
+    noisy, clean = collect.rollout(env, 7, sigma), collect.rollout(env, 7)
+    assert noisy.success and clean.success
+    arm = env._arm
+    offset = noisy.executed - noisy.actions  # velocity mode: sigma rad of target per step, x 15 Hz
+    assert np.all(offset[:, ~arm] == 0) and offset[:, arm].std() == pytest.approx(sigma * 15.0, rel=0.1)
+    np.testing.assert_array_equal(clean.executed, clean.actions)
+    n = min(len(noisy.states), len(clean.states))
+    assert not np.allclose(noisy.states[:n], clean.states[:n])  # the noise moved the robot off the clean path
+    again = collect.rollout(env, 7, sigma)  # seeded by the episode seed
+    np.testing.assert_array_equal(again.executed, noisy.executed)

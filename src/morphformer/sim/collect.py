@@ -7,13 +7,17 @@ default first seed, DEMO_SEED, keeps demonstrations off the scenes that evaluati
 Worker processes roll episodes out in memory; the parent is the only writer (LeRobot's writer is
 single-process). The dataset is written into a hidden staging directory beside `--out` and
 renamed onto `--out` only after `finalize()`, so an interrupted collect never leaves a dataset
-that loads as complete. See docs/design/datasets.md.
+that loads as complete. The `action` column holds the expert's actions in the env's action mode
+(`--action-mode`, default the rig's: joint velocities for the Panda). With `--action-noise` the
+executed actions carry DART noise while the recorded labels stay the expert's clean actions at the
+states it visited. See docs/design/datasets.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import multiprocessing
 import os
@@ -31,11 +35,13 @@ import numpy as np
 
 from morphformer.errors import SimError
 from morphformer.sim import make_env, make_expert
-from morphformer.sim.env import CAMERAS
+from morphformer.sim.env import ACTION_MODES, CAMERAS, ENV_STATE_NAMES, OBS_MODES
+from morphformer.sim.robots import get_rig
 
 STAGING_MARKER = ".partial-"  # staging dirs are `.<out name>.partial-<pid>` beside --out
 SIDECAR = "meta/morphformer.json"  # how the dataset was made (LeRobot's info.json warns on extra keys)
 DEMO_SEED = 1_000_000  # first demonstration seed; evaluation trials use seeds 0, 1, ... (disjoint scenes)
+NOISE_STREAM = 0xDA27  # DART noise of episode `seed` comes from default_rng([seed, NOISE_STREAM])
 
 
 @dataclass(frozen=True)
@@ -45,20 +51,32 @@ class EnvSpec:
     embodiment: str
     task: str
     image_size: int
+    obs_mode: str = "rgb"  # "state": no cameras rendered or recorded
+    action_mode: str | None = None  # None: the rig's
+    action_noise: float = 0.0  # rad, DART noise on the executed arm-joint targets
+
+    def make_env(self):
+        return make_env(
+            self.embodiment, self.task, obs_mode=self.obs_mode, image_size=self.image_size, action_mode=self.action_mode
+        )
 
 
 @dataclass(frozen=True)
 class Rollout:
     """One expert episode held in memory (T control steps).
 
-    states: [T, J] float32, actions: [T, J] float32, images: camera -> [T, H, W, 3] uint8.
+    states: [T, J] float32, env_states: [T, 14] float32 (ENV_STATE_NAMES), actions: [T, J] float32
+    the expert's clean actions (the labels), executed: [T, J] float32 what was stepped (actions plus
+    DART noise), images: camera -> [T, H, W, 3] uint8 (empty in state mode).
     """
 
     seed: int
     success: bool
     instruction: str
     states: np.ndarray
+    env_states: np.ndarray
     actions: np.ndarray
+    executed: np.ndarray
     images: dict[str, np.ndarray]
 
     @property
@@ -74,7 +92,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=1, help="processes rolling out episodes (default 1)")
     parser.add_argument("--seed", type=int, default=DEMO_SEED,
                         help=f"first episode seed; later attempts use seed+1, ... (default {DEMO_SEED}: evaluation uses 0, 1, ...)")  # fmt: skip
-    parser.add_argument("--image-size", type=int, default=64, help="camera resolution in pixels (square)")
+    parser.add_argument("--obs-mode", choices=OBS_MODES, default="rgb",
+                        help="rgb: record both cameras (default); state: no camera features (much faster)")  # fmt: skip
+    parser.add_argument("--image-size", type=int, default=64, help="camera resolution in pixels (square; rgb only)")
+    parser.add_argument("--action-mode", choices=ACTION_MODES, default=None,
+                        help="what the action column holds: absolute joint targets or arm joint velocities (default: the rig's)")  # fmt: skip
+    parser.add_argument("--action-noise", type=float, default=None, metavar="SIGMA",
+                        help="DART: std (rad) of Gaussian noise on the executed arm-joint targets (velocity mode: "
+                             "SIGMA x control rate rad/s); labels stay clean (default: the rig's)")  # fmt: skip
     parser.add_argument(
         "--max-attempts", type=int, default=None, help="give up after this many episodes (default 2*episodes+10)"
     )
@@ -88,11 +113,12 @@ def run(args: argparse.Namespace) -> int:
     _check_counts(args)
     out = args.out.expanduser().absolute()
     _check_output(out, args.overwrite)
-    spec = EnvSpec(args.embodiment, args.task, args.image_size)
+    spec = _env_spec(args)
     max_attempts = args.max_attempts or 2 * args.episodes + 10
     staging = _make_staging_dir(out)
     try:
         env, joint_names, fps = _open_env(spec, args.seed)
+        spec = dataclasses.replace(spec, action_mode=env.action_mode)  # the sidecar names the mode used
         try:
             kept, attempts, frames = _collect_into(
                 staging / "dataset", spec, env, joint_names, fps, args, max_attempts
@@ -137,6 +163,20 @@ def _check_counts(args: argparse.Namespace) -> None:
         raise SimError(f"--max-attempts {args.max_attempts} is below --episodes {args.episodes}; raise it")
 
 
+def _env_spec(args: argparse.Namespace) -> EnvSpec:
+    """The env to collect in; the DART noise defaults to the rig's (an unknown embodiment has no
+    rig, and fails with its own error when the env is built)."""
+    noise = args.action_noise
+    if noise is None:
+        try:
+            noise = get_rig(args.embodiment).action_noise
+        except SimError:
+            noise = 0.0
+    if not (np.isfinite(noise) and noise >= 0):
+        raise SimError(f"--action-noise {noise}: give a standard deviation >= 0 (rad)")
+    return EnvSpec(args.embodiment, args.task, args.image_size, args.obs_mode, args.action_mode, float(noise))
+
+
 def _check_output(out: Path, overwrite: bool) -> None:
     """Refuse outputs we must not touch; the real write test is making the staging dir."""
     if not out.exists():
@@ -160,61 +200,74 @@ def _open_env(spec: EnvSpec, seed: int):
     Returns (env, joint_names, fps). The sim raises SimError for unknown embodiment/task pairs
     and embodiments without an expert.
     """
-    env = make_env(spec.embodiment, spec.task, obs_mode="rgb", image_size=spec.image_size)
+    env = spec.make_env()
     try:
         env.reset(seed=seed)
         make_expert(env, seed)
     except BaseException:
         env.close()
         raise
-    return env, list(env.unwrapped.embodiment.joint_names), round(env.metadata["render_fps"])
+    return env, list(env.unwrapped.embodiment.joint_names), round(env.unwrapped.control_hz)
 
 
 # --- rollouts --------------------------------------------------------------------------------
 
 
-def rollout(env, seed: int) -> Rollout:
-    """Run the scripted expert for one seeded episode, recording (observation, action) pairs."""
+def dart_scale(env, action_noise: float) -> np.ndarray:
+    """[J] std of the DART noise in the env's action units: `action_noise` rad on the arm joints'
+    targets, i.e. x control_hz rad/s in velocity mode (both offset the commanded target by the same
+    amount); 0 on the grippers (open/close is not worth perturbing)."""
+    base = env.unwrapped
+    per_unit = base.control_hz if base.action_mode == "velocity" else 1.0
+    return action_noise * per_unit * base._arm_mask
+
+
+def rollout(env, seed: int, action_noise: float = 0.0) -> Rollout:
+    """Run the scripted expert for one seeded episode, recording (observation, clean action) pairs
+    while stepping the action plus DART noise (seeded by `seed`, see `dart_scale`)."""
     obs, info = env.reset(seed=seed)
     expert = make_expert(env, seed)
-    states, actions, images = [], [], {camera: [] for camera in CAMERAS}
+    scale, noise = dart_scale(env, action_noise), np.random.default_rng([seed, NOISE_STREAM])
+    rows: dict[str, list] = {"states": [], "env_states": [], "actions": [], "executed": []}
+    images = {camera: [] for camera in CAMERAS} if "images" in obs else {}
     instruction = obs["task"]
     done = False
     while not done:
-        action = np.asarray(expert.act(obs), dtype=np.float32)
-        states.append(np.asarray(obs["state"], dtype=np.float32))
-        actions.append(action)
-        for camera in CAMERAS:
+        action = expert.action(obs)
+        executed = (action + noise.normal(0.0, 1.0, action.shape) * scale).astype(np.float32) if action_noise else action
+        for key, value in zip(rows, (obs["state"], obs["environment_state"], action, executed)):
+            rows[key].append(np.asarray(value, dtype=np.float32))
+        for camera in images:
             images[camera].append(obs["images"][camera])
-        obs, _, terminated, truncated, info = env.step(action)
+        obs, _, terminated, truncated, info = env.step(executed)
         done = terminated or truncated
     return Rollout(
         seed=seed,
         success=bool(info["success"]),
         instruction=instruction,
-        states=np.stack(states),
-        actions=np.stack(actions),
+        **{key: np.stack(values) for key, values in rows.items()},
         images={camera: np.stack(frames) for camera, frames in images.items()},
     )
 
 
 _worker_env = None  # one env per worker process, built by _init_worker
+_worker_noise = 0.0
 
 
 def _init_worker(spec: EnvSpec) -> None:
-    global _worker_env
-    _worker_env = make_env(spec.embodiment, spec.task, obs_mode="rgb", image_size=spec.image_size)
+    global _worker_env, _worker_noise
+    _worker_env, _worker_noise = spec.make_env(), spec.action_noise
 
 
 def _worker_rollout(seed: int) -> Rollout:
-    return rollout(_worker_env, seed)
+    return rollout(_worker_env, seed, _worker_noise)
 
 
 def _rollouts(env, spec: EnvSpec, seeds: range, workers: int) -> Iterator[Rollout]:
     """Rollouts for `seeds`, yielded in seed order; at most 2 * workers episodes in flight."""
     if workers == 1:
         for seed in seeds:
-            yield rollout(env, seed)
+            yield rollout(env, seed, spec.action_noise)
         return
     # spawn, not fork: a forked child would inherit the parent's rendering context.
     pool = ProcessPoolExecutor(workers, multiprocessing.get_context("spawn"), _init_worker, (spec,))
@@ -234,13 +287,17 @@ def _rollouts(env, spec: EnvSpec, seeds: range, workers: int) -> Iterator[Rollou
 # --- writing ---------------------------------------------------------------------------------
 
 
-def dataset_features(joint_names: list[str], image_size: int) -> dict[str, dict]:
-    """LeRobot feature spec: state and action [J] float32 named by joint, cameras as PNG images."""
+def dataset_features(joint_names: list[str], image_size: int | None) -> dict[str, dict]:
+    """LeRobot feature spec: state and action [J] float32 named by joint, environment state [14]
+    float32 (ENV_STATE_NAMES), cameras as PNG images unless `image_size` is None (state mode)."""
     vector = {"dtype": "float32", "shape": (len(joint_names),), "names": list(joint_names)}
+    env_state = {"dtype": "float32", "shape": (len(ENV_STATE_NAMES),), "names": list(ENV_STATE_NAMES)}
     image = {"dtype": "image", "shape": (image_size, image_size, 3), "names": ["height", "width", "channels"]}
+    cameras = CAMERAS if image_size is not None else ()
     return {
         "observation.state": dict(vector),
-        **{f"observation.images.{camera}": dict(image) for camera in CAMERAS},
+        "observation.environment_state": env_state,
+        **{f"observation.images.{camera}": dict(image) for camera in cameras},
         "action": dict(vector),
     }
 
@@ -258,7 +315,7 @@ def _collect_into(
     dataset = LeRobotDataset.create(
         repo_id=args.repo_id or f"local/{args.out.name}",
         fps=fps,
-        features=dataset_features(joint_names, spec.image_size),
+        features=dataset_features(joint_names, spec.image_size if spec.obs_mode == "rgb" else None),
         root=root,
         robot_type=spec.embodiment,  # training binds the embodiment from this
         use_videos=False,
@@ -301,7 +358,11 @@ def _collect_into(
         "embodiment": spec.embodiment,
         "task": spec.task,
         "instruction": instruction,
-        "image_size": spec.image_size,
+        "obs_mode": spec.obs_mode,
+        "image_size": spec.image_size if spec.obs_mode == "rgb" else None,
+        "action_mode": spec.action_mode,
+        "control_hz": env.unwrapped.control_hz,
+        "action_noise": spec.action_noise,
         "fps": fps,
         "seeds": kept,
         "attempts": attempts,
@@ -315,10 +376,11 @@ def _write_episode(dataset, episode: Rollout) -> None:
     for t in range(episode.num_frames):
         frame = {
             "observation.state": episode.states[t],
+            "observation.environment_state": episode.env_states[t],
             "action": episode.actions[t],
             "task": episode.instruction,
         }
-        for camera in CAMERAS:
+        for camera in episode.images:
             frame[f"observation.images.{camera}"] = episode.images[camera][t]
         dataset.add_frame(frame)
     dataset.save_episode()

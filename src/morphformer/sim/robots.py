@@ -74,7 +74,8 @@ class RobotRig:
     min_grasp_height: float = 0.012  # m, lowest TCP height when grasping (fingertips clear the table)
     max_joint_speed: float = 1.5  # rad/s (m/s) the expert's joint targets move at most
     speed: float = 0.3  # m/s of the expert's TCP setpoint (times a per-seed factor)
-    action_noise: float = 0.0  # rad, `morphformer collect`'s default DART noise on the arm targets
+    action_noise: float = 0.01  # rad, `morphformer collect`'s default DART noise on the arm joints' targets
+    # (0.01 kept every built-in expert's success; 0.02 cost the Panda's can 2 of 30, 0.04 a third)
     default_kp: float = 300.0
     kp: dict[str, float] = field(default_factory=dict)
     dampratio: float = 1.0
