@@ -309,7 +309,7 @@ def _collect_into(
     # Imported here, not at the top: worker processes load this module and never need torch.
     import datasets
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from tqdm import tqdm
+    from morphformer.progress import progress_bar
 
     datasets.disable_progress_bars()  # one bar per saved episode otherwise; ours is the progress
     dataset = LeRobotDataset.create(
@@ -325,7 +325,7 @@ def _collect_into(
     attempts = frames = 0
     instruction = ""
     seeds = range(args.seed, args.seed + max_attempts)
-    progress = tqdm(total=args.episodes, desc=f"collect {spec.embodiment}/{spec.task}", unit="ep", file=sys.stderr)
+    progress = progress_bar(total=args.episodes, desc=f"collect {spec.embodiment}/{spec.task}", unit="ep")
     episodes = _rollouts(env, spec, seeds, args.workers)
     try:
         for episode in episodes:

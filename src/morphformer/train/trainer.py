@@ -210,7 +210,7 @@ def _describe(config, model_config, datasets, policy, trainable, start_dir, resu
 
 def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = None, show_progress: bool = True) -> Path:
     """Runs `config` to `config.steps`; returns the last checkpoint folder."""
-    from tqdm import tqdm
+    from morphformer.progress import progress_bar
 
     # `accelerate launch --use_fsdp` switches our FSDP on; taken out so that accelerate does not wrap the model itself
     if os.environ.pop("ACCELERATE_USE_FSDP", "").lower() == "true":
@@ -302,7 +302,9 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
         kept = f"the last good checkpoint {last_saved} is kept" if last_saved else "no checkpoint was written yet"
         return TrainingDivergedError(f"step {step + 1}: {message}; training stopped, {kept}")
 
-    progress = tqdm(total=config.steps, initial=step, disable=not (main and show_progress), desc=config.name, unit="step", dynamic_ncols=True)
+    progress = progress_bar(
+        total=config.steps, initial=step, disable=not (main and show_progress), desc=config.name, unit="step", dynamic_ncols=True
+    )
     window_start, window_steps, window_wait = time.perf_counter(), 0, 0.0
     loss_model.train()
     try:
