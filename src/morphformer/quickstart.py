@@ -91,7 +91,7 @@ class QuickstartPlan:
 
 
 FULL = QuickstartPlan(
-    name="full", episodes=100, train_steps=6000, batch_size=32, trials=50, curve_points=3, curve_trials=20,
+    name="full", episodes=100, train_steps=3000, batch_size=32, trials=50, curve_points=3, curve_trials=20,
     replan_steps=8, num_envs=10, workers=2, train_processes=2, max_steps=None,
     costs=StageCosts(per_episode=0.7, per_train_step=0.16, per_trial=0.35, overhead=60),
 )  # fmt: skip
