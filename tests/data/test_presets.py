@@ -20,10 +20,9 @@ TASK = "put the marker in the cup"
 
 def write_preset_dataset(root, name: str, episodes: int = 2, frames: int = 10):
     preset = DATASET_PRESETS[name]
-    splits = {"action.joint_velocity": 7, "action.gripper_position": 1} if name == "droid" else None  # DROID's features
     return write_random_dataset(root / name, list(preset.state_names), episodes=episodes, frames=frames, image_size=16,
                                 cameras=tuple(preset.cameras), tasks=(TASK,), fps=preset.fps, robot_type=preset.robot_type,
-                                action_splits=splits)  # fmt: skip
+                                action_splits=preset.action_splits)  # fmt: skip
 
 
 @pytest.mark.parametrize("name", DATASET_PRESETS)

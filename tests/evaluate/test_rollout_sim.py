@@ -89,7 +89,8 @@ class ReplayExpert:
 
 
 def test_successes_and_time_to_success_are_counted_on_the_sim_env():
-    make = lambda: WithExpertAction(make_env(*CONDITION, image_size=32))  # noqa: E731
+    # the expert's absolute joint targets, stepped as they are (the Panda's default mode takes velocities), at 10 Hz
+    make = lambda: WithExpertAction(make_env(*CONDITION, image_size=32, action_mode="absolute", control_hz=10))  # noqa: E731
     results = run_trials(ReplayExpert(), make, seeds=[0, 1], replan_steps=1, num_envs=2)
     assert any(r.success for r in results)
     for r in results:

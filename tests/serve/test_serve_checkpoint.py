@@ -94,7 +94,8 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
 
     preset = DATASET_PRESETS["droid"]
     data = write_random_dataset(tmp_path / "droid", list(preset.state_names), episodes=2, frames=8, image_size=16,
-                                cameras=tuple(preset.cameras), tasks=(TASK,), fps=preset.fps)  # fmt: skip
+                                cameras=tuple(preset.cameras), tasks=(TASK,), fps=preset.fps,
+                                action_splits=preset.action_splits)  # fmt: skip
     config = TrainConfig(model="tiny", image_slots=PI05_SLOTS, steps=1, batch_size=2, warmup_steps=0, save_interval=1,
                          log_interval=1, num_workers=0, output_dir=str(tmp_path / "run"),
                          datasets=(paper_dataset("droid", root=str(data), episode_fraction=1.0),))  # fmt: skip

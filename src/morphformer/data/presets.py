@@ -58,7 +58,13 @@ class DatasetPreset:
     state_key: str = "observation.state"
     action_key: str | tuple[str, ...] = "action"
     action_space: str = "absolute"  # data/actions.py
+    action_widths: tuple[int, ...] = ()  # dims of each `action_key` column when there are several
     check_joint_names: bool = True
+
+    @property
+    def action_splits(self) -> dict[str, int] | None:
+        """{column: dims} of an action spread over several published columns (None: one column)."""
+        return None if isinstance(self.action_key, str) else dict(zip(self.action_key, self.action_widths, strict=True))
 
     def spec(self, root: str | None = None, weight: float = 1.0, episode_fraction: float = 1.0,
              episode_seed: int = DROID_SUBSET_SEED) -> DatasetSpec:  # fmt: skip
@@ -81,7 +87,7 @@ DATASET_PRESETS: dict[str, DatasetPreset] = {
         cameras={"exterior_1_left": "base_0_rgb", "wrist_left": "left_wrist_0_rgb"},
         image_shape=(180, 320, 3), codebase_version="v3.0", robot_type="Franka",
         # openpi's pi05_droid acts in joint velocities + gripper position (its DROID runtime integrates them)
-        action_key=("action.joint_velocity", "action.gripper_position"), action_space="velocity",
+        action_key=("action.joint_velocity", "action.gripper_position"), action_widths=(7, 1), action_space="velocity",
         joint_order="joint_0..joint_6 = panda_joint1..panda_joint7, gripper = panda_finger_joint1 (gripper_position, 0 open .. 1 closed)",
         source="LeRobot's DROID port, examples/port_datasets/droid_rlds/port_droid.py (DROID_FEATURES, DROID_FPS=15, "
                "robot_type Franka), the script that writes lerobot/droid_1.0.1: observation.state = joint_position (7) + "
