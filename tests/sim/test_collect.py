@@ -152,7 +152,7 @@ def test_workers_do_not_change_the_dataset(collected, tmp_path):
     "case",
     [
         "unknown embodiment", "unknown task", "embodiment without an expert", "unwritable output",
-        "non-empty output", "overwrite a non-dataset",
+        "non-empty output", "overwrite a non-dataset", "negative action noise",
     ],
 )  # fmt: skip
 def test_bad_input_is_a_one_line_error_with_status_2(case, tmp_path, capsys):
@@ -162,6 +162,8 @@ def test_bad_input_is_a_one_line_error_with_status_2(case, tmp_path, capsys):
         argv[argv.index(EMBODIMENT)] = "no_such_robot"
     elif case == "unknown task":
         argv[argv.index(TASK)] = "no_such_task"
+    elif case == "negative action noise":
+        argv += ["--action-noise", "-0.1"]
     elif case == "embodiment without an expert":
         argv[argv.index(EMBODIMENT)] = "ur5e"  # a built-in embodiment with no sim rig, task or expert
     elif case == "unwritable output":
@@ -176,7 +178,7 @@ def test_bad_input_is_a_one_line_error_with_status_2(case, tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "\n" not in err
-    if case in ("unknown embodiment", "unknown task", "embodiment without an expert"):
+    if case in ("unknown embodiment", "unknown task", "embodiment without an expert", "negative action noise"):
         assert not out.exists()
     if out.is_dir():
         assert (out / "notes.txt").read_text() == "keep me"

@@ -63,8 +63,10 @@ def test_no_shadows_and_no_msaa():
     assert env.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
 
 
-@pytest.mark.parametrize(("embodiment", "task"), [("panda", "cube_in_bowl"), ("panda", "banana_in_bin"), ("so101", "orange_on_plate")])
-def test_layouts_keep_the_task_object_yaw_range_and_reach(embodiment, task):
+@pytest.mark.parametrize(("embodiment", "task"), [
+    ("panda", "cube_in_bowl"), ("panda", "banana_in_bin"), ("so101", "orange_on_plate"), ("g1_dex1", "red_block_in_yellow_box"),
+])  # fmt: skip
+def test_layouts_keep_the_task_object_yaw_range_reach_and_separation(embodiment, task):
     from morphformer.sim.tasks import get_task, sample_layout
 
     spec = get_task(embodiment, task)
@@ -74,5 +76,7 @@ def test_layouts_keep_the_task_object_yaw_range_and_reach(embodiment, task):
     lo, hi = spec.obj_yaw
     assert yaws.min() >= lo and yaws.max() <= hi and yaws.max() - yaws.min() > 0.9 * (hi - lo)
     for layout in layouts:
+        separation = np.hypot(*np.subtract(layout.obj.xy, layout.container.xy))
+        assert spec.min_separation <= separation <= spec.max_separation
         for placed in (layout.obj, layout.container, *layout.distractors):
             assert np.hypot(*placed.xy) <= spec.reach

@@ -109,6 +109,8 @@ class Task:
     p_distractor_container: float = 0.5
     time_limit: float = 15.0  # seconds of simulated time
     max_separation: float = np.inf  # m between object and container (one arm must reach both)
+    min_separation: float = 0.0  # m between object and container centres (a flung object rarely
+    # lands in a container far away)
     min_gap: float = 0.02  # m between footprints (room for the fingers)
     reach: float = np.inf  # m from the robot's base (the world origin) within which things are placed
     obj_yaw: tuple[float, float] = (-np.pi, np.pi)
@@ -159,7 +161,7 @@ def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) ->
         for _ in range(max_tries):
             x = float(rng.uniform(x_lo + ex, x_hi - ex))
             y = float(rng.uniform(y_lo + ey, y_hi - ey))
-            if near is not None and np.hypot(x - near[0], y - near[1]) > task.max_separation:
+            if near is not None and not task.min_separation <= np.hypot(x - near[0], y - near[1]) <= task.max_separation:
                 continue
             if np.hypot(x, y) > task.reach:
                 continue
@@ -204,8 +206,9 @@ BOWL = ContainerKind("bowl", True, (0.075,), 0.045, (0.6, 0.78, 0.92, 1.0))
 MUG = ContainerKind("mug", True, (0.05,), 0.075, (0.92, 0.92, 0.88, 1.0))
 BIN = ContainerKind("bin", False, (0.1, 0.08), 0.06, (0.35, 0.35, 0.42, 1.0))
 PLATE = ContainerKind("plate", True, (0.06,), 0.012, (0.95, 0.95, 0.95, 1.0), region_height=0.06)
-YELLOW_BOX = ContainerKind("yellow box", False, (0.065, 0.065), 0.05, YELLOW)
-BLUE_BOX = ContainerKind("blue box", False, (0.065, 0.065), 0.05, BLUE)
+# 8 cm walls: a block that a flailing arm flings across the table mostly hits them instead of landing inside
+YELLOW_BOX = ContainerKind("yellow box", False, (0.065, 0.065), 0.08, YELLOW)
+BLUE_BOX = ContainerKind("blue box", False, (0.065, 0.065), 0.08, BLUE)
 
 _PANDA_WORKSPACE = ((0.3, 0.72), (-0.32, 0.32))
 _PANDA_OBJECTS = (CUBE, CAN, BANANA, BALL)
@@ -236,10 +239,11 @@ TASKS: dict[tuple[str, str], Task] = {
         _panda_task("can_in_mug", "put the can in the mug", CAN, MUG),
         _panda_task("banana_in_bin", "put the banana in the bin", BANANA, BIN, _LYING_YAW),
         # The SO-101's table corners lie past 34 cm, where its 5-DoF arm no longer gets the jaws deep
-        # enough around the fruit (its remaining expert failures were all there).
+        # enough around the fruit (its remaining expert failures were all there). The fruit starts
+        # 18 cm or more from the plate: flung by random flailing from nearer, it landed there in ~1 %.
         Task(
             "so101", "orange_on_plate", "grab the orange and place it into the plate", ORANGE, PLATE,
-            workspace=((0.12, 0.34), (-0.2, 0.2)), reach=0.34, distractor_objects=(LIME, SMALL_BLOCK),
+            workspace=((0.12, 0.34), (-0.2, 0.2)), reach=0.34, min_separation=0.18, distractor_objects=(LIME, SMALL_BLOCK),
             num_distractors=(1, 1), p_distractor_container=0.0,
         ),
         # The G1 carries with one arm, so block and box lie within 25 cm of each other and 38 cm of
