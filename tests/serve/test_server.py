@@ -224,3 +224,15 @@ def test_one_server_drives_several_embodiments_named_by_each_request():
             client.infer({**droid_request(), "embodiment": "ur5e"})
         assert client.infer({**droid_request(), "embodiment": "panda"})["actions"].shape == (HORIZON, JOINTS)  # still serving
         client._ws.close()
+
+
+def test_a_state_track_request_carries_its_environment_state():
+    from morphformer.errors import RequestError
+    from morphformer.serve.observation import request_to_observation
+
+    request = {**droid_request(), "observation/environment_state": [0.5] * 14}
+    observation = request_to_observation(request, SPEC)
+    assert observation["environment_state"].dtype == np.float32 and observation["environment_state"].shape == (14,)
+    assert "environment_state" not in request_to_observation(droid_request(), SPEC)
+    with pytest.raises(RequestError, match="environment_state' contains NaN"):
+        request_to_observation({**droid_request(), "observation/environment_state": [float("nan")] * 14}, SPEC)

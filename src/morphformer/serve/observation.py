@@ -8,6 +8,7 @@ A request is a flat dict (openpi convention). Keys we read, for a policy whose c
 | `state` [J] float32 | `observation/state`; or DROID's `observation/joint_position` [7] followed by `observation/gripper_position` [1] |
 | `images[cam]`       | `observation/images/<cam>`, `observation/<cam>`; base camera also `observation/exterior_image_1_left` (DROID, sim-evals), `observation/image` (openpi LIBERO/ALOHA examples); wrist camera also `observation/wrist_image_left` (DROID), `observation/wrist_image` |
 | `task` str          | `prompt`                                                                   |
+| `environment_state` [E] float32 | `observation/environment_state` (state-track policies: object and target poses; optional) |
 
 Images are H x W x 3 (or 3 x H x W) uint8, or float in [0, 1]; the policy's own transform
 resizes them. Other keys are ignored, as openpi's input transforms ignore them.
@@ -107,4 +108,10 @@ def request_to_observation(request: Any, spec: ObservationSpec) -> dict:
         if found is None:
             raise RequestError(f"request has no image for camera {camera!r}: send one of {', '.join(map(repr, spec.image_keys(camera)))}")
         images[camera] = _image(*found)
-    return {"state": _state(request, spec), "images": images, "task": prompt}
+    observation = {"state": _state(request, spec), "images": images, "task": prompt}
+    if "observation/environment_state" in request:  # the policy's transform checks its width
+        env_state = _numeric_vector("observation/environment_state", request["observation/environment_state"]).astype(np.float32)
+        if not np.isfinite(env_state).all():
+            raise RequestError("'observation/environment_state' contains NaN or inf")
+        observation["environment_state"] = env_state
+    return observation
