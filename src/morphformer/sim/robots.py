@@ -134,6 +134,7 @@ RIGS: dict[str, RobotRig] = {
         idle={"left_shoulder_roll_joint": 0.7, "right_shoulder_roll_joint": -0.7, "left_shoulder_pitch_joint": -0.5,
               "right_shoulder_pitch_joint": -0.5},
         link_clearance={"left_elbow_link": 0.04, "right_elbow_link": 0.04},  # elbow sphere r 2.6 cm
+        clearance=0.045,  # over the box's 6.5 cm walls: carrying higher took poses out of one arm's reach
         hover=0.07, approach_tilts=(0.3, 0.6, 0.9, 1.2), default_kp=200.0, kp={"left_gripper_joint": 1000.0, "right_gripper_joint": 1000.0},
     ),
 }  # fmt: skip

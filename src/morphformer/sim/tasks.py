@@ -206,9 +206,10 @@ BOWL = ContainerKind("bowl", True, (0.075,), 0.045, (0.6, 0.78, 0.92, 1.0))
 MUG = ContainerKind("mug", True, (0.05,), 0.075, (0.92, 0.92, 0.88, 1.0))
 BIN = ContainerKind("bin", False, (0.1, 0.08), 0.06, (0.35, 0.35, 0.42, 1.0))
 PLATE = ContainerKind("plate", True, (0.06,), 0.012, (0.95, 0.95, 0.95, 1.0), region_height=0.06)
-# 8 cm walls: a block that a flailing arm flings across the table mostly hits them instead of landing inside
-YELLOW_BOX = ContainerKind("yellow box", False, (0.065, 0.065), 0.08, YELLOW)
-BLUE_BOX = ContainerKind("blue box", False, (0.065, 0.065), 0.08, BLUE)
+# 6.5 cm walls (5 cm before): a block that flailing arms fling across the table hits them more often
+# than it lands inside (random policy 5 -> 2 of 600); 8 cm cost the expert, its tilted hand, 4 %
+YELLOW_BOX = ContainerKind("yellow box", False, (0.065, 0.065), 0.065, YELLOW)
+BLUE_BOX = ContainerKind("blue box", False, (0.065, 0.065), 0.065, BLUE)
 
 _PANDA_WORKSPACE = ((0.3, 0.72), (-0.32, 0.32))
 _PANDA_OBJECTS = (CUBE, CAN, BANANA, BALL)
