@@ -62,10 +62,3 @@ class ActionSpace:
         if self.kind != "delta":
             return actions
         return (actions + (state * self.relative)[..., None, :]).astype(np.float32)
-
-    def to_json(self) -> dict:
-        return {"kind": self.kind, "relative": self.relative.tolist()}
-
-    @classmethod
-    def from_json(cls, data: dict) -> "ActionSpace":
-        return cls(data["kind"], np.asarray(data["relative"], bool))

@@ -129,12 +129,10 @@ class PolicyTransform:
                 out["images"][slot] = torch.full((3, self.image_size, self.image_size), -1.0)
                 out["image_masks"][slot] = torch.tensor(False)
         state_norm = stats.state.normalize(state)
-        out["state"] = torch.zeros(self.max_dim)
-        out["state"][: len(state_norm)] = torch.from_numpy(state_norm)
+        out["state"] = _zero_padded(state_norm, self.max_dim)
         env_norm = self._env_state(sample, embodiment, stats)
         if self.env_state_dim:
-            out["env_state"] = torch.zeros(self.env_state_dim)
-            out["env_state"][: len(env_norm)] = torch.from_numpy(env_norm)
+            out["env_state"] = _zero_padded(env_norm, self.env_state_dim)
         prompt_env = env_norm if self.env_state_in_prompt else None
         ids = self.tokenizer.encode(build_prompt(sample["task"], state_norm, self.state_bins, prompt_env))
         if len(ids) > self.max_token_len:
@@ -182,6 +180,13 @@ class PolicyTransform:
         actions = self.norm_stats[embodiment].action.unnormalize(actions_norm)
         space = self.action_spaces.get(embodiment)
         return actions if space is None else space.to_robot(actions, np.asarray(states, np.float32))
+
+
+def _zero_padded(vector: np.ndarray, width: int) -> torch.Tensor:
+    """[D] -> [width] float32, zeros after the D real values."""
+    out = torch.zeros(width)
+    out[: len(vector)] = torch.from_numpy(np.asarray(vector, np.float32))
+    return out
 
 
 def collate(items: list[dict], emb: EmbodimentBatch, sample_ids: tuple[str, ...] = ()) -> PolicyBatch:
