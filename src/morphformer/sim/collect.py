@@ -33,13 +33,13 @@ from pathlib import Path
 
 import numpy as np
 
+from morphformer.data.dataset import SIDECAR  # how the dataset was made (LeRobot's info.json warns on extra keys)
 from morphformer.errors import SimError
 from morphformer.sim import make_env, make_expert
 from morphformer.sim.env import ACTION_MODES, CAMERAS, ENV_STATE_NAMES, OBS_MODES
 from morphformer.sim.robots import get_rig
 
 STAGING_MARKER = ".partial-"  # staging dirs are `.<out name>.partial-<pid>` beside --out
-SIDECAR = "meta/morphformer.json"  # how the dataset was made (LeRobot's info.json warns on extra keys)
 DEMO_SEED = 1_000_000  # first demonstration seed; evaluation trials use seeds 0, 1, ... (disjoint scenes)
 NOISE_STREAM = 0xDA27  # DART noise of episode `seed` comes from default_rng([seed, NOISE_STREAM])
 
