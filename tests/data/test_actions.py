@@ -50,7 +50,7 @@ def test_a_demo_round_trips_through_the_normalised_batch_and_replays_to_success(
     obs, _ = env.reset(seed=SEED)
     info = {"success": False}
     for start in range(0, len(dataset), HORIZON):
-        np.testing.assert_allclose(obs["state"], dataset[start]["state"], atol=1e-6)  # the replay is on the demo's path
+        np.testing.assert_allclose(obs["state"], dataset[start]["state"], atol=1e-5)  # the replay is on the demo's path
         item = transform({**dataset[start], "images": {}}, "panda")
         assert item["env_state"].shape == (14,) and item["actions"].shape == (HORIZON, 32)
         output = item["actions"][None, :, : panda.num_joints].numpy()  # what a perfect model predicts

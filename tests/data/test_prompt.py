@@ -50,8 +50,19 @@ def test_sample_is_padded_to_32_dims_with_a_mask(so101):
     assert torch.all(item["actions"][:, :6] == 0.5) and torch.all(item["actions"][:, 6:] == 0)
     assert item["action_dim_mask"].tolist() == [True] * 6 + [False] * 26
     assert item["image_masks"]["scene"] and not item["image_masks"]["wrist"]  # absent camera: masked
+    assert item["tokens"].shape == (48,)
     batch = collate([item, item], EmbodimentBatch.from_embodiments([so101]))
-    assert batch.obs.tokens.shape == (2, 48) and batch.emb.joint_mask.shape == (2, 6)
+    assert batch.emb.joint_mask.shape == (2, 6)
+
+
+def test_collate_cuts_prompts_to_the_batch_longest(so101):
+    transform = _transform()
+    short, long = ({"state": np.zeros(6), "images": {}, "task": task} for task in ("stack", "stack stack stack"))
+    items = [transform(short, "arm"), transform(long, "arm")]
+    longest = int(items[1]["token_mask"].sum())
+    batch = collate(items, EmbodimentBatch.from_embodiments([so101]))
+    assert batch.obs.tokens.shape == (2, longest) and batch.obs.token_mask[1].all()
+    assert batch.obs.token_mask[0].sum() == items[0]["token_mask"].sum()
 
 
 def test_prompt_longer_than_max_token_len_is_a_config_error():

@@ -190,13 +190,17 @@ def _zero_padded(vector: np.ndarray, width: int) -> torch.Tensor:
 
 
 def collate(items: list[dict], emb: EmbodimentBatch, sample_ids: tuple[str, ...] = ()) -> PolicyBatch:
-    """Per-sample dicts of one embodiment (`emb` of batch size 1) -> a `PolicyBatch`."""
+    """Per-sample dicts of one embodiment (`emb` of batch size 1) -> a `PolicyBatch`. The prompts are
+    cut to the batch's longest: padding is masked out of attention anyway, and on the state track it
+    was most of the prefix (a sim prompt is 27 of max_token_len=64 tokens)."""
     slots = list(items[0]["images"])
+    token_mask = torch.stack([it["token_mask"] for it in items])
+    width = max(int(token_mask.sum(1).max()), 1)
     obs = Observation(
         images={s: torch.stack([it["images"][s] for it in items]) for s in slots},
         image_masks={s: torch.stack([it["image_masks"][s] for it in items]) for s in slots},
-        tokens=torch.stack([it["tokens"] for it in items]),
-        token_mask=torch.stack([it["token_mask"] for it in items]),
+        tokens=torch.stack([it["tokens"] for it in items])[:, :width],
+        token_mask=token_mask[:, :width],
         state=torch.stack([it["state"] for it in items]),
         env_state=torch.stack([it["env_state"] for it in items]) if "env_state" in items[0] else None,
     )

@@ -114,6 +114,8 @@ class Task:
     min_gap: float = 0.02  # m between footprints (room for the fingers)
     reach: float = np.inf  # m from the robot's base (the world origin) within which things are placed
     obj_yaw: tuple[float, float] = (-np.pi, np.pi)
+    obj_region: tuple[tuple[float, float], tuple[float, float]] | None = None  # (x, y) ranges of the centre
+    container_region: tuple[tuple[float, float], tuple[float, float]] | None = None
 
 
 @dataclass(frozen=True)
@@ -142,13 +144,14 @@ def _jitter_rgba(rgba: Rgba, rng: np.random.Generator, amount: float = 0.06) -> 
 
 def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) -> Layout:
     """Seeded scene: container and object poses without overlaps, distractor choice, jitter."""
-    (x_lo, x_hi), (y_lo, y_hi) = task.workspace
     taken: list[tuple[float, float, float]] = []  # (x, y, radius)
 
     def place(
         kind: ObjectKind | ContainerKind, size_jitter: float, required: bool = True,
         near: tuple[float, float] | None = None, yaw_range: tuple[float, float] = (-np.pi, np.pi),
+        region: tuple[tuple[float, float], tuple[float, float]] | None = None,
     ) -> Placed | None:  # fmt: skip
+        (x_lo, x_hi), (y_lo, y_hi) = task.workspace
         scale = float(rng.uniform(1.0 - size_jitter, 1.0 + size_jitter))
         radius = kind.footprint(scale)
         # Stay on the workspace by the axis-aligned extent (containers do not turn), keep apart by radius.
@@ -156,11 +159,14 @@ def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) ->
             ex, ey = (h + kind.wall_thickness for h in kind.inner_half_extents(scale))
         else:
             ex = ey = radius
-        if x_hi - x_lo < 2 * ex or y_hi - y_lo < 2 * ey:
+        (x_lo, x_hi), (y_lo, y_hi) = (x_lo + ex, x_hi - ex), (y_lo + ey, y_hi - ey)  # where its centre may lie
+        if region is not None:  # the task's smaller range for this thing's centre
+            (x_lo, x_hi), (y_lo, y_hi) = (max(x_lo, region[0][0]), min(x_hi, region[0][1])), (max(y_lo, region[1][0]), min(y_hi, region[1][1]))
+        if x_hi < x_lo or y_hi < y_lo:
             raise SimError(f"task {task.embodiment}/{task.name}: {kind.name!r} does not fit in the workspace")
         for _ in range(max_tries):
-            x = float(rng.uniform(x_lo + ex, x_hi - ex))
-            y = float(rng.uniform(y_lo + ey, y_hi - ey))
+            x = float(rng.uniform(x_lo, x_hi))
+            y = float(rng.uniform(y_lo, y_hi))
             if near is not None and not task.min_separation <= np.hypot(x - near[0], y - near[1]) <= task.max_separation:
                 continue
             if np.hypot(x, y) > task.reach:
@@ -174,8 +180,8 @@ def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) ->
             return None
         raise SimError(f"task {task.embodiment}/{task.name}: could not place {kind.name!r} in the workspace")
 
-    container = place(task.container, 0.05)
-    obj = place(task.obj, 0.08, near=container.xy, yaw_range=task.obj_yaw)
+    container = place(task.container, 0.05, region=task.container_region)
+    obj = place(task.obj, 0.08, near=container.xy, yaw_range=task.obj_yaw, region=task.obj_region)
     extra_containers: list[Placed] = []
     if task.distractor_containers and rng.uniform() < task.p_distractor_container:
         kind = task.distractor_containers[rng.integers(len(task.distractor_containers))]
@@ -223,11 +229,23 @@ _BOX_YAW = (-np.pi / 4, np.pi / 4)
 _LYING_YAW = (-3 * np.pi / 4, -np.pi / 4)  # the banana points away from the robot, +-45 deg
 
 
+# The object starts in a 20 x 20 cm square on the robot's right, its container in one on its left
+# (LIBERO-style placement regions). Over the whole table, a learner given the exact object poses
+# imitated cube_in_bowl in 27 % of held-out scenes from 150 demonstrations; with these regions, 80 %
+# (docs/design/learning.md). Distractors still use the whole table.
+_PANDA_OBJ_REGION = ((0.42, 0.62), (-0.25, -0.05))
+_PANDA_CONTAINER_REGION = ((0.42, 0.62), (0.05, 0.25))
+
+
 def _panda_task(
-    name: str, instruction: str, obj: ObjectKind, container: ContainerKind, obj_yaw: tuple[float, float] = (-np.pi, np.pi)
-) -> Task:
+    name: str, instruction: str, obj: ObjectKind, container: ContainerKind, obj_yaw: tuple[float, float] = (-np.pi, np.pi),
+    gap: float = 0.0,
+) -> Task:  # fmt: skip
+    """gap: m by which a large container's and its object's regions are pulled apart from y = 0."""
+    (ox, (oy_lo, oy_hi)), (cx, (cy_lo, cy_hi)) = _PANDA_OBJ_REGION, _PANDA_CONTAINER_REGION
     return Task(
         "panda", name, instruction, obj, container, _PANDA_WORKSPACE, obj_yaw=obj_yaw,
+        obj_region=(ox, (oy_lo, oy_hi - gap)), container_region=(cx, (cy_lo + gap, cy_hi)),
         distractor_objects=tuple(o for o in _PANDA_OBJECTS if o is not obj),
         distractor_containers=tuple(c for c in _PANDA_CONTAINERS if c is not container),
     )  # fmt: skip
@@ -238,7 +256,7 @@ TASKS: dict[tuple[str, str], Task] = {
     for t in (
         _panda_task("cube_in_bowl", "put the cube in the bowl", CUBE, BOWL, _BOX_YAW),
         _panda_task("can_in_mug", "put the can in the mug", CAN, MUG),
-        _panda_task("banana_in_bin", "put the banana in the bin", BANANA, BIN, _LYING_YAW),
+        _panda_task("banana_in_bin", "put the banana in the bin", BANANA, BIN, _LYING_YAW, gap=0.03),
         # The SO-101's table corners lie past 34 cm, where its 5-DoF arm no longer gets the jaws deep
         # enough around the fruit (its remaining expert failures were all there). The fruit starts
         # 18 cm or more from the plate: flung by random flailing from nearer, it landed there in ~1 %.
