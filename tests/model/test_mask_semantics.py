@@ -8,6 +8,7 @@ modules change the actions only through the appended tokens' share of attention.
 
 import pytest
 import torch
+from model_helpers import forward_with_attention
 
 from morphformer.embodiment.core import EmbodimentBatch
 from morphformer.model import MorphologyConfig, Observation, Pi05Policy, get_config
@@ -69,10 +70,8 @@ def make_inputs(policy: Pi05Policy, seed: int = 1) -> tuple[Observation, torch.T
 
 def attention_probs(policy: Pi05Policy, emb: EmbodimentBatch, seed: int = 1) -> tuple[list[torch.Tensor], torch.Tensor]:
     obs, x_t, time = make_inputs(policy, seed)
-    probs: list[torch.Tensor] = []
     with torch.no_grad():
-        v = policy.forward_velocity(obs, x_t, time, emb, attention_probs=probs)
-    return probs, v
+        return forward_with_attention(policy, obs, x_t, time, emb)
 
 
 def kt_block(policy: Pi05Policy, probs: torch.Tensor) -> torch.Tensor:
@@ -158,9 +157,8 @@ def test_prefix_never_depends_on_the_suffix():
     probs_a, _ = attention_probs(policy, emb, seed=1)
     obs, _, _ = make_inputs(policy, seed=1)
     other = make_inputs(policy, seed=5)
-    probs_b: list[torch.Tensor] = []
     with torch.no_grad():
-        policy.forward_velocity(obs, other[1], other[2], emb, attention_probs=probs_b)
+        probs_b, _ = forward_with_attention(policy, obs, other[1], other[2], emb)
     prefix = probs_a[0].shape[-1] - policy.config.horizon - 5
     for a, b in zip(probs_a, probs_b, strict=True):
         assert torch.equal(a[:, :, :prefix], b[:, :, :prefix])

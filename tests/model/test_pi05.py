@@ -5,6 +5,7 @@ import dataclasses
 import pytest
 import torch
 import torch.nn.functional as F
+from model_helpers import every_row
 
 from morphformer.embodiment import load_embodiment
 from morphformer.embodiment.core import EmbodimentBatch
@@ -261,9 +262,10 @@ def test_vanilla_model_has_no_morphology_parameters():
 def test_skipping_the_unread_rows_of_the_last_layer_changes_nothing(variant):
     policy, emb, (obs, x_t, time) = panda_policy_and_inputs(variant)
     with torch.no_grad():
-        every_row = policy.forward_velocity(obs, x_t, time, emb, attention_probs=[])  # keeps all rows
+        with every_row():
+            all_rows = policy.forward_velocity(obs, x_t, time, emb)
         read_rows = policy.forward_velocity(obs, x_t, time, emb)
-    torch.testing.assert_close(read_rows, every_row, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(read_rows, all_rows, rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize(("topology", "per_head"), [("soft", False), ("adj_v1_0", True)])
@@ -300,7 +302,7 @@ def test_splitting_the_query_rows_of_a_learned_bias_changes_nothing(topology, pe
 
     monkeypatch.setattr(pi05, "sdpa", spy)
     loss, grads, split_rows = loss_and_grads()
-    monkeypatch.setattr(pi05, "attention", lambda q, k, v, mask, probs, kt_rows: attention(q, k, v, mask, probs, q.shape[2]))
+    monkeypatch.setattr(pi05, "attention", lambda q, k, v, mask, kt_rows: attention(q, k, v, mask, q.shape[2]))
     ref_loss, ref_grads, single_rows = loss_and_grads()
 
     num_kt, depth = emb.max_joints, policy.config.expert.depth

@@ -53,18 +53,13 @@ def sdpa(q: Tensor, k: Tensor, v: Tensor, mask: Tensor) -> Tensor:
     return out.transpose(1, 2).flatten(2)
 
 
-def attention(q: Tensor, k: Tensor, v: Tensor, mask: Tensor, probs: list[Tensor] | None, kt_rows: int) -> Tensor:
+def attention(q: Tensor, k: Tensor, v: Tensor, mask: Tensor, kt_rows: int) -> Tensor:
     """q [b, h, Q, hd], k/v [b, kv_h, K, hd], mask [b, h|1, Q, K] additive -> [b, Q, h * hd].
 
     kt_rows: the last kt_rows query rows are kinematic tokens, the only rows whose mask can hold a
-    learned KT->KT bias (`masks.attention_masks`). `probs` (inspection only): appends
-    softmax(q k^T / sqrt(hd) + mask), the probabilities SDPA uses, computed explicitly in float32
-    [b, h, Q, K].
+    learned KT->KT bias (`masks.attention_masks`). The one attention call of every layer and stream:
+    tests read the attention probabilities by wrapping it.
     """
-    if probs is not None:
-        group = q.shape[1] // k.shape[1]
-        logits = q.float() @ k.float().repeat_interleave(group, dim=1).transpose(-1, -2) * q.shape[-1] ** -0.5
-        probs.append(torch.softmax(logits + mask.float(), dim=-1))
     if not mask.requires_grad:
         return sdpa(q, k, v, mask)
     # A mask that requires grad sends SDPA to its unfused math path for all of [Q, K]. The rows
@@ -84,7 +79,6 @@ def transformer_layer(
     rope: tuple[Tensor, Tensor],
     num_kt: int,
     past_kv: tuple[Tensor, Tensor] | None = None,
-    probs: list[Tensor] | None = None,
     rows: slice | None = None,
 ) -> tuple[Tensor, tuple[Tensor, Tensor]]:
     """One layer of one stream: x [b, t, w] -> new hidden states of `rows`, and this call's (keys, values).
@@ -104,7 +98,7 @@ def transformer_layer(
     if rows is not None:
         kt_rows = max(0, rows.stop - max(rows.start, x.shape[1] - num_kt))  # the KT rows kept
         q, mask, x = q[:, :, rows], mask[:, :, rows], x[:, rows]
-    return layer.finish(x, attention(q, k, v, mask, probs, kt_rows), gate, cond), new_kv
+    return layer.finish(x, attention(q, k, v, mask, kt_rows), gate, cond), new_kv
 
 
 class ContinuousToken(nn.Module):
@@ -202,7 +196,7 @@ class Pi05Policy(nn.Module):
         positions: Tensor,
         num_kt: int,
         cache: KVCache | None = None,
-        probs: list[Tensor] | None = None,
+        *,
         rows: slice | None = None,
     ) -> tuple[Tensor, KVCache]:
         """The layer loop of one stream -> (final-normed output of `rows`, per-layer K/V of x).
@@ -216,7 +210,7 @@ class Pi05Policy(nn.Module):
         for i, mask in enumerate(masks):
             past = None if cache is None else cache[i]
             keep = rows if i == len(masks) - 1 else None
-            args = (stack.layers[i], x, cond, mask, rope, num_kt, past, probs, keep)
+            args = (stack.layers[i], x, cond, mask, rope, num_kt, past, keep)
             if use_checkpoint:
                 x, kv = checkpoint(transformer_layer, *args, use_reentrant=False)
             else:
@@ -224,18 +218,16 @@ class Pi05Policy(nn.Module):
             new_cache.append(kv)
         return stack.norm(x, cond)[0], new_cache
 
-    def prefix_cache(self, obs: Observation, probs: list[Tensor] | None = None) -> tuple[KVCache, Tensor]:
+    def prefix_cache(self, obs: Observation) -> tuple[KVCache, Tensor]:
         """The VLM over the prefix -> (per-layer K/V [b, kv_heads, P, hd], prefix_valid [b, P]).
 
         The prefix attends to itself only, so this one pass serves training and sampling alike;
-        with the VLM frozen (AP-FT) it builds no autograd graph. probs: receives each layer's
-        attention probabilities [b, heads, P, P] (inspection: the last layer then keeps every row)."""
+        with the VLM frozen (AP-FT) it builds no autograd graph."""
         prefix, prefix_valid = self.embed_prefix(obs)
         no_biases = [None] * self.config.vlm.depth
         masks = attention_masks(prefix_valid, 0, None, no_biases, False, "all", prefix.dtype)
         positions = prefix_valid.cumsum(-1) - 1
-        rows = None if probs is not None else slice(0, 0)  # only the keys and values are read
-        _, cache = self.run_layers(self.vlm, prefix, None, masks, positions, 0, probs=probs, rows=rows)
+        _, cache = self.run_layers(self.vlm, prefix, None, masks, positions, 0, rows=slice(0, 0))  # only K/V are read
         return cache, prefix_valid
 
     def velocity(
@@ -246,43 +238,24 @@ class Pi05Policy(nn.Module):
         x_t: Tensor,
         time: Tensor,
         emb: EmbodimentBatch | None,
-        probs: list[Tensor] | None = None,
     ) -> Tensor:
         """The expert over the suffix of x_t [b, H, 32], attending to the prefix's K/V -> v_t [b, H, 32] float32.
 
-        masks: `suffix_masks`; probs: receives each layer's attention probabilities [b, heads, H + N,
-        P + H + N] (inspection: the last layer then keeps every row)."""
+        masks: `suffix_masks`."""
         suffix = self.embed_suffix(x_t, emb)
         horizon = self.config.horizon
         positions = prefix_valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1], device=x_t.device)
         num_kt = suffix.shape[1] - horizon  # the kinematic tokens after the actions
-        rows = None if probs is not None else slice(0, horizon)  # the action tokens are read
-        out, _ = self.run_layers(self.expert, suffix, self.time_condition(time), masks, positions, num_kt, cache, probs, rows)
+        cond = self.time_condition(time)
+        out, _ = self.run_layers(self.expert, suffix, cond, masks, positions, num_kt, cache, rows=slice(0, horizon))
         return self.action_out_proj(out[:, :horizon]).float()
 
     def forward_velocity(
-        self,
-        obs: Observation,
-        x_t: Tensor,
-        time: Tensor,
-        emb: EmbodimentBatch | None = None,
-        attention_probs: list[Tensor] | None = None,
+        self, obs: Observation, x_t: Tensor, time: Tensor, emb: EmbodimentBatch | None = None
     ) -> Tensor:
-        """The training forward: the prefix pass, then the suffix over its K/V -> v_t [b, H, 32] float32.
-
-        attention_probs: if a list, receives each layer's attention probabilities over the whole
-        sequence [b, heads, P+S, P+S]; the prefix rows' suffix columns are 0 (never computed: the
-        prefix does not see the suffix).
-        """
-        inspect = attention_probs is not None
-        prefix_probs, suffix_probs = ([], []) if inspect else (None, None)
-        cache, prefix_valid = self.prefix_cache(obs, prefix_probs)
-        v_t = self.velocity(cache, prefix_valid, self.suffix_masks(prefix_valid, emb), x_t, time, emb, suffix_probs)
-        if inspect:
-            suffix_len = suffix_probs[0].shape[2]
-            rows = zip(prefix_probs, suffix_probs, strict=True)
-            attention_probs += [torch.cat([F.pad(p, (0, suffix_len)), s], dim=2) for p, s in rows]
-        return v_t
+        """The training forward: the prefix pass, then the suffix over its K/V -> v_t [b, H, 32] float32."""
+        cache, prefix_valid = self.prefix_cache(obs)
+        return self.velocity(cache, prefix_valid, self.suffix_masks(prefix_valid, emb), x_t, time, emb)
 
     # ---- flow matching ----------------------------------------------------------------------
 
