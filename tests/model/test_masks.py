@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from morphformer.embodiment import load_embodiment
 from morphformer.embodiment.core import ContactParams, EmbodimentBatch, Embodiment, Joint
 from morphformer.model.configuration import MorphologyConfig, get_config
-from morphformer.model.masks import attention_masks, plot_attention_mask
+from morphformer.model.masks import attention_masks, plot_attention_mask, prefix_mask
 from morphformer.model.morphology import Morphology
 from morphformer.model.topology import blocked_value
 
@@ -39,7 +39,15 @@ def build(kind: str, prefix_mask, emb, aux_tokens=0, chunks=1, kt_attend_actions
     morphology = Morphology(config, horizon=4, width=8, num_layers=4, num_heads=2)
     kt_valid = morphology.token_valid(emb)
     biases = morphology.layer_biases(emb, torch.float32)
-    return attention_masks(prefix_mask, H, kt_valid, biases, kt_attend_actions, queries, torch.float32)
+    return attention_masks(
+        prefix_mask,
+        num_actions=H,
+        kt_valid=kt_valid,
+        kt_biases=biases,
+        kt_attend_actions=kt_attend_actions,
+        queries=queries,
+        dtype=torch.float32,
+    )
 
 
 def openpi_mask(input_mask: torch.Tensor, ar_mask: torch.Tensor) -> torch.Tensor:
@@ -51,7 +59,8 @@ def openpi_mask(input_mask: torch.Tensor, ar_mask: torch.Tensor) -> torch.Tensor
 
 def test_vanilla_mask_is_the_pi05_prefix_lm_mask():
     prefix_mask = torch.tensor([[1, 1, 1, 0], [1, 1, 1, 1]], dtype=torch.bool)
-    masks = attention_masks(prefix_mask, H, None, [None] * 3, True, "all", torch.float32)
+    no_kt = dict(kt_valid=None, kt_biases=[None] * 3, kt_attend_actions=True)
+    masks = attention_masks(prefix_mask, num_actions=H, **no_kt, queries="all", dtype=torch.float32)
     input_mask = torch.cat([prefix_mask, torch.ones(2, H, dtype=torch.bool)], 1)
     ar_mask = torch.tensor([[0] * 4 + [1] + [0] * (H - 1)] * 2)
     expected = openpi_mask(input_mask, ar_mask)
@@ -59,6 +68,14 @@ def test_vanilla_mask_is_the_pi05_prefix_lm_mask():
     valid_rows = input_mask[:, :, None].expand_as(got)
     assert torch.equal(got[valid_rows], expected[valid_rows])
     assert masks[0] is masks[1] is masks[2]
+
+
+@pytest.mark.parametrize("dtype", [torch.bfloat16, torch.float32])
+def test_prefix_pass_mask_is_the_prefix_block_of_the_whole_mask(dtype):
+    prefix = torch.tensor([[1, 1, 1, 0], [1, 0, 1, 1]], dtype=torch.bool)
+    whole = build("mix", prefix, chain_batch([2, 3], 3))[0]
+    assert torch.equal(prefix_mask(prefix, torch.float32), whole[:, :, :4, :4])
+    assert prefix_mask(prefix, dtype).dtype == dtype
 
 
 def test_prefix_never_attends_to_suffix():
@@ -169,7 +186,15 @@ def test_soft_bias_gradient_reaches_the_table():
     morphology = Morphology(config, horizon=4, width=8, num_layers=2, num_heads=2)
     kt_valid = morphology.token_valid(emb)
     biases = morphology.layer_biases(emb, torch.float32)
-    masks = attention_masks(torch.ones(1, 2, dtype=torch.bool), H, kt_valid, biases, True, "all", torch.float32)
+    masks = attention_masks(
+        torch.ones(1, 2, dtype=torch.bool),
+        num_actions=H,
+        kt_valid=kt_valid,
+        kt_biases=biases,
+        kt_attend_actions=True,
+        queries="all",
+        dtype=torch.float32,
+    )
     q = torch.randn(1, 2, masks[0].shape[-1], 8)
     F.scaled_dot_product_attention(q, q, q, attn_mask=masks[1]).square().sum().backward()
     assert morphology.topology.table.grad[1].abs().sum() > 0 and morphology.topology.table.grad[0].abs().sum() == 0

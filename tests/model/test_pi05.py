@@ -135,7 +135,15 @@ def joint_velocity(policy: Pi05Policy, obs: Observation, x_t: torch.Tensor, time
         kt_valid, biases = None, [None] * c.expert.depth
     else:
         kt_valid, biases = policy.morphology.token_valid(emb), policy.morphology.layer_biases(emb, torch.float32)
-    masks = attention_masks(valid, c.horizon, kt_valid, biases, c.morphology.kt_attend_actions, "all", torch.float32)
+    masks = attention_masks(
+        valid,
+        num_actions=c.horizon,
+        kt_valid=kt_valid,
+        kt_biases=biases,
+        kt_attend_actions=c.morphology.kt_attend_actions,
+        queries="all",
+        dtype=torch.float32,
+    )
     positions = torch.cat([valid.cumsum(-1) - 1, valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1])], 1)
     rope = rope_cos_sin(positions, c.vlm.head_dim, torch.float32)
     xs, conds = [prefix, suffix], [None, policy.time_condition(time)]

@@ -9,34 +9,47 @@ bias inside the KT->KT block.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 import torch
 from torch import Tensor
 
 from morphformer.embodiment.core import Embodiment, EmbodimentBatch
 from morphformer.model.configuration import Pi05Config
-from morphformer.model.topology import blocked_value
+from morphformer.model.topology import additive_mask, blocked_value
 
 PREFIX, ACTION, KINEMATIC = 0, 1, 2  # token groups
 
 
+def prefix_mask(prefix_valid: Tensor, dtype: torch.dtype) -> Tensor:
+    """prefix_valid [b, P] bool (False = padding) -> [b, 1, P, P], the mask of the prefix pass (every VLM layer).
+
+    The p-rows and p-columns of `attention_masks`: one bidirectional block over the valid tokens; a
+    padded token is blocked as a key, and its own row keeps only its diagonal.
+    """
+    eye = torch.eye(prefix_valid.shape[1], dtype=torch.bool, device=prefix_valid.device)
+    allowed = (prefix_valid[:, :, None] & prefix_valid[:, None, :]) | eye  # [b, P, P]
+    return additive_mask(allowed, dtype)[:, None]
+
+
 def attention_masks(
-    prefix_mask: Tensor,
+    prefix_valid: Tensor,
+    *,
     num_actions: int,
     kt_valid: Tensor | None,
     kt_biases: list[Tensor | None],
     kt_attend_actions: bool,
-    queries: str,
+    queries: Literal["all", "suffix"],
     dtype: torch.dtype,
 ) -> list[Tensor]:
     """Per-layer additive masks [b, heads|1, Q, P+H+N]; layers with the same bias share one tensor.
 
-    prefix_mask [b, P] bool (False = padding); num_actions H; kt_valid [b, N] bool (False = a padded
+    prefix_valid [b, P] bool (False = padding); num_actions H; kt_valid [b, N] bool (False = a padded
     joint's token) or None for the vanilla model (N = 0); kt_biases: one entry per layer, None or a
     KT->KT bias [b, heads|1, N, N] from `Morphology.layer_biases`. queries="all" gives the rows of
-    the whole sequence (Q = P+H+N: the mask picture, and the prefix pass with H = 0, no KT);
-    "suffix" the rows of actions + KT only (Q = H+N: the suffix pass, over the prefix's cached
-    K/V, in training and sampling); the keys are always the whole sequence.
+    the whole sequence (Q = P+H+N: the mask picture); "suffix" the rows of actions + KT only
+    (Q = H+N: the suffix pass, over the prefix's cached K/V, in training and sampling); the keys
+    are always the whole sequence. The prefix pass uses `prefix_mask`.
 
     Worked example (1 = attend, . = blocked): prefix p p (no padding), H = 2, three joints in a
     chain 0 - 1 - 2 with G = 1, M = 0 (one token k_j each), queries="all", kt_attend_actions=True:
@@ -71,13 +84,13 @@ def attention_masks(
     """
     if queries not in ("all", "suffix"):
         raise ValueError(f"queries must be 'all' or 'suffix', got {queries!r}")
-    b, num_prefix = prefix_mask.shape
-    device = prefix_mask.device
+    b, num_prefix = prefix_valid.shape
+    device = prefix_valid.device
     num_kt = 0 if kt_valid is None else kt_valid.shape[1]
     suffix_valid = [torch.ones(b, num_actions, dtype=torch.bool, device=device)]
     if kt_valid is not None:
         suffix_valid.append(kt_valid.to(torch.bool))
-    key_valid = torch.cat([prefix_mask.to(torch.bool), *suffix_valid], dim=1)  # [b, K]
+    key_valid = torch.cat([prefix_valid.to(torch.bool), *suffix_valid], dim=1)  # [b, K]
     num_keys = key_valid.shape[1]
 
     group = torch.cat([
@@ -96,9 +109,8 @@ def attention_masks(
     allowed = rules[group[query_index]][:, group] & key_valid[:, None, :] & query_valid[:, :, None]  # [b,Q,K]
     allowed = allowed | (query_index[:, None] == key_index[None, :])  # every row keeps its diagonal
 
-    zero = torch.zeros((), dtype=dtype, device=device)
     blocked = torch.full((), blocked_value(dtype), dtype=dtype, device=device)
-    base = torch.where(allowed, zero, blocked)[:, None]  # [b, 1, Q, K]
+    base = additive_mask(allowed, dtype)[:, None]  # [b, 1, Q, K]
     kt_allowed = allowed[:, None, -num_kt:, -num_kt:] if num_kt else None  # [b, 1, N, N]
 
     masks_by_bias: dict[int, Tensor] = {}
@@ -134,7 +146,6 @@ def plot_attention_mask(config: Pi05Config, embodiment: Embodiment, path: str | 
 
     num_images = max(1, len(embodiment.cameras))
     num_prefix = num_images * config.image_tokens + config.max_token_len
-    prefix_mask = torch.ones(1, num_prefix, dtype=torch.bool)
     emb = EmbodimentBatch.from_embodiments([embodiment])
     morph_config = config.morphology
     groups = [("image", num_images * config.image_tokens), ("prompt", config.max_token_len), ("action", config.horizon)]
@@ -148,8 +159,15 @@ def plot_attention_mask(config: Pi05Config, embodiment: Embodiment, path: str | 
         groups.append(("kinematic", kt_valid.shape[1]))
     else:
         morphology, kt_valid, biases = None, None, [None] * config.expert.depth
-    attend = morph_config.kt_attend_actions
-    masks = attention_masks(prefix_mask, config.horizon, kt_valid, biases, attend, "all", torch.float32)
+    masks = attention_masks(
+        torch.ones(1, num_prefix, dtype=torch.bool),
+        num_actions=config.horizon,
+        kt_valid=kt_valid,
+        kt_biases=biases,
+        kt_attend_actions=morph_config.kt_attend_actions,
+        queries="all",
+        dtype=torch.float32,
+    )
 
     layer_types: list[tuple[list[int], Tensor]] = []  # (layers, mask) with identical masks grouped
     for layer, mask in enumerate(masks):

@@ -3,7 +3,7 @@
 The sequence is [prefix: image tokens + prompt tokens | suffix: H action tokens (+ N kinematic
 tokens)]. At each layer the suffix (expert weights) attends over [prefix | suffix] with that
 layer's own additive mask (`masks.attention_masks`, built once per call); the prefix (VLM weights)
-attends to itself only. So the prefix runs first, as its own pass over the VLM, and keeps each
+attends to itself only (`masks.prefix_mask`). So the prefix runs first, as its own pass over the VLM, and keeps each
 layer's K/V (`prefix_cache`); the suffix pass reads them (`velocity`). Training and sampling share
 both passes: a training forward is one of each, sampling one prefix pass and an Euler step per
 suffix pass. This is pi0.5's one attention per layer over both streams, minus the block that the
@@ -25,7 +25,7 @@ from torch.utils.checkpoint import checkpoint
 from morphformer.embodiment.core import EmbodimentBatch
 from morphformer.model.configuration import Pi05Config
 from morphformer.model.gemma import GemmaLayer, GemmaStack, apply_rope, rope_cos_sin
-from morphformer.model.masks import attention_masks
+from morphformer.model.masks import attention_masks, prefix_mask
 from morphformer.model.morphology import Morphology
 from morphformer.model.observation import Observation
 from morphformer.model.siglip import SiglipVisionTower
@@ -183,7 +183,15 @@ class Pi05Policy(nn.Module):
             raise ValueError("the morphology model needs the EmbodimentBatch of the batch")
         else:
             kt_valid, biases = self.morphology.token_valid(emb), self.morphology.layer_biases(emb, self.dtype)
-        return attention_masks(prefix_valid, c.horizon, kt_valid, biases, c.morphology.kt_attend_actions, "suffix", self.dtype)
+        return attention_masks(
+            prefix_valid,
+            num_actions=c.horizon,
+            kt_valid=kt_valid,
+            kt_biases=biases,
+            kt_attend_actions=c.morphology.kt_attend_actions,
+            queries="suffix",
+            dtype=self.dtype,
+        )
 
     # ---- transformer ------------------------------------------------------------------------
 
@@ -224,8 +232,7 @@ class Pi05Policy(nn.Module):
         The prefix attends to itself only, so this one pass serves training and sampling alike;
         with the VLM frozen (AP-FT) it builds no autograd graph."""
         prefix, prefix_valid = self.embed_prefix(obs)
-        no_biases = [None] * self.config.vlm.depth
-        masks = attention_masks(prefix_valid, 0, None, no_biases, False, "all", prefix.dtype)
+        masks = [prefix_mask(prefix_valid, prefix.dtype)] * self.config.vlm.depth
         positions = prefix_valid.cumsum(-1) - 1
         _, cache = self.run_layers(self.vlm, prefix, None, masks, positions, 0, rows=slice(0, 0))  # only K/V are read
         return cache, prefix_valid

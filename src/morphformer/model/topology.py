@@ -36,6 +36,12 @@ def blocked_value(dtype: torch.dtype) -> float:
     return torch.finfo(dtype).min / 2
 
 
+def additive_mask(allowed: Tensor, dtype: torch.dtype) -> Tensor:
+    """allowed [...] bool -> additive mask [...] in `dtype`: 0 where allowed, `blocked_value(dtype)` elsewhere."""
+    zero = torch.zeros((), dtype=dtype, device=allowed.device)
+    return torch.where(allowed, zero, torch.full((), blocked_value(dtype), dtype=dtype, device=allowed.device))
+
+
 def neighbourhood(adjacency: Tensor) -> Tensor:
     """adjacency [b, J, J] bool -> M_ij [b, J, J] bool with the diagonal always set (Eq. adj_indicator)."""
     eye = torch.eye(adjacency.shape[-1], dtype=torch.bool, device=adjacency.device)
@@ -44,9 +50,7 @@ def neighbourhood(adjacency: Tensor) -> Tensor:
 
 def hard_mask_bias(adjacency: Tensor, dtype: torch.dtype) -> Tensor:
     """Eq. topo_mask: adjacency [b, J, J] -> [b, 1, J, J], 0 for neighbours, blocked elsewhere."""
-    zero = torch.zeros((), dtype=dtype, device=adjacency.device)
-    blocked = torch.full((), blocked_value(dtype), dtype=dtype, device=adjacency.device)
-    return torch.where(neighbourhood(adjacency), zero, blocked)[:, None]
+    return additive_mask(neighbourhood(adjacency), dtype)[:, None]
 
 
 class SpdSoftBias(nn.Module):
