@@ -17,7 +17,7 @@ from morphformer.embodiment.core import EmbodimentBatch
 from morphformer.model.configuration import MorphologyConfig
 from morphformer.model.film import FiLM
 from morphformer.model.kinematic_tokens import KinematicTokenEncoder
-from morphformer.model.topology import build_topology_bias, hard_mask_bias
+from morphformer.model.topology import build_topology_bias, hard_mask_bias, mix_mask_is_hard
 
 
 class Morphology(nn.Module):
@@ -60,15 +60,15 @@ class Morphology(nn.Module):
     def layer_biases(self, emb: EmbodimentBatch, dtype: torch.dtype) -> list[Tensor | None]:
         """Per layer: additive KT->KT bias [b, heads|1, N, N] in `dtype`, None where there is none.
 
-        Layers with the same bias share one tensor (`full`: all; `mix`: the even ones), so the mask
-        builder makes one mask per distinct tensor.
+        Layers with the same bias share one tensor (`full`: all; `mix`: the `mix_mask_is_hard` ones), so
+        the mask builder makes one mask per distinct tensor.
         """
         kind = self.config.topology
         if kind == "none":
             return [None] * self.num_layers
         if kind in ("full", "mix"):
             hard = self.joint_to_tokens(hard_mask_bias(emb.adjacency, dtype))
-            return [hard if kind == "full" or layer % 2 == 0 else None for layer in range(self.num_layers)]
+            return [hard if kind == "full" or mix_mask_is_hard(layer) else None for layer in range(self.num_layers)]
         graph = emb.spd if kind == "soft" else emb.adjacency
         per_layer = self.joint_to_tokens(self.topology(graph).to(dtype))  # [L, b, h, N, N]
         return list(per_layer.unbind(0))

@@ -3,7 +3,7 @@
 Every family turns an `EmbodimentBatch` into one joint-level bias per layer, `[b, heads|1, J, J]`:
 
 - `full` / `mix` (Eq. topo_mask): 0 where M_ij = 1 (i == j or an edge), `blocked_value(dtype)`
-  elsewhere; `full` on every layer, `mix` on even layers (0, 2, ...) and nothing on odd ones.
+  elsewhere; `full` on every layer, `mix` (Mix-Mask) on even layers only (`mix_mask_is_hard`).
 - `soft` (Eq. spd_softmask_bias): theta^(l)_{min(d(i,j), D_max)}, a table per layer (per head with
   `soft_per_head`), unreachable pairs in their own entry D_max + 1.
 - `adj_v1_0`, `adj_v1_1`, `adj_v2_0` (Eq. adj_softmask_bias): (M_ij - 1) * s^(l)_ij with
@@ -42,6 +42,12 @@ def additive_mask(allowed: Tensor, dtype: torch.dtype) -> Tensor:
     return torch.where(allowed, zero, torch.full((), blocked_value(dtype), dtype=dtype, device=allowed.device))
 
 
+def mix_mask_is_hard(layer: int) -> bool:
+    """Mix-Mask: does `layer` carry the hard topology mask? Even layers (0, 2, ...) do, odd ones attend
+    globally. One rule for the `mix` topology and the `mix` init of the SPD table."""
+    return layer % 2 == 0
+
+
 def neighbourhood(adjacency: Tensor) -> Tensor:
     """adjacency [b, J, J] bool -> M_ij [b, J, J] bool with the diagonal always set (Eq. adj_indicator)."""
     eye = torch.eye(adjacency.shape[-1], dtype=torch.bool, device=adjacency.device)
@@ -57,7 +63,7 @@ class SpdSoftBias(nn.Module):
     """SPD Soft-Mask: a learnable table theta[l, h, d] indexed by min(d(i, j), D_max); unreachable -> D_max + 1.
 
     Inits (SPEC §2.3): `zero`; `hard` (-3 for d >= 2 and unreachable, 0 for d <= 1); `mix` (hard on
-    even layers, zero on odd); `linear` (0 at d <= 1 falling linearly to -3 at D_max; unreachable -3).
+    the Mix-Mask layers, zero on the others); `linear` (0 at d <= 1 falling linearly to -3 at D_max; unreachable -3).
     """
 
     def __init__(self, num_layers: int, num_heads: int, spd_max: int, init: str):
@@ -75,7 +81,7 @@ class SpdSoftBias(nn.Module):
         per_layer = {
             "zero": lambda layer: torch.zeros_like(distance),
             "hard": lambda layer: hard,
-            "mix": lambda layer: hard if layer % 2 == 0 else torch.zeros_like(distance),
+            "mix": lambda layer: hard if mix_mask_is_hard(layer) else torch.zeros_like(distance),
             "linear": lambda layer: linear,
         }[init]
         return torch.stack([per_layer(layer) for layer in range(num_layers)])[:, None]
