@@ -1,6 +1,5 @@
 """The mask builder: pi0.5's base mask, the KT block, padding, and sampling rows (SPEC §1, §2.3)."""
 
-import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
@@ -8,9 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from morphformer.embodiment import load_embodiment
-from morphformer.embodiment.core import ContactParams, EmbodimentBatch, Embodiment, Joint
-from morphformer.model.configuration import MorphologyConfig, get_config
-from morphformer.model.masks import attention_masks, plot_attention_mask, prefix_mask
+from morphformer.embodiment.core import EmbodimentBatch
+from morphformer.model.configuration import MorphologyConfig
+from morphformer.model.masks import attention_masks, prefix_mask
 from morphformer.model.morphology import Morphology
 from morphformer.model.topology import blocked_value
 
@@ -210,16 +209,6 @@ def test_full_mask_follows_a_built_in_robots_kinematic_tree():
         assert torch.equal(kt[i, :n, :n], torch.from_numpy(robot.adjacency) | torch.eye(n, dtype=torch.bool))
     left, right = g1.joint_names.index("left_shoulder_pitch_joint"), g1.joint_names.index("right_shoulder_pitch_joint")
     assert not kt[0, left, right]
-
-
-def test_plot_attention_mask_writes_an_image(tmp_path):
-    contact = ContactParams(1.0, 0.1, 0.0, 3e4, 1e3, True, "default")
-    joints = tuple(Joint(f"j{i}", "revolute", (0.0, 0.0, 1.0), -1.0, 1.0, f"l{i}", f"l{i + 1}", contact) for i in range(3))
-    spd = np.abs(np.arange(3)[:, None] - np.arange(3)[None, :])
-    chain = Embodiment("chain3", joints, spd <= 1, spd, np.zeros((3, 12)))
-    plot_attention_mask(get_config("tiny", "kt_mix_film_akt"), chain, tmp_path / "mask.png")
-    plot_attention_mask(get_config("tiny"), chain, tmp_path / "vanilla.png")  # no kinematic tokens: base mask only
-    assert (tmp_path / "mask.png").stat().st_size > 1000 and (tmp_path / "vanilla.png").stat().st_size > 1000
 
 
 @settings(max_examples=25, deadline=None)

@@ -2,9 +2,12 @@
 
 import json
 
+import numpy as np
+
 from morphformer.cli import main
+from morphformer.embodiment.core import ContactParams, Embodiment, Joint
 from morphformer.model import get_config
-from morphformer.model.commands import parameter_summary
+from morphformer.model.commands import parameter_summary, plot_attention_mask
 
 
 def test_full_size_pi05_has_the_papers_parameter_counts(capsys):
@@ -34,3 +37,13 @@ def test_mask_command_writes_the_picture(tmp_path):
     out = tmp_path / "mask.png"
     assert main(["model", "mask", "--preset", "tiny", "--embodiment", "panda", "--mask", "mix", "--plot", str(out)]) == 0
     assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_plot_attention_mask_writes_an_image(tmp_path):
+    contact = ContactParams(1.0, 0.1, 0.0, 3e4, 1e3, True, "default")
+    joints = tuple(Joint(f"j{i}", "revolute", (0.0, 0.0, 1.0), -1.0, 1.0, f"l{i}", f"l{i + 1}", contact) for i in range(3))
+    spd = np.abs(np.arange(3)[:, None] - np.arange(3)[None, :])
+    chain = Embodiment("chain3", joints, spd <= 1, spd, np.zeros((3, 12)))
+    plot_attention_mask(get_config("tiny", "kt_mix_film_akt"), chain, tmp_path / "mask.png")
+    plot_attention_mask(get_config("tiny"), chain, tmp_path / "vanilla.png")  # no kinematic tokens: base mask only
+    assert (tmp_path / "mask.png").stat().st_size > 1000 and (tmp_path / "vanilla.png").stat().st_size > 1000
