@@ -131,19 +131,12 @@ def joint_velocity(policy: Pi05Policy, obs: Observation, x_t: torch.Tensor, time
     c = policy.config
     prefix, valid = policy.embed_prefix(obs)
     suffix = policy.embed_suffix(x_t, emb)
-    if policy.morphology is None:
-        kt_valid, biases = None, [None] * c.expert.depth
-    else:
-        kt_valid, biases = policy.morphology.token_valid(emb), policy.morphology.layer_biases(emb, torch.float32)
-    masks = attention_masks(
-        valid,
-        num_actions=c.horizon,
-        kt_valid=kt_valid,
-        kt_biases=biases,
-        kt_attend_actions=c.morphology.kt_attend_actions,
-        queries="all",
-        dtype=torch.float32,
-    )
+    m = policy.morphology
+    kt = {"kt_valid": None, "kt_biases": [None] * c.expert.depth}
+    if m is not None:
+        kt = {"kt_valid": m.token_valid(emb), "kt_biases": m.layer_biases(emb, torch.float32)}
+    kt["kt_attend_actions"] = c.morphology.kt_attend_actions
+    masks = attention_masks(valid, num_actions=c.horizon, queries="all", dtype=torch.float32, **kt)
     positions = torch.cat([valid.cumsum(-1) - 1, valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1])], 1)
     rope = rope_cos_sin(positions, c.vlm.head_dim, torch.float32)
     xs, conds = [prefix, suffix], [None, policy.time_condition(time)]
