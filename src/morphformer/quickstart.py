@@ -2,7 +2,8 @@
 
 1. collect scripted-expert demonstrations (with DART noise) for the Panda tasks and the SO-101 task,
 2. train the vanilla pi0.5 baseline and KT + Mix-Mask + FiLM side by side on the Panda:SO-101 = 8:2
-   mixture (the `sim_panda_so101` preset: the state track, Panda commanded as DROID is),
+   mixture (the `sim_panda_so101` preset: the state track; the Panda predicts joint targets relative
+   to its state, at DROID's 15 Hz),
 3. evaluate both on held-out scenes (seeded trials, Wilson 95 % intervals), also at intermediate
    checkpoints for the learning curves,
 4. write the report folder: table.md, table.tex, sr_bar.png, learning_curves.png, lift_curves.png, trials/,
@@ -91,7 +92,7 @@ class QuickstartPlan:
 
 
 FULL = QuickstartPlan(
-    name="full", episodes=100, train_steps=3000, batch_size=32, trials=50, curve_points=3, curve_trials=20,
+    name="full", episodes=100, train_steps=6000, batch_size=32, trials=50, curve_points=3, curve_trials=20,
     replan_steps=8, num_envs=10, workers=2, train_processes=2, max_steps=None,
     costs=StageCosts(per_episode=0.7, per_train_step=0.16, per_trial=0.35, overhead=60),
 )  # fmt: skip
@@ -126,25 +127,30 @@ class _Log:
 
 
 def _collect(plan: QuickstartPlan, out: Path, log: _Log) -> dict[tuple[str, str], Path]:
-    """One state-track dataset per task under out/data; a dataset already there with enough episodes
-    (from demonstration seeds, not evaluation ones, collected the same way) is kept."""
+    """One state-track dataset per task under out/data, recorded in the action mode its preset binding
+    reads; a dataset already there with enough episodes (from demonstration seeds, not evaluation
+    ones, collected the same way) is kept."""
+    from morphformer.data.actions import COMMAND_MODE
     from morphformer.sim import collect
+    from morphformer.train.presets import PRESETS
 
     roots = {}
-    for embodiment, task in conditions():
+    for spec, (embodiment, task) in zip(PRESETS[PROTOCOL].datasets, conditions(), strict=True):
         root = out / "data" / f"{embodiment}_{task}"
         roots[(embodiment, task)] = root
+        mode = COMMAND_MODE[spec.action_space]
         sidecar = root / collect.SIDECAR
         made = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
         seeds = made.get("seeds", ())
-        if len(seeds) >= plan.episodes and min(seeds) >= collect.DEMO_SEED and made.get("obs_mode") == "state":
+        if (len(seeds) >= plan.episodes and min(seeds) >= collect.DEMO_SEED and made.get("obs_mode") == "state"
+                and made.get("action_mode") == mode):  # fmt: skip
             log(f"collect {embodiment}/{task}: reusing {root}")
             continue
         parser = argparse.ArgumentParser()
         collect.add_arguments(parser)
         args = parser.parse_args([
             "--embodiment", embodiment, "--task", task, "--episodes", str(plan.episodes), "--out", str(root),
-            "--workers", str(plan.workers), "--obs-mode", "state", "--overwrite",
+            "--workers", str(plan.workers), "--obs-mode", "state", "--action-mode", mode, "--overwrite",
         ])  # fmt: skip
         start = time.perf_counter()
         if collect.run(args) != 0:

@@ -84,7 +84,7 @@ def test_dataset_holds_the_expert_rollouts_of_the_recorded_seeds(collected):
     sidecar = json.loads((out / collect.SIDECAR).read_text())
     assert sidecar["embodiment"] == EMBODIMENT and sidecar["task"] == TASK
     rig = get_rig(EMBODIMENT)
-    assert (sidecar["action_mode"], sidecar["control_hz"], sidecar["fps"]) == ("velocity", 15.0, 15)
+    assert (sidecar["action_mode"], sidecar["control_hz"], sidecar["fps"]) == ("absolute", 15.0, 15)
     assert (sidecar["obs_mode"], sidecar["image_size"], sidecar["action_noise"]) == ("rgb", IMAGE_SIZE, rig.action_noise)
     dataset = _load(out)
     assert dataset.fps == 15
@@ -235,29 +235,29 @@ def test_killed_collect_leaves_no_loadable_dataset(tmp_path):
 def test_a_recorded_demo_replayed_in_its_action_mode_succeeds(embodiment, task, mode, tmp_path):
     """State mode, no DART noise: the action column alone drives the env through the demo again."""
     out = tmp_path / "ds"
-    argv = _collect(out, "--obs-mode", "state", "--action-noise", "0", episodes=1, embodiment=embodiment, task=task)
+    argv = _collect(out, "--obs-mode", "state", "--action-noise", "0", "--action-mode", mode, episodes=1, embodiment=embodiment, task=task)
     assert main(argv) == 0
     sidecar = json.loads((out / collect.SIDECAR).read_text())
     assert (sidecar["action_mode"], sidecar["obs_mode"], sidecar["image_size"]) == (mode, "state", None)
     dataset = _load(out)
     assert not [key for key in dataset.features if key.startswith("observation.images")]
     actions = np.stack(dataset.hf_dataset["action"])
-    env = make_env(embodiment, task, obs_mode="state")
-    assert env.action_mode == mode
+    env = make_env(embodiment, task, obs_mode="state", action_mode=mode)
     env.reset(seed=sidecar["seeds"][0])
     for action in actions:
         _, _, terminated, _, info = env.step(action)
     assert terminated and info["success"]
 
 
-def test_dart_noise_perturbs_the_executed_actions_not_the_labels():
-    env = make_env(EMBODIMENT, TASK, obs_mode="state")
+@pytest.mark.parametrize(("mode", "per_step"), [("absolute", 1.0), ("velocity", 15.0)])  # velocity: rad of target x 15 Hz
+def test_dart_noise_perturbs_the_executed_actions_not_the_labels(mode, per_step):
+    env = make_env(EMBODIMENT, TASK, obs_mode="state", action_mode=mode)
     sigma = 0.02
     noisy, clean = collect.rollout(env, 7, sigma), collect.rollout(env, 7)
     assert noisy.success and clean.success
     arm = env._arm
-    offset = noisy.executed - noisy.actions  # velocity mode: sigma rad of target per step, x 15 Hz
-    assert np.all(offset[:, ~arm] == 0) and offset[:, arm].std() == pytest.approx(sigma * 15.0, rel=0.1)
+    offset = noisy.executed - noisy.actions  # sigma rad of target per step
+    assert np.all(offset[:, ~arm] == 0) and offset[:, arm].std() == pytest.approx(sigma * per_step, rel=0.1)
     np.testing.assert_array_equal(clean.executed, clean.actions)
     n = min(len(noisy.states), len(clean.states))
     assert not np.allclose(noisy.states[:n], clean.states[:n])  # the noise moved the robot off the clean path

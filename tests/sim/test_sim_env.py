@@ -124,7 +124,7 @@ def test_action_mode_and_rate_default_to_the_rig(toy_arm):
     env = make_env(toy_arm, "cube_in_bowl", obs_mode="state")
     assert (env.action_mode, env.control_hz) == ("absolute", 10.0)
     panda = make_env("panda", "cube_in_bowl", obs_mode="state")
-    assert (panda.action_mode, panda.control_hz, panda.metadata["render_fps"]) == ("velocity", 15.0, 15.0)
+    assert (panda.action_mode, panda.control_hz, panda.metadata["render_fps"]) == ("absolute", 15.0, 15.0)
     assert make_env("so101", "orange_on_plate", obs_mode="state").action_mode == "absolute"
     with pytest.raises(SimError, match="action_mode"):
         make_env(toy_arm, "cube_in_bowl", action_mode="torque")

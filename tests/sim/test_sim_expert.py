@@ -60,8 +60,7 @@ def _joint_trajectory(env, seed: int) -> tuple[np.ndarray, bool]:
 
 def test_velocity_mode_reproduces_the_absolute_expert_trajectory():
     absolute = make_env("panda", "cube_in_bowl", obs_mode="state", action_mode="absolute", control_hz=15)
-    velocity = make_env("panda", "cube_in_bowl", obs_mode="state")
-    assert velocity.action_mode == "velocity"
+    velocity = make_env("panda", "cube_in_bowl", obs_mode="state", action_mode="velocity")
     (q_abs, ok_abs), (q_vel, ok_vel) = _joint_trajectory(absolute, 0), _joint_trajectory(velocity, 0)
     assert ok_abs and ok_vel and q_abs.shape == q_vel.shape
     np.testing.assert_allclose(q_vel, q_abs, atol=1e-6, rtol=0)

@@ -104,7 +104,7 @@ RIGS: dict[str, RobotRig] = {
         base_pos=(0.0, 0.0, 0.0),
         home={"panda_joint2": -0.6, "panda_joint4": -2.4, "panda_joint6": 1.8, "panda_joint7": 0.785},
         arms=(_PANDA_HAND,),
-        action_mode="velocity", control_hz=15.0,  # openpi pi05_droid: 7 joint velocities + gripper at 15 Hz
+        action_mode="absolute", control_hz=15.0,  # DROID's rate; position targets (the benchmark binds them as `delta`)
         grasp_yaw=-np.pi / 2,
         scene_camera=((0.95, -0.42, 0.5), (0.42, 0.0, 0.05)),
         wrist_camera=((0.06, 0.0, 0.02), (0.0, 0.0, 0.25)),

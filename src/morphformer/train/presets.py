@@ -39,9 +39,12 @@ DROID = paper_dataset("droid")
 G1_DEX1 = paper_dataset("g1_dex1")
 
 
-# How each simulated robot is commanded (the sim rigs' defaults, `morphformer sim list`): the Panda
-# as DROID (joint velocities + gripper position, 15 Hz), the SO-101 and G1 as their datasets (absolute).
-SIM_ACTION_SPACE = {"panda": "velocity", "so101": "absolute", "g1_dex1": "absolute"}
+# What each simulated robot's policy predicts. The Panda: joint position targets relative to the state
+# at the chunk's start, gripper absolute (openpi's DeltaActions), at DROID's 15 Hz. DROID's own joint
+# velocities imitated worse on this benchmark (docs/design/learning.md); the `droid` preset keeps them.
+# The SO-101 and G1: absolute joint positions, as their datasets. The sim rigs' default action modes
+# (`morphformer sim list`) record the columns these read.
+SIM_ACTION_SPACE = {"panda": "delta", "so101": "absolute", "g1_dex1": "absolute"}
 ENV_STATE_KEY = "observation.environment_state"  # the object's and the target's poses [14]
 
 
