@@ -35,3 +35,7 @@ class RequestError(MorphformerError):
 
 class TooManyJointsError(ConfigError, ValueError):
     """A robot with more action joints than the model has action dims (a ValueError too, as before)."""
+
+
+class StudyError(ConfigError):
+    """An unknown study, a study run that its budget or its earlier results forbid, or a corrupt results file."""

@@ -68,7 +68,7 @@ def summary_columns(row: Mapping[Condition, SuccessRate]) -> dict[str, SuccessRa
     return columns
 
 
-def _rank_marks(values: Sequence[float | None]) -> list[int]:
+def rank_marks(values: Sequence[float | None]) -> list[int]:
     """1 for the best value of a column, 2 for the second best (ties share a rank), else 0."""
     distinct = sorted({round(v, 6) for v in values if v is not None}, reverse=True)
     ranks = {v: i + 1 for i, v in enumerate(distinct[:2])} if len(distinct) > 1 else {}
@@ -97,7 +97,7 @@ def _table_cells(results: ResultTable) -> tuple[list[str], list[list[tuple[float
 def markdown_table(results: ResultTable) -> str:
     """`| Variant | Avg | [Macro] | emb/task ... |` with `SR ± Δ` in percent; best SR per column bold."""
     header, rows = _table_cells(results)
-    marks = [_rank_marks([row[c][0] for row in rows]) for c in range(len(header))]
+    marks = [rank_marks([row[c][0] for row in rows]) for c in range(len(header))]
     lines = [
         "| Variant | " + " | ".join(header) + " |",
         "|---|" + "---:|" * len(header),
@@ -153,7 +153,7 @@ def report_markdown(results: Mapping[str, Mapping[Condition, TaskResult]]) -> st
 def latex_table(results: ResultTable, caption: str = "Success rate (SR\\%) with the Wilson 95\\% CI half-width.") -> str:
     """A booktabs table like the paper's (needs `booktabs` and `ulem` for \\uline)."""
     header, rows = _table_cells(results)
-    marks = [_rank_marks([row[c][0] for row in rows]) for c in range(len(header))]
+    marks = [rank_marks([row[c][0] for row in rows]) for c in range(len(header))]
     escape = str.maketrans({"_": r"\_", "%": r"\%", "&": r"\&"})
     lines = [
         r"\begin{table}[t]",

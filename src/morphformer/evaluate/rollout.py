@@ -274,7 +274,11 @@ def _seed_sampling(seed: int) -> None:
     np.random.seed(seed)
 
 
-def _trials_in_process(policy: RobotPolicy, condition: Condition, seeds: Sequence[int], config: RolloutConfig) -> list[TrialResult]:
+def trials_in_process(policy: RobotPolicy, condition: Condition, seeds: Sequence[int], config: RolloutConfig) -> list[TrialResult]:
+    """One shard of seeds in this process. Its results depend on the policy, the seeds and the
+    config, not on which process runs it or what ran there before (the sampling noise is seeded
+    from the shard's first seed): a caller that keeps its shards fixed (the study runner's blocks)
+    may run them in any process and order, and resume between them."""
     embodiment, task = condition
     first_video_seed = config.base_seed + config.videos
 
@@ -292,7 +296,7 @@ def _worker(loader: PolicyLoader, condition: Condition, seeds: Sequence[int], co
     import torch
 
     torch.set_num_threads(1)  # workers share the cores; one intra-op thread each
-    return _trials_in_process(loader(condition[0]), condition, seeds, config)
+    return trials_in_process(loader(condition[0]), condition, seeds, config)
 
 
 def evaluate_policy(
@@ -316,7 +320,7 @@ def evaluate_policy(
         for condition in conditions:
             if is_loader and condition[0] not in policies:
                 policies[condition[0]] = policy(condition[0])
-            trials[condition] = _trials_in_process(policies[condition[0]] if is_loader else policy, condition, seeds, config)
+            trials[condition] = trials_in_process(policies[condition[0]] if is_loader else policy, condition, seeds, config)
     else:
         jobs = [(c, shard.tolist()) for c in conditions for shard in np.array_split(seeds, config.workers) if len(shard)]
         with ProcessPoolExecutor(config.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
