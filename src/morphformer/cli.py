@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "eval": ("morphformer.evaluate.commands", "evaluate a checkpoint in simulation (success rate, Wilson CI)"),
     "report": ("morphformer.evaluate.report_command", "one paper-style table (SR ± Δ, progress) from several eval folders"),
     "quickstart": ("morphformer.quickstart", "collect, train, evaluate baseline vs morphology on CPU"),
+    "study": ("morphformer.study.commands", "rerun a paper table (list, run, report): resumable, with verdicts"),
     "serve": ("morphformer.serve.commands", "serve a checkpoint over the openpi websocket protocol"),
 }
 

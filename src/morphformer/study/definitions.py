@@ -1,0 +1,316 @@
+"""The paper's tables as data: each study is a list of conditions (a training preset plus overrides),
+one budget, and the orderings the paper claims (docs/design/study.md).
+
+A condition trains on its preset's datasets (optionally a subset of its tasks) and is evaluated on
+exactly the tasks it trained on. Every condition of a study shares the study's budget, training
+seeds and evaluation settings, so rows differ only in what the condition names.
+
+| study             | rows | seeds | what it reruns                                              |
+|-------------------|-----:|------:|-------------------------------------------------------------|
+| droid_variants    | 7    | 2     | DROID table: baseline, KT, +Full, +Mix, +Soft, +FiLM, +Mix+FiLM |
+| multi_embodiment  | 6    | 2     | Panda-SO101 curves: 8:2 mixture, and each robot alone       |
+| g1_variants       | 6    | 1     | G1 Dex1 table                                               |
+| chunks            | 5    | 1     | G in {1, 2, 4, 8, 16}, KT + Mix + FiLM                      |
+| akt               | 4    | 1     | M in {0, 1, 2, 4} auxiliary kinematic tokens, KT + Mix      |
+| bias_init         | 5    | 1     | Soft-Mask init zero / hard / mix / linear, and KT + Mix     |
+| encoders          | 4    | 1     | linear vs lin_swiglu_lin KT encoder, KT and KT + Mix        |
+| film_axis_frame   | 2    | 1     | FiLM axes in joint vs base frame, on the mixture (not in the paper) |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from morphformer.errors import StudyError
+
+Operator = Literal[">", ">=", "<", "<="]
+OPERATORS = (">", ">=", "<", "<=")
+AVG = "Avg"  # a claim's metric: SR pooled over all the condition's tasks (else an embodiment's name)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """An ordering the paper states: `left op right` on `metric` (condition names of the study).
+
+    `metric` is "Avg" (SR pooled over each condition's tasks) or an embodiment (pooled over its
+    tasks). `statement` is the paper's wording the claim comes from; one statement may need several
+    claims ("Soft < hard masks" is Soft < Full and Soft < Mix)."""
+
+    left: str
+    op: Operator
+    right: str
+    statement: str
+    metric: str = AVG
+
+    def __post_init__(self) -> None:
+        if self.op not in OPERATORS:
+            raise StudyError(f"claim {self.left} {self.op} {self.right}: the operator must be one of {', '.join(OPERATORS)}")
+        if self.left == self.right:
+            raise StudyError(f"claim {self.left} {self.op} {self.right} compares a condition with itself")
+
+    def __str__(self) -> str:
+        where = "" if self.metric == AVG else f" ({self.metric})"
+        return f"{self.left} {self.op} {self.right}{where}"
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One row: `preset` (train/presets.py `<protocol>/<variant>`) with `overrides` (`key=value`, as
+    `morphformer train` takes them, e.g. `morphology_overrides.chunks=4`), trained on the preset's
+    datasets of `train_tasks` (task ids; () = all of them) and evaluated on those tasks."""
+
+    name: str  # results folder and claim key
+    preset: str
+    label: str  # table row
+    overrides: tuple[str, ...] = ()
+    train_tasks: tuple[str, ...] = ()
+    paper_sr: float | None = None  # the paper's number for this row (the study's `paper_metric`), %
+
+
+@dataclass(frozen=True)
+class Budget:
+    """What each condition gets, per training seed. `calibrated` is set once the numbers were chosen
+    on the baseline alone (its SR within 30-70 %, issue 12) on the frozen regime; until then
+    `study run` refuses the study without --allow-uncalibrated."""
+
+    demos: int  # successful expert demonstrations per task
+    train_steps: int
+    trials: int  # evaluation trials per task at the final step (paper: 300)
+    curve_points: int = 1  # evaluated checkpoints, evenly spaced; the last is the final step
+    curve_trials: int = 0  # trials per task at each earlier point
+    calibrated: bool = False
+    note: str = ""  # how the numbers were chosen
+
+    def __post_init__(self) -> None:
+        for name in ("demos", "train_steps", "trials", "curve_points"):
+            if getattr(self, name) < 1:
+                raise StudyError(f"budget {name} must be >= 1, got {getattr(self, name)}")
+        if self.train_steps % self.curve_points:
+            raise StudyError(f"budget: train_steps {self.train_steps} is not a multiple of curve_points {self.curve_points}")
+        if self.curve_points > 1 and self.curve_trials < 1:
+            raise StudyError(f"budget: {self.curve_points} curve points need curve_trials >= 1")
+
+    def curve_steps(self) -> tuple[int, ...]:
+        """Training steps evaluated, ascending; the last is `train_steps`."""
+        return tuple(self.train_steps * k // self.curve_points for k in range(1, self.curve_points + 1))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """How trials run (evaluate/rollout.py). Trials run in blocks of `block` consecutive seeds, each
+    block on `num_envs` envs with its own sampling seed, so a block's results do not depend on which
+    process runs it or on what ran before: the unit of resuming (docs/design/study.md)."""
+
+    replan_steps: int = 8
+    num_envs: int = 10
+    block: int = 20
+    max_steps: int | None = None  # None: the task's time limit
+
+    def __post_init__(self) -> None:
+        for name in ("replan_steps", "num_envs", "block"):
+            if getattr(self, name) < 1:
+                raise StudyError(f"evaluation {name} must be >= 1, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    title: str  # the paper's table or figure this reruns
+    conditions: tuple[Condition, ...]
+    budget: Budget
+    claims: tuple[Claim, ...] = ()
+    seeds: int = 1  # training seeds 0 .. seeds-1
+    overrides: tuple[str, ...] = ()  # for every condition, before its own
+    evaluation: Evaluation = Evaluation()
+    paper_metric: str = AVG  # what the conditions' paper_sr are: "Avg" or "Macro"
+
+    def __post_init__(self) -> None:
+        names = [c.name for c in self.conditions]
+        if not names:
+            raise StudyError(f"study {self.name}: no conditions")
+        if len(set(names)) != len(names):
+            raise StudyError(f"study {self.name}: condition names repeat ({', '.join(names)})")
+        for claim in self.claims:
+            for side in (claim.left, claim.right):
+                if side not in names:
+                    raise StudyError(f"study {self.name}: claim {claim} names {side!r}, not one of its conditions ({', '.join(names)})")
+        if self.seeds < 1:
+            raise StudyError(f"study {self.name}: seeds must be >= 1, got {self.seeds}")
+
+    def condition(self, name: str) -> Condition:
+        return next(c for c in self.conditions if c.name == name)
+
+
+# The budget is not chosen yet: the regime (tasks, experts, model, steps) is being tuned so that the
+# baseline learns (docs/design/learning.md). These placeholders are the sim presets' own numbers and
+# the paper's trial count; each study's budget is set on its baseline alone, then marked calibrated.
+_PLACEHOLDER = "placeholder (the sim presets' 6000 steps, 100 demos per task): not chosen on the baseline yet"
+PLACEHOLDER = Budget(demos=100, train_steps=6000, trials=300, note=_PLACEHOLDER)
+PLACEHOLDER_CURVES = Budget(demos=100, train_steps=6000, trials=300, curve_points=4, curve_trials=100, note=_PLACEHOLDER)
+
+
+def _variants(protocol: str, rows: tuple[tuple[str, str, float | None], ...], **fields) -> tuple[Condition, ...]:
+    """One condition per (variant, label, paper SR) of `protocol`."""
+    return tuple(Condition(variant, f"{protocol}/{variant}", label, paper_sr=paper, **fields) for variant, label, paper in rows)
+
+
+def _best(best: str, others: tuple[str, ...], statement: str) -> tuple[Claim, ...]:
+    return tuple(Claim(best, ">", other, statement) for other in others)
+
+
+_DROID_ROWS = (
+    ("baseline", "pi0.5", 19.7),
+    ("kt", "KT", 36.0),
+    ("kt_full", "KT + Full-Mask", 30.1),
+    ("kt_mix", "KT + Mix-Mask", 36.9),
+    ("kt_soft", "KT + Soft-Mask", 26.1),
+    ("kt_film", "KT + FiLM", 37.7),
+    ("kt_mix_film", "KT + Mix-Mask + FiLM", 47.4),
+)
+DROID_VARIANTS = Study(
+    name="droid_variants",
+    title="Single-embodiment results on DROID (paper Table: KT, masks, FiLM)",
+    conditions=_variants("sim_panda", _DROID_ROWS),
+    budget=PLACEHOLDER,
+    seeds=2,
+    claims=(
+        Claim("kt", ">", "baseline", "KT > baseline"),
+        Claim("kt_mix", ">=", "kt", "Mix >= none > Full"),
+        Claim("kt", ">", "kt_full", "Mix >= none > Full"),
+        Claim("kt_soft", "<", "kt_full", "Soft < hard masks"),
+        Claim("kt_soft", "<", "kt_mix", "Soft < hard masks"),
+        Claim("kt_film", ">", "kt", "FiLM adds"),
+        Claim("kt_mix_film", ">", "kt_mix", "FiLM adds"),
+        *_best("kt_mix_film", ("baseline", "kt", "kt_full", "kt_soft", "kt_film"), "KT + Mix + FiLM best"),
+    ),
+)
+
+# The 8:2 mixture, and each robot alone at the same budget (demos per task, steps): transfer or
+# interference shows as the mixture's per-robot SR against the single-robot run's.
+MULTI_EMBODIMENT = Study(
+    name="multi_embodiment",
+    title="Multi-embodiment learning curves on Panda-SO101 (paper Figure: Macro SR vs steps)",
+    conditions=(
+        Condition("mix_baseline", "sim_panda_so101/baseline", "pi0.5, Panda:SO-101 8:2", paper_sr=13.75),
+        Condition("mix_kt_mix_film", "sim_panda_so101/kt_mix_film", "KT + Mix + FiLM, Panda:SO-101 8:2", paper_sr=21.0),
+        Condition("panda_baseline", "sim_panda/baseline", "pi0.5, Panda alone"),
+        Condition("panda_kt_mix_film", "sim_panda/kt_mix_film", "KT + Mix + FiLM, Panda alone"),
+        Condition("so101_baseline", "sim_panda_so101/baseline", "pi0.5, SO-101 alone", train_tasks=("orange_on_plate",)),
+        Condition("so101_kt_mix_film", "sim_panda_so101/kt_mix_film", "KT + Mix + FiLM, SO-101 alone",
+                  train_tasks=("orange_on_plate",)),  # fmt: skip
+    ),
+    budget=PLACEHOLDER_CURVES,
+    seeds=2,
+    paper_metric="Macro",
+    claims=(  # the paper claims Macro SR; Macro has no Wilson interval, so each robot's pooled SR is tested
+        Claim("mix_kt_mix_film", ">", "mix_baseline", "ours above pi0.5 throughout training (Macro SR)", metric="panda"),
+        Claim("mix_kt_mix_film", ">", "mix_baseline", "ours above pi0.5 throughout training (Macro SR)", metric="so101"),
+    ),
+)
+
+_G1_ROWS = (
+    ("baseline", "pi0.5", 24.7),
+    ("kt", "KT", 24.3),
+    ("kt_full", "KT + Full-Mask", 23.8),
+    ("kt_mix", "KT + Mix-Mask", 27.3),
+    ("kt_film", "KT + FiLM", 25.3),
+    ("kt_mix_film", "KT + Mix-Mask + FiLM", 28.0),
+)
+G1_VARIANTS = Study(
+    name="g1_variants",
+    title="Single-embodiment results on Unitree G1 Dex1 (16-DoF bimanual)",
+    conditions=_variants("sim_g1", _G1_ROWS),
+    budget=PLACEHOLDER,
+    claims=(
+        *_best("kt_mix_film", ("baseline", "kt", "kt_full", "kt_mix", "kt_film"), "KT + Mix + FiLM best"),
+        Claim("kt_mix", ">", "kt", "Mix-Mask improves on KT"),
+    ),
+)
+
+# The issue asks for G with KT + Mix + FiLM; the paper's chunk table is KT alone (its G=1 row is the
+# KT row), so the paper's numbers are not this table's and are left out.
+CHUNKS = Study(
+    name="chunks",
+    title="Effect of the temporal chunk size G (KT + Mix-Mask + FiLM)",
+    conditions=tuple(
+        Condition(f"g{g}", "sim_panda/kt_mix_film", f"G = {g}", overrides=(f"morphology_overrides.chunks={g}",)) for g in (1, 2, 4, 8, 16)
+    ),
+    budget=PLACEHOLDER,
+    claims=_best("g1", ("g2", "g4", "g8", "g16"), "G = 1 best; larger chunks reduce SR"),
+)
+
+# The paper's AKT table adds M auxiliary tokens under each mask; its largest gain is under Mix-Mask
+# (37.0 -> 47.3), so the M sweep runs on KT + Mix.
+AKT = Study(
+    name="akt",
+    title="Effect of auxiliary kinematic tokens M (KT + Mix-Mask)",
+    conditions=tuple(
+        Condition(f"m{m}", "sim_panda/kt_mix", f"M = {m}", overrides=(f"morphology_overrides.aux_tokens={m}",), paper_sr=paper)
+        for m, paper in ((0, 37.0), (1, 47.3), (2, None), (4, None))
+    ),
+    budget=PLACEHOLDER,
+    claims=(Claim("m1", ">", "m0", "AKT improves SR, especially with Mix-Mask"),),
+)
+
+# kt_mix is a reference row: the paper's claim that every Soft-Mask init stays below the hard masks.
+BIAS_INIT = Study(
+    name="bias_init",
+    title="Effect of the Soft-Mask bias initialisation",
+    conditions=(
+        *(
+            Condition(f"soft_{init}", "sim_panda/kt_soft", f"Soft-Mask, {init} init", overrides=(f"morphology_overrides.topology_init={init}",),
+                      paper_sr=paper)  # fmt: skip
+            for init, paper in (("zero", 26.1), ("hard", 25.1), ("mix", 28.1), ("linear", 20.4))
+        ),
+        Condition("kt_mix", "sim_panda/kt_mix", "KT + Mix-Mask", paper_sr=36.9),
+    ),
+    budget=PLACEHOLDER,
+    claims=(
+        *_best("soft_mix", ("soft_zero", "soft_hard", "soft_linear"), "Mix init best among Soft-Mask inits"),
+        *(Claim(f"soft_{init}", "<", "kt_mix", "every Soft-Mask init below Mix-Mask") for init in ("zero", "hard", "mix", "linear")),
+    ),
+)
+
+ENCODERS = Study(
+    name="encoders",
+    title="Kinematic-token encoder: linear vs lin_swiglu_lin (paper appendix)",
+    conditions=tuple(
+        Condition(f"{base}_{encoder}", f"sim_panda/{base}", f"{label}, {encoder}", overrides=(f"morphology_overrides.encoder={encoder}",),
+                  paper_sr=paper)  # fmt: skip
+        for base, label, encoder, paper in (
+            ("kt", "KT", "linear", 26.7),
+            ("kt", "KT", "lin_swiglu_lin", 36.0),
+            ("kt_mix", "KT + Mix-Mask", "linear", 27.7),
+            ("kt_mix", "KT + Mix-Mask", "lin_swiglu_lin", 36.9),
+        )
+    ),
+    budget=PLACEHOLDER,
+    claims=(
+        Claim("kt_lin_swiglu_lin", ">", "kt_linear", "lin_swiglu_lin above linear"),
+        Claim("kt_mix_lin_swiglu_lin", ">", "kt_mix_linear", "lin_swiglu_lin above linear"),
+    ),
+)
+
+# Beyond the paper: no claimed ordering, the table is the result.
+FILM_AXIS_FRAME = Study(
+    name="film_axis_frame",
+    title="FiLM descriptors with joint-frame vs base-frame axes, Panda:SO-101 8:2 (not in the paper)",
+    conditions=tuple(
+        Condition(f"axes_{frame}", "sim_panda_so101/kt_mix_film", f"KT + Mix + FiLM, {frame}-frame axes",
+                  overrides=(f"morphology_overrides.axis_frame={frame}",))  # fmt: skip
+        for frame in ("joint", "base")
+    ),
+    budget=PLACEHOLDER,
+)
+
+# In the issue's order of work: the headline tables first.
+STUDIES: dict[str, Study] = {
+    s.name: s for s in (DROID_VARIANTS, MULTI_EMBODIMENT, G1_VARIANTS, CHUNKS, AKT, BIAS_INIT, ENCODERS, FILM_AXIS_FRAME)
+}
+
+
+def get_study(name: str) -> Study:
+    if name not in STUDIES:
+        raise StudyError(f"unknown study {name!r}; choose from {', '.join(STUDIES)} (`morphformer study list`)")
+    return STUDIES[name]

@@ -1,0 +1,438 @@
+"""`morphformer study run NAME`: every condition of a study, trained and evaluated the same way,
+resumable at every level (docs/design/study.md).
+
+One job = one condition at one training seed; jobs run seed by seed (every condition at seed 0
+first, so a whole first-seed table exists early). A job:
+1. is skipped when its summary.json is there for this many trials;
+2. collects the datasets it trains on, shared by the study under `<work>/data/`, unless they are
+   there already (made the same way, with exactly the budget's demonstrations);
+3. trains into `<work>/<condition>/seed_<k>/` (the trainer resumes from the last checkpoint there),
+   unless its trials are all recorded already;
+4. runs the trials that trials.csv does not hold, in fixed blocks of seeds, rewriting trials.csv
+   after each block; then writes summary.json from trials.csv.
+Killed at any point, the same command continues where the last complete file left off.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import functools
+import json
+import multiprocessing
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+from morphformer.errors import StudyError
+from morphformer.evaluate.rollout import Condition as Task
+from morphformer.evaluate.rollout import RolloutConfig, TrialResult
+from morphformer.study import results
+from morphformer.study.definitions import Condition, Evaluation, Study
+from morphformer.study.progress import StudyProgress, format_duration
+
+Block = tuple[int, Task, tuple[int, ...]]  # (checkpoint step, task, trial seeds)
+
+
+@dataclass(frozen=True)
+class Costs:
+    """Seconds per unit on the reference 2-core machine: the quickstart's measured state-track costs
+    (docs/design/evaluation.md, tiny model, batch 32). Estimates only; the running study measures its own."""
+
+    per_episode: float = 0.7  # one expert demonstration collected, 2 worker processes
+    per_train_step: float = 0.16
+    per_trial: float = 0.35  # one evaluation trial, its share of batched inference included
+
+
+COSTS = Costs()
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    out: Path  # results: small files, committed
+    work: Path  # datasets and checkpoints, git-ignored
+    seeds: int  # training seeds 0 .. seeds-1
+    trials: int  # trials per task at the final step
+    workers: int = 1  # processes for collection and evaluation
+    allow_uncalibrated: bool = False
+
+
+@dataclass(frozen=True)
+class Job:
+    """One condition at one training seed."""
+
+    study: Study
+    condition: Condition
+    seed: int
+    config: object  # TrainConfig
+    tasks: tuple[Task, ...]  # trained on and evaluated on
+    points: tuple[tuple[int, int], ...]  # (checkpoint step, trials per task); the last is the final step
+    results_dir: Path
+
+    @property
+    def label(self) -> str:
+        return f"{self.condition.name} seed {self.seed}"
+
+    def made_with(self) -> dict:
+        """condition.json: the resolved training config without paths, how its data was made, how it is evaluated."""
+        train = json.loads(json.dumps(self.config.to_dict()))
+        train.pop("output_dir")
+        for spec in train["datasets"]:
+            spec.pop("root")
+        return {
+            "study": self.study.name,
+            "condition": self.condition.name,
+            "seed": self.seed,
+            "train": train,
+            "data": {f"{e}/{t}": dataclasses.asdict(need) for (e, t), need in data_needs([self]).items()},
+            "evaluation": dataclasses.asdict(self.study.evaluation),
+            "steps": [step for step, _ in self.points],
+        }
+
+
+@dataclass(frozen=True)
+class DataNeed:
+    """How a task's demonstrations must be recorded for the jobs that train on it."""
+
+    demos: int
+    obs_mode: str
+    action_mode: str  # COMMAND_MODE of the binding's action space (data/actions.py)
+    action_noise: float  # the rig's DART noise, rad
+
+
+# ---- planning ------------------------------------------------------------------------------
+
+
+def _task_of(spec) -> Task:
+    """(embodiment, task) of a sim preset's dataset (`local/<embodiment>_<task>`, train/presets.py)."""
+    from morphformer.sim.tasks import TASKS
+
+    task = spec.repo_id.removeprefix(f"local/{spec.embodiment}_")
+    if (spec.embodiment, task) not in TASKS:
+        raise StudyError(f"dataset {spec.repo_id}: studies train on the sim presets' datasets (local/<embodiment>_<task>); {task!r} is no sim task")
+    return spec.embodiment, task
+
+
+def train_config(study: Study, condition: Condition, seed: int, work: Path):
+    """The condition's preset with the study's and its own overrides, on the datasets under
+    `<work>/data/`, sized by the study's budget."""
+    from morphformer.train.config import apply_overrides
+    from morphformer.train.presets import PRESETS
+
+    if condition.preset not in PRESETS:
+        raise StudyError(f"study {study.name}, condition {condition.name}: unknown preset {condition.preset!r} (`morphformer train --list`)")
+    preset = PRESETS[condition.preset]
+    chosen = [(spec, _task_of(spec)) for spec in preset.datasets]
+    if condition.train_tasks:
+        chosen = [(spec, task) for spec, task in chosen if task[1] in condition.train_tasks]
+        if {t for _, (_, t) in chosen} != set(condition.train_tasks):
+            raise StudyError(f"condition {condition.name}: train_tasks {condition.train_tasks} are not all tasks of preset {condition.preset}")
+    for spec, task in chosen:
+        if spec.env_state_key is None:
+            raise StudyError(f"condition {condition.name}: {condition.preset} reads cameras; studies run the state track (sim_* presets)")
+    datasets = tuple(dataclasses.replace(spec, root=str(Path(work) / "data" / f"{e}_{t}")) for spec, (e, t) in chosen)
+    config = apply_overrides(preset.replace(datasets=datasets), [*study.overrides, *condition.overrides])
+    budget, steps = study.budget, study.budget.train_steps
+    curves = budget.curve_points > 1
+    return config.replace(
+        name=f"study/{study.name}/{condition.name}",
+        seed=seed,
+        steps=steps,
+        warmup_steps=min(config.warmup_steps, steps // 10),
+        # curves: a checkpoint at every evaluated step, all kept; else one kept, saved often enough to resume
+        save_interval=steps // budget.curve_points if curves else max(1, steps // 10),
+        keep_checkpoints=0 if curves else 1,
+        log_interval=max(1, min(config.log_interval, steps // 100)),
+        output_dir=str(Path(work) / condition.name / f"seed_{seed}"),
+    )
+
+
+def plan(study: Study, options: RunOptions) -> list[Job]:
+    """Every (condition, seed) job, seed by seed."""
+    budget = study.budget
+    curve_trials = min(budget.curve_trials, options.trials)
+    points = tuple((step, curve_trials) for step in budget.curve_steps()[:-1]) + ((budget.train_steps, options.trials),)
+    jobs = []
+    for seed in range(options.seeds):
+        for condition in study.conditions:
+            config = train_config(study, condition, seed, options.work)
+            tasks = tuple(_task_of(spec) for spec in config.datasets)
+            jobs.append(Job(study, condition, seed, config, tasks, points, results.seed_dir(options.out, condition.name, seed)))
+    return jobs
+
+
+def data_needs(jobs: Sequence[Job]) -> dict[Task, DataNeed]:
+    """One dataset per task; two jobs that need it recorded differently cannot share the study's folder."""
+    from morphformer.data.actions import COMMAND_MODE
+    from morphformer.sim.robots import get_rig
+
+    needs: dict[Task, DataNeed] = {}
+    for job in jobs:
+        for spec, task in zip(job.config.datasets, job.tasks):
+            need = DataNeed(job.study.budget.demos, "state", COMMAND_MODE[spec.action_space], get_rig(task[0]).action_noise)
+            if needs.setdefault(task, need) != need:
+                raise StudyError(f"study {job.study.name}: {task[0]}/{task[1]} is needed as {needs[task]} and as {need}; give one of them its own study")
+    return needs
+
+
+def estimate(study: Study, seeds: int, trials: int, costs: Costs = COSTS) -> dict[str, float]:
+    """Seconds per stage of the whole study (nothing done yet), from the unit costs."""
+    jobs = plan(study, RunOptions(Path("results"), Path("runs"), seeds, trials))
+    return {
+        "collect": costs.per_episode * study.budget.demos * len(data_needs(jobs)),
+        "train": costs.per_train_step * study.budget.train_steps * len(jobs),
+        "evaluate": costs.per_trial * sum(n * len(job.tasks) for job in jobs for _, n in job.points),
+    }
+
+
+# ---- data ------------------------------------------------------------------------------------
+
+
+def _dataset_ready(root: Path, need: DataNeed) -> bool:
+    from morphformer.sim import collect
+
+    sidecar = root / collect.SIDECAR
+    if not sidecar.is_file():
+        return False
+    made = json.loads(sidecar.read_text())
+    seeds = made.get("seeds") or ()
+    return (len(seeds) == need.demos and min(seeds) >= collect.DEMO_SEED and made.get("obs_mode") == need.obs_mode
+            and made.get("action_mode") == need.action_mode and made.get("action_noise") == need.action_noise)  # fmt: skip
+
+
+def collect_datasets(needs: dict[Task, DataNeed], work: Path, workers: int, log: Callable[[str], None]) -> None:
+    """`morphformer collect` (in-process) for each task whose dataset is not there as needed."""
+    from morphformer.sim import collect
+
+    for (embodiment, task), need in needs.items():
+        root = Path(work) / "data" / f"{embodiment}_{task}"
+        if _dataset_ready(root, need):
+            continue
+        parser = argparse.ArgumentParser()
+        collect.add_arguments(parser)
+        args = parser.parse_args([
+            "--embodiment", embodiment, "--task", task, "--episodes", str(need.demos), "--out", str(root),
+            "--workers", str(workers), "--obs-mode", need.obs_mode, "--action-mode", need.action_mode,
+            "--action-noise", repr(need.action_noise), "--repo-id", f"local/{embodiment}_{task}", "--overwrite",
+        ])  # fmt: skip
+        start = time.perf_counter()
+        if collect.run(args) != 0:
+            raise StudyError(f"collect {embodiment}/{task}: the expert fell short of {need.demos} demonstrations (see above)")
+        log(f"collected {embodiment}/{task}: {need.demos} demonstrations in {time.perf_counter() - start:.0f} s -> {root}")
+
+
+# ---- training --------------------------------------------------------------------------------
+
+
+def _trained_steps(run_dir: Path) -> int:
+    from morphformer.train.checkpoint import list_checkpoints
+
+    found = list_checkpoints(run_dir)
+    return int(found[-1].name.removeprefix("step_")) if found else 0
+
+
+def _logged_step(run_dir: Path) -> int:
+    """The last step in the run's metrics.jsonl (0 before the first log line)."""
+    from morphformer.train.trainer import METRICS_FILE
+
+    path = Path(run_dir) / METRICS_FILE
+    lines = path.read_text().splitlines() if path.is_file() else []
+    return int(json.loads(lines[-1])["step"]) if lines else 0
+
+
+def train_job(job: Job) -> None:
+    from morphformer.train.trainer import train
+
+    train(job.config, resume=True, show_progress=False)
+
+
+# ---- evaluation ------------------------------------------------------------------------------
+
+
+def blocks_to_run(job: Job, done: dict[results.TrialKey, TrialResult]) -> list[Block]:
+    """The blocks of `block` consecutive seeds (0, 1, ... per task and step) with a trial missing;
+    a block whose trials are all recorded is never run again."""
+    size = job.study.evaluation.block
+    todo = []
+    for step, trials in job.points:
+        for task in job.tasks:
+            for start in range(0, trials, size):
+                seeds = tuple(s for s in range(start, min(start + size, trials)) if (step, *task, s) not in done)
+                if seeds:
+                    todo.append((step, task, seeds))
+    return todo
+
+
+@functools.lru_cache(maxsize=2)
+def _policy(checkpoint: str, embodiment: str):
+    from morphformer.train.checkpoint import load_policy
+
+    return load_policy(checkpoint, embodiment=embodiment)
+
+
+@contextlib.contextmanager
+def _one_thread() -> Iterator[None]:
+    """One torch thread while trials run, in every process alike: results then do not depend on
+    --workers (and training after it gets its threads back)."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
+def run_block(checkpoint: str, task: Task, seeds: tuple[int, ...], evaluation: Evaluation) -> list[TrialResult]:
+    """One block of trials (a worker process's job; picklable arguments)."""
+    from morphformer.evaluate.rollout import trials_in_process
+
+    config = RolloutConfig(trials=len(seeds), base_seed=seeds[0], replan_steps=evaluation.replan_steps, num_envs=evaluation.num_envs,
+                           max_steps=evaluation.max_steps)  # fmt: skip
+    with _one_thread():
+        return trials_in_process(_policy(checkpoint, task[0]), task, seeds, config)
+
+
+def evaluate_blocks(job: Job, blocks: list[Block], workers: int, on_block: Callable[[Block, list[TrialResult]], None]) -> None:
+    """Runs `blocks`, calling `on_block` in this process as each finishes (in any order with workers > 1)."""
+    from morphformer.train.checkpoint import step_dir
+
+    run_dir = job.config.run_dir
+
+    def args(block: Block):
+        step, task, seeds = block
+        return str(step_dir(run_dir, step)), task, seeds, job.study.evaluation
+
+    if workers == 1:
+        for block in blocks:
+            on_block(block, run_block(*args(block)))
+        return
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        pending = {pool.submit(run_block, *args(block)): block for block in blocks}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                on_block(pending.pop(future), future.result())
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+# ---- one job, the whole study ---------------------------------------------------------------
+
+
+def _summary_header(job: Job) -> dict:
+    return {
+        "study": job.study.name,
+        "condition": job.condition.name,
+        "label": job.condition.label,
+        "seed": job.seed,
+        "trials": job.points[-1][1],
+        "curve_trials": job.points[0][1] if len(job.points) > 1 else None,
+        "budget_calibrated": job.study.budget.calibrated,
+    }
+
+
+def is_finished(job: Job) -> bool:
+    path = job.results_dir / results.SUMMARY_FILE
+    if not path.is_file():
+        return False
+    summary = results.read_summary(path)
+    header = _summary_header(job)
+    return all(summary.get(key) == header[key] for key in ("trials", "curve_trials"))
+
+
+def remaining_units(job: Job) -> dict[str, int]:
+    """Training steps and trials an unfinished job has left, from its files."""
+    blocks = blocks_to_run(job, results.read_trials(job.results_dir / results.TRIALS_FILE))
+    steps = job.config.steps - _trained_steps(job.config.run_dir) if blocks else 0
+    return {"train": max(0, steps), "trial": sum(len(seeds) for _, _, seeds in blocks)}
+
+
+def run_job(job: Job, index: int, workers: int, progress: StudyProgress, log: Callable[[str], None]) -> None:
+    csv_path = job.results_dir / results.TRIALS_FILE
+    results.check_condition(job.results_dir / results.CONDITION_FILE, job.made_with())
+    done = results.read_trials(csv_path)
+    blocks = blocks_to_run(job, done)
+    if blocks:
+        run_dir = job.config.run_dir
+        if _trained_steps(run_dir) < job.config.steps:
+            start, first = time.perf_counter(), _trained_steps(run_dir)
+            log(f"{job.label}: training {job.config.steps} steps" + (f", resuming at step {first}" if first else "") + f" ({run_dir})")
+            with progress.stage(index, "train", lambda: _logged_step(run_dir) - first):
+                train_job(job)
+            log(f"{job.label}: trained in {format_duration(time.perf_counter() - start)}")
+        start, count = time.perf_counter(), [0]
+
+        def on_block(block: Block, trials: list[TrialResult]) -> None:
+            step, task, _ = block
+            done.update({(step, *task, trial.seed): trial for trial in trials})
+            results.write_trials(csv_path, done)
+            count[0] += len(trials)
+
+        total = sum(len(seeds) for _, _, seeds in blocks)
+        log(f"{job.label}: {total} trials to run" + (f" ({len(done)} recorded already)" if done else ""))
+        with progress.stage(index, "trial", lambda: count[0]):
+            evaluate_blocks(job, blocks, workers, on_block)
+        log(f"{job.label}: {total} trials in {format_duration(time.perf_counter() - start)}")
+    replan = job.study.evaluation.replan_steps
+    points = [(step, {t: results.task_results(done, step, t, range(n), replan) for t in job.tasks}) for step, n in job.points]
+    results.write_summary(job.results_dir / results.SUMMARY_FILE, _summary_header(job), points)
+    progress.finish(index)
+    final = ", ".join(f"{e}/{t} {100 * r.rate.sr:.1f} % ± {100 * r.rate.half_width:.1f}" for (e, t), r in points[-1][1].items())
+    log(f"{job.label}: finished -> {job.results_dir}: {final}")
+
+
+def check_budget(study: Study, options: RunOptions) -> None:
+    if not study.budget.calibrated and not options.allow_uncalibrated:
+        raise StudyError(
+            f"study {study.name}: its budget is not calibrated yet ({study.budget.note or 'no note'}). A comparison on a regime "
+            f"that is still being tuned measures nothing; choose the budget on the baseline alone (docs/design/study.md) and set "
+            f"calibrated=True in study/definitions.py, or pass --allow-uncalibrated to run it anyway (pipeline checks only)"
+        )
+
+
+def run_study(study: Study, options: RunOptions, log: Callable[[str], None] = print, progress_stream=None) -> list[Job]:
+    """Runs every job that is not finished; returns the plan."""
+    check_budget(study, options)
+    jobs = plan(study, options)
+    for job in jobs:  # refuse mixing in results another configuration made, before any work
+        path = job.results_dir / results.CONDITION_FILE
+        if path.is_file():
+            results.check_condition(path, job.made_with())
+    whole = estimate(study, options.seeds, options.trials)
+    todo = [i for i, job in enumerate(jobs) if not is_finished(job)]
+    remaining = [remaining_units(job) if i in todo else {"train": 0, "trial": 0} for i, job in enumerate(jobs)]
+    left = COSTS.per_train_step * sum(r["train"] for r in remaining) + COSTS.per_trial * sum(r["trial"] for r in remaining)
+    log(f"study {study.name}: {len(study.conditions)} conditions x {options.seeds} seed(s), {study.budget.demos} demos per task, "
+        f"{study.budget.train_steps} steps, {options.trials} trials per task; estimated {format_duration(sum(whole.values()))} of CPU "
+        f"for the whole study (collect {format_duration(whole['collect'])}, train {format_duration(whole['train'])}, evaluate "
+        f"{format_duration(whole['evaluate'])}); {len(jobs) - len(todo)} of {len(jobs)} runs finished, about {format_duration(left)} left")  # fmt: skip
+    needs = data_needs([jobs[i] for i in todo if remaining[i]["train"]])
+    collect_datasets(needs, options.work, options.workers, log)
+    costs = {"train": COSTS.per_train_step, "trial": COSTS.per_trial}
+    with StudyProgress(study.name, [job.label for job in jobs], remaining, costs, stream=progress_stream) as progress:
+        for i in todo:
+            run_job(jobs[i], i, options.workers, progress, log)
+    log(f"study {study.name}: all {len(jobs)} runs finished; results in {options.out} (commit them), "
+        f"report with `morphformer study report {study.name}`")  # fmt: skip
+    return jobs
+
+
+def timestamped(path: Path) -> Callable[[str], None]:
+    """A log function: `[elapsed] message` on stdout and appended to `path` (made on the first line)."""
+    start = time.perf_counter()
+
+    def log(message: str) -> None:
+        line = f"[{format_duration(time.perf_counter() - start):>7}] {message}"
+        print(line, flush=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("a") as f:
+            f.write(time.strftime("%Y-%m-%d %H:%M:%S ") + line + "\n")
+
+    return log
+

@@ -1,0 +1,78 @@
+"""The eight studies as data: each condition builds a valid training config, conditions differ in
+what they name only, and the claims refer to the study's own rows."""
+
+from pathlib import Path
+
+import pytest
+
+from morphformer.errors import StudyError
+from morphformer.study.definitions import STUDIES, Budget, Claim, Condition, Study, get_study
+from morphformer.study.runner import RunOptions, data_needs, plan
+
+ISSUE_ORDER = ["droid_variants", "multi_embodiment", "g1_variants", "chunks", "akt", "bias_init", "encoders", "film_axis_frame"]
+
+
+def _jobs(study):
+    return plan(study, RunOptions(out=Path("results"), work=Path("runs"), seeds=1, trials=study.budget.trials))
+
+
+def test_the_issue_names_eight_studies_headline_tables_first():
+    assert list(STUDIES) == ISSUE_ORDER
+
+
+@pytest.mark.parametrize("name", ISSUE_ORDER)
+def test_every_condition_is_a_valid_config_and_no_two_train_the_same_model(name):
+    jobs = _jobs(STUDIES[name])
+    configs = [(job.config.model_config(), [(d.embodiment, d.root) for d in job.config.datasets]) for job in jobs]
+    assert len({repr(c) for c in configs}) == len(jobs)
+    for job in jobs:  # one budget for every row
+        assert job.config.steps == STUDIES[name].budget.train_steps and job.points[-1] == (job.config.steps, STUDIES[name].budget.trials)
+
+
+def test_the_headline_studies_train_two_seeds_and_none_is_calibrated_yet():
+    assert STUDIES["droid_variants"].seeds >= 2 and STUDIES["multi_embodiment"].seeds >= 2
+    assert not any(study.budget.calibrated for study in STUDIES.values())  # the regime is not frozen (docs/design/learning.md)
+
+
+def test_the_ablations_change_only_the_field_they_ablate():
+    chunks = {job.condition.name: job.config.model_config().morphology for job in _jobs(STUDIES["chunks"])}
+    assert {name: m.chunks for name, m in chunks.items()} == {"g1": 1, "g2": 2, "g4": 4, "g8": 8, "g16": 16}
+    assert len({(m.topology, m.film) for m in chunks.values()}) == 1
+    inits = {job.condition.name: job.config.model_config().morphology for job in _jobs(STUDIES["bias_init"])}
+    assert [inits[f"soft_{i}"].topology_init for i in ("zero", "hard", "mix", "linear")] == ["zero", "hard", "mix", "linear"]
+    frames = [job.config.model_config().morphology.axis_frame for job in _jobs(STUDIES["film_axis_frame"])]
+    assert frames == ["joint", "base"]
+
+
+def test_multi_embodiment_trains_each_robot_alone_on_the_mixtures_budget():
+    jobs = {job.condition.name: job for job in _jobs(STUDIES["multi_embodiment"])}
+    assert [t for t in jobs["mix_baseline"].tasks] == [("panda", t) for t in ("cube_in_bowl", "can_in_mug", "banana_in_bin")] + [
+        ("so101", "orange_on_plate")
+    ]
+    assert jobs["so101_baseline"].tasks == (("so101", "orange_on_plate"),)
+    assert {e for e, _ in jobs["panda_kt_mix_film"].tasks} == {"panda"}
+    assert len({(job.config.steps, job.points) for job in jobs.values()}) == 1
+    assert len(jobs["mix_baseline"].points) >= 4  # SR at 4+ points during training
+
+
+def test_datasets_are_recorded_in_the_action_mode_their_binding_reads():
+    needs = data_needs(_jobs(STUDIES["multi_embodiment"]))
+    assert needs[("panda", "cube_in_bowl")].action_mode == "velocity"  # DROID's joint velocities
+    assert needs[("so101", "orange_on_plate")].action_mode == "absolute"
+    assert {need.obs_mode for need in needs.values()} == {"state"}
+
+
+def test_a_claim_must_name_conditions_of_its_study():
+    rows = (Condition("a", "sim_panda/baseline", "A"), Condition("b", "sim_panda/kt", "B"))
+    budget = Budget(demos=1, train_steps=4, trials=1)
+    with pytest.raises(StudyError, match="names 'c', not one of its conditions"):
+        Study("s", "t", rows, budget, claims=(Claim("a", ">", "c", "A > C"),))
+    with pytest.raises(StudyError, match="operator"):
+        Claim("a", "=>", "b", "A => B")
+    with pytest.raises(StudyError, match="not a multiple of curve_points 3"):
+        Budget(demos=1, train_steps=4, trials=1, curve_points=3, curve_trials=1)
+
+
+def test_an_unknown_study_names_the_known_ones():
+    with pytest.raises(StudyError, match="unknown study 'droid'; choose from droid_variants, multi_embodiment"):
+        get_study("droid")

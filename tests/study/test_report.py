@@ -1,0 +1,95 @@
+"""The study report: paper-style cells (SR ± Δ, seed range, bold best / underline second), partial
+studies, and a corrupt summary named as such."""
+
+import json
+
+import pytest
+
+from morphformer.errors import StudyError
+from morphformer.evaluate.rollout import TaskResult, TrialResult
+from morphformer.evaluate.stats import SuccessRate, wilson_interval
+from morphformer.study import results
+from morphformer.study.definitions import Budget, Claim, Condition, Study
+from morphformer.study.report import Cell, latex_table, markdown_table, table_cells, write_report
+
+CUBE, CAN, ORANGE = ("panda", "cube_in_bowl"), ("panda", "can_in_mug"), ("so101", "orange_on_plate")
+STUDY = Study(
+    name="tiny",
+    title="a_table",
+    conditions=(
+        Condition("baseline", "sim_panda/baseline", "pi0.5", paper_sr=19.7),
+        Condition("kt", "sim_panda/kt", "KT", paper_sr=36.0),
+        Condition("kt_mix", "sim_panda/kt_mix", "KT + Mix-Mask"),
+    ),
+    budget=Budget(demos=1, train_steps=10, trials=10, calibrated=True),
+    claims=(Claim("kt", ">", "baseline", "KT > baseline"),),
+    seeds=2,
+)
+
+
+def rate(successes, trials=10):
+    return SuccessRate(successes, trials, *wilson_interval(successes, trials))
+
+
+def test_a_cell_pools_the_seeds_and_shows_their_range():
+    header, cells = table_cells({"kt": {0: {CUBE: rate(2), CAN: rate(6)}, 1: {CUBE: rate(4), CAN: rate(8)}}})
+    assert header == ["Avg", "panda/cube_in_bowl", "panda/can_in_mug"]
+    avg, cube, _ = cells["kt"]
+    assert avg.sr == pytest.approx(50.0) and avg.spread == pytest.approx((40.0, 60.0))  # 20/40 pooled; seeds 8/20, 12/20
+    assert cube.sr == pytest.approx(30.0) and cube.delta == pytest.approx(100 * rate(6, 20).half_width)
+    assert cube.spread == pytest.approx((20.0, 40.0))
+
+
+def test_one_seed_has_no_range_and_several_embodiments_add_macro():
+    header, cells = table_cells({"mix": {0: {CUBE: rate(2), ORANGE: rate(6)}}, "panda": {0: {CUBE: rate(5)}}})
+    assert header == ["Avg", "Macro", "panda/cube_in_bowl", "so101/orange_on_plate"]
+    assert cells["mix"][1] == Cell(pytest.approx(40.0), None, None)  # (20 + 60) / 2
+    assert cells["panda"][1] is None and cells["panda"][3] is None  # a single-robot run has no Macro, no SO-101 cell
+
+
+def test_markdown_and_latex_mark_the_best_bold_and_the_second_underlined():
+    rows = {"baseline": {0: {CUBE: rate(2)}}, "kt": {0: {CUBE: rate(6)}, 1: {CUBE: rate(8)}}, "kt_mix": {}}
+    markdown = markdown_table(STUDY, rows).splitlines()
+    assert markdown[0] == "| Condition | Avg | panda/cube_in_bowl | Paper Avg |"
+    assert markdown[3].startswith("| KT | **70.0** ± ") and "[60.0–80.0]" in markdown[3] and markdown[3].endswith("| 36.0 |")
+    assert markdown[2].startswith("| pi0.5 | <ins>20.0</ins> ± ")
+    assert markdown[4] == "| KT + Mix-Mask | – | – | – |"  # not run yet
+    latex = latex_table(STUDY, rows)
+    assert r"\textbf{70.0}{\footnotesize\,$\pm$\," in latex and r"\,[60.0--80.0]}" in latex
+    assert r"\uline{20.0}" in latex and r"$\pi_{0.5}$ & " in latex
+    assert r"a\_table" in latex and r"\label{tab:study_tiny}" in latex
+
+
+def _write_seed(out, condition, seed, successes, trials=10):
+    outcomes = tuple(TrialResult(s, s < successes, 1.0 if s < successes else None, 5) for s in range(trials))
+    result = TaskResult(*CUBE, outcomes, 8)
+    header = {"study": STUDY.name, "condition": condition, "seed": seed, "trials": trials, "curve_trials": None, "budget_calibrated": True}
+    results.write_summary(results.seed_dir(out, condition, seed) / results.SUMMARY_FILE, header, [(10, {CUBE: result})])
+
+
+def test_a_partial_study_is_reported_as_far_as_it_got(tmp_path):
+    _write_seed(tmp_path, "baseline", 0, 2)
+    _write_seed(tmp_path, "kt", 0, 9)
+    _write_seed(tmp_path, "kt", 1, 8, trials=5)
+    text = write_report(STUDY, tmp_path).read_text()
+    assert text.startswith("# Study `tiny`: a_table (partial)")
+    assert "- pi0.5: 1 of 2 training seeds" in text and "- KT + Mix-Mask: not run yet" in text
+    assert "- KT: 5 trials per task, not the budget's 10" in text
+    assert 'KT > pi0.5 (paper: "KT > baseline"): **reproduced**' in text
+    assert (tmp_path / "table.tex").is_file()
+
+
+def test_a_corrupt_summary_is_one_error_naming_the_file_and_the_fix(tmp_path):
+    path = results.seed_dir(tmp_path, "kt", 0) / results.SUMMARY_FILE
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"curve": [{"step": 10, "results": {"panda/cube_in_bowl": {"successes": 3}}}]}))
+    with pytest.raises(StudyError, match=r"summary.json: not a study summary \(KeyError: 'trials'\); delete it and rerun"):
+        write_report(STUDY, tmp_path)
+    path.write_text("{not json")
+    with pytest.raises(StudyError, match="not a study summary"):
+        write_report(STUDY, tmp_path)
+
+
+def test_a_report_without_any_result_says_what_to_run(tmp_path):
+    with pytest.raises(StudyError, match="run `morphformer study run tiny` first"):
+        write_report(STUDY, tmp_path)

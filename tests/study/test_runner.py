@@ -1,0 +1,154 @@
+"""The runner: a study of two tiny conditions, stopped mid-training and mid-evaluation and resumed,
+ends with the files an uninterrupted run writes, and nothing is computed twice."""
+
+import shutil
+
+import pytest
+import torch
+
+from morphformer.errors import StudyError
+from morphformer.study import results, runner
+from morphformer.study.definitions import Budget, Claim, Condition, Evaluation, Study
+from morphformer.train import checkpoint
+
+SMOKE = Study(
+    name="smoke",
+    title="two tiny conditions",
+    conditions=(
+        Condition("baseline", "sim_panda/baseline", "pi0.5", train_tasks=("cube_in_bowl",)),
+        Condition("kt", "sim_panda/kt", "KT", train_tasks=("cube_in_bowl",)),
+    ),
+    budget=Budget(demos=2, train_steps=4, trials=4, curve_points=2, curve_trials=2, calibrated=True),
+    overrides=("batch_size=4",),
+    evaluation=Evaluation(num_envs=2, block=2, max_steps=10),
+    claims=(Claim("kt", ">", "baseline", "KT > baseline"),),
+)
+# per job: step 2 x 2 trials (1 block), step 4 x 4 trials (2 blocks)
+BLOCKS_PER_JOB = 3
+
+
+class Stop(Exception):
+    """Stands in for a kill: raised from inside the run."""
+
+
+def _options(tmp, name):
+    return runner.RunOptions(out=tmp / name / "results", work=tmp / name / "work", seeds=1, trials=4)
+
+
+def _counting(monkeypatch, name, stop_at=None):
+    """Wraps runner.<name>, counting calls; the call number `stop_at` raises Stop instead."""
+    calls = []
+    original = getattr(runner, name)
+
+    def wrapper(*args, **kwargs):
+        calls.append(args)
+        if len(calls) == stop_at:
+            raise Stop(name)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(runner, name, wrapper)
+    return calls
+
+
+def _files(options):
+    return {
+        (c.name, name): (results.seed_dir(options.out, c.name, 0) / name).read_text()
+        for c in SMOKE.conditions
+        for name in (results.TRIALS_FILE, results.SUMMARY_FILE, results.CONDITION_FILE)
+    }
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("study")
+    options = _options(tmp, "whole")
+    runner.run_study(SMOKE, options, log=lambda message: None)
+    return tmp, options
+
+
+def test_a_run_writes_a_summary_and_every_trial_of_each_condition(uninterrupted):
+    _, options = uninterrupted
+    for condition in SMOKE.conditions:
+        folder = results.seed_dir(options.out, condition.name, 0)
+        summary = results.read_summary(folder / results.SUMMARY_FILE)
+        assert [step for step, _ in results.read_curve(summary)] == [2, 4]
+        assert summary["results"]["panda/cube_in_bowl"]["trials"] == 4
+        trials = results.read_trials(folder / results.TRIALS_FILE)
+        assert sorted(trials) == [(2, "panda", "cube_in_bowl", s) for s in (0, 1)] + [(4, "panda", "cube_in_bowl", s) for s in range(4)]
+        assert not list(options.out.rglob("*.safetensors")), "checkpoints stay out of results/"
+        assert checkpoint.list_checkpoints(options.work / condition.name / "seed_0")
+
+
+def test_a_stopped_study_resumes_without_recomputing_and_matches_an_uninterrupted_run(uninterrupted, monkeypatch):
+    tmp, whole = uninterrupted
+    options = _options(tmp, "stopped")
+    shutil.copytree(whole.work / "data", options.work / "data")  # same demonstrations; collecting is not under test
+
+    # 1. killed in the first condition's training, right after its step-2 checkpoint is complete
+    prune = checkpoint.prune_checkpoints
+
+    def stop_training(*args):
+        raise Stop("train")
+
+    monkeypatch.setattr(checkpoint, "prune_checkpoints", stop_training)
+    with pytest.raises(Stop):
+        runner.run_study(SMOKE, options, log=lambda message: None)
+    run_dir = options.work / "baseline" / "seed_0"
+    assert [p.name for p in checkpoint.list_checkpoints(run_dir)] == ["step_00000002"]
+    monkeypatch.setattr(checkpoint, "prune_checkpoints", prune)
+
+    # 2. killed in its evaluation: the first block's trials are recorded, the second block raises
+    blocks = _counting(monkeypatch, "run_block", stop_at=2)
+    with pytest.raises(Stop):
+        runner.run_study(SMOKE, options, log=lambda message: None)
+    assert [p.name for p in checkpoint.list_checkpoints(run_dir)] == ["step_00000002", "step_00000004"]
+    recorded = results.read_trials(results.seed_dir(options.out, "baseline", 0) / results.TRIALS_FILE)
+    assert len(recorded) == 2 and not (results.seed_dir(options.out, "baseline", 0) / results.SUMMARY_FILE).exists()
+
+    # 3. resumed to the end: only what was missing runs
+    trains = _counting(monkeypatch, "train_job")
+    blocks = _counting(monkeypatch, "run_block")
+    runner.run_study(SMOKE, options, log=lambda message: None)
+    assert [job.condition.name for (job,) in trains] == ["kt"]  # baseline finished training in step 2
+    assert len(blocks) == 2 * BLOCKS_PER_JOB - 1
+    assert _files(options) == _files(whole)
+    for condition in SMOKE.conditions:  # the resumed training ended on the same weights
+        resumed, straight = (checkpoint.load_weights(checkpoint.step_dir(o.work / condition.name / "seed_0", 4)) for o in (options, whole))
+        assert resumed.keys() == straight.keys() and all(torch.equal(resumed[k], straight[k]) for k in resumed)
+
+    # 4. once more: everything is skipped
+    runner.run_study(SMOKE, options, log=lambda message: None)
+    assert len(trains) == 1 and len(blocks) == 2 * BLOCKS_PER_JOB - 1
+
+
+def test_a_deleted_summary_is_rebuilt_from_the_trials_without_training_or_trials(uninterrupted, monkeypatch):
+    tmp, whole = uninterrupted
+    options = _options(tmp, "rebuilt")
+    shutil.copytree(whole.out, options.out)  # results only: no checkpoints, no data
+    expected = _files(options)
+    (results.seed_dir(options.out, "kt", 0) / results.SUMMARY_FILE).unlink()
+    trains, blocks = _counting(monkeypatch, "train_job"), _counting(monkeypatch, "run_block")
+    runner.run_study(SMOKE, options, log=lambda message: None)
+    assert not trains and not blocks
+    assert _files(options) == expected
+
+
+def test_results_made_with_another_configuration_are_refused_before_any_work(uninterrupted, monkeypatch):
+    tmp, whole = uninterrupted
+    options = _options(tmp, "changed")
+    shutil.copytree(whole.out, options.out)
+    changed = Study(**{**SMOKE.__dict__, "overrides": ("batch_size=2",)})
+    collects = []
+    monkeypatch.setattr(runner, "collect_datasets", lambda *a: collects.append(a))
+    with pytest.raises(StudyError, match=r"another configuration \(first difference: train.batch_size: 4 then, 2 now\)"):
+        runner.run_study(changed, options, log=lambda message: None)
+    assert not collects
+
+
+def test_blocks_are_fixed_runs_of_seeds_and_recorded_ones_are_not_run_again():
+    job = runner.plan(SMOKE, runner.RunOptions(out=results.Path("r"), work=results.Path("w"), seeds=1, trials=5))[0]
+    task = ("panda", "cube_in_bowl")
+    assert job.points == ((2, 2), (4, 5))
+    assert runner.blocks_to_run(job, {}) == [(2, task, (0, 1)), (4, task, (0, 1)), (4, task, (2, 3)), (4, task, (4,))]
+    done = {(4, *task, s): None for s in (0, 1, 2)}
+    assert runner.blocks_to_run(job, done) == [(2, task, (0, 1)), (4, task, (3,)), (4, task, (4,))]
