@@ -152,3 +152,30 @@ def test_blocks_are_fixed_runs_of_seeds_and_recorded_ones_are_not_run_again():
     assert runner.blocks_to_run(job, {}) == [(2, task, (0, 1)), (4, task, (0, 1)), (4, task, (2, 3)), (4, task, (4,))]
     done = {(4, *task, s): None for s in (0, 1, 2)}
     assert runner.blocks_to_run(job, done) == [(2, task, (0, 1)), (4, task, (3,)), (4, task, (4,))]
+
+
+def test_the_report_of_a_run_has_its_table_curves_and_verdicts(uninterrupted):
+    from morphformer.study.report import write_report
+
+    _, options = uninterrupted
+    text = write_report(SMOKE, options.out).read_text()
+    assert "| Condition | Avg | panda/cube_in_bowl |" in text and "| KT | " in text
+    assert 'KT > pi0.5 (paper: "KT > baseline"): **' in text
+    assert (options.out / "curves_panda.png").stat().st_size > 0 and "![curves_panda](curves_panda.png)" in text
+
+
+def test_trials_do_not_depend_on_the_number_of_worker_processes(uninterrupted):
+    _, options = uninterrupted
+    job = runner.plan(SMOKE, options)[1]
+    recorded = results.read_trials(job.results_dir / results.TRIALS_FILE)
+    blocks = runner.blocks_to_run(job, {})
+    again = {}
+    runner.evaluate_blocks(job, blocks, 2, lambda block, trials: again.update({(block[0], *block[1], t.seed): t for t in trials}))
+    assert again == recorded
+
+
+def test_a_run_can_be_limited_to_some_conditions_such_as_the_baseline_for_calibration():
+    options = runner.RunOptions(out=results.Path("r"), work=results.Path("w"), seeds=2, trials=4, conditions=("baseline",))
+    assert [job.label for job in runner.plan(SMOKE, options)] == ["baseline seed 0", "baseline seed 1"]
+    with pytest.raises(StudyError, match="has no condition kt_mix; its conditions: baseline, kt"):
+        runner.plan(SMOKE, runner.RunOptions(out=results.Path("r"), work=results.Path("w"), seeds=1, trials=4, conditions=("kt_mix",)))

@@ -2,7 +2,7 @@
 
     morphformer study list
     morphformer study run droid_variants [--out results/droid_variants] [--work runs/study/droid_variants]
-                                         [--seeds K] [--trials N] [--workers W] [--allow-uncalibrated]
+                                         [--seeds K] [--trials N] [--workers W] [--conditions A,B] [--allow-uncalibrated]
     morphformer study report droid_variants [--out results/droid_variants]
 """
 
@@ -22,6 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--seeds", type=int, default=None, help="training seeds 0..K-1 (default: the study's)")
     run.add_argument("--trials", type=int, default=None, help="trials per task at the final step (default: the study's budget)")
     run.add_argument("--workers", type=int, default=1, help="processes for collection and evaluation (default 1)")
+    run.add_argument("--conditions", default=None, metavar="A,B",
+                     help="run only these conditions (e.g. baseline, to calibrate the budget); default all")  # fmt: skip
     run.add_argument("--allow-uncalibrated", action="store_true",
                      help="run a study whose budget is not calibrated yet (to check the pipeline, not to compare)")  # fmt: skip
     report = actions.add_parser("report", help="write report.md, table.tex and the curves from a study's results")
@@ -73,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
 
     work = args.work or Path("runs") / "study" / study.name
     options = RunOptions(out=out, work=work, seeds=args.seeds or study.seeds, trials=args.trials or study.budget.trials,
-                         workers=args.workers, allow_uncalibrated=args.allow_uncalibrated)  # fmt: skip
+                         workers=args.workers, allow_uncalibrated=args.allow_uncalibrated,
+                         conditions=tuple(c.strip() for c in (args.conditions or "").split(",") if c.strip()))  # fmt: skip
     run_study(study, options, log=timestamped(work / "study.log"))
     return 0

@@ -13,11 +13,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from morphformer.errors import StudyError
 from morphformer.evaluate.report import condition_label, learning_curves, rank_marks
 from morphformer.evaluate.rollout import Condition
 from morphformer.evaluate.stats import SuccessRate, macro_sr, pooled
 from morphformer.study.definitions import AVG, Study
-from morphformer.study.results import SUMMARY_FILE, Curve, read_curve, read_summary
+from morphformer.study.results import SUMMARY_FILE, Curve, read_curve, read_summary, write_atomic
 from morphformer.study.verdicts import Verdict, judge, sentence
 
 SeedRates = Mapping[int, Mapping[Condition, SuccessRate]]  # training seed -> per-task SR (one step)
@@ -76,7 +77,8 @@ def table_cells(rows: Mapping[str, SeedRates]) -> tuple[list[str], dict[str, lis
         if not by_seed:
             cells[name] = [None] * len(header)
             continue
-        pooled_row = {c: pooled(rates[c] for rates in by_seed.values() if c in rates) for c in columns if any(c in r for r in by_seed.values())}
+        tasks = [c for c in columns if any(c in rates for rates in by_seed.values())]
+        pooled_row = {c: pooled(rates[c] for rates in by_seed.values() if c in rates) for c in tasks}
         row = [_cell(metric_rate(pooled_row, AVG), [metric_rate(r, AVG).sr for r in by_seed.values()])]
         if with_macro:
             macro = _macro(pooled_row)
@@ -193,8 +195,11 @@ def write_curves(study: Study, summaries: Mapping[str, Mapping[int, dict]], out:
     embodiments = list(dict.fromkeys(e for curve in curves.values() for _, rates in curve for e, _ in rates))
     paths = []
     for embodiment in embodiments:
-        panel = {label: [(s, {c: r for c, r in rates.items() if c[0] == embodiment}) for s, rates in curve] for label, curve in curves.items()}
-        panel = {label: curve for label, curve in panel.items() if any(rates for _, rates in curve)}
+        panel = {}
+        for label, curve in curves.items():
+            own = [(step, {c: r for c, r in rates.items() if c[0] == embodiment}) for step, rates in curve]
+            if any(rates for _, rates in own):
+                panel[label] = own
         paths.append(learning_curves(panel, Path(out) / f"curves_{embodiment}.png"))
     several = {label: curve for label, curve in curves.items() if len({e for _, rates in curve for e, _ in rates}) > 1}
     if several:
@@ -251,12 +256,9 @@ def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], c
 
 def write_report(study: Study, out: Path) -> Path:
     """report.md, table.tex and (for studies with learning curves) curves_*.png into `out`."""
-    from morphformer.errors import StudyError
-    from morphformer.study.results import write_atomic
-
     summaries = load_summaries(study, out)
     if not summaries:
-        raise StudyError(f"{out}: no finished condition of study {study.name} (no */seed_*/summary.json); run `morphformer study run {study.name}` first")
+        raise StudyError(f"{out}: no finished run of study {study.name} (no */seed_*/summary.json); run `morphformer study run {study.name}` first")
     curve_files = write_curves(study, summaries, out) if study.budget.curve_points > 1 else []
     write_atomic(Path(out) / LATEX_FILE, latex_table(study, final_rates(summaries, study)))
     path = Path(out) / REPORT_FILE

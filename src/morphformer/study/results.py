@@ -139,8 +139,10 @@ def read_summary(path: Path) -> dict[str, Any]:
         if not isinstance(summary, dict):
             raise ValueError("not a JSON object")
         read_curve(summary)
+        int(summary["trials"])
     except (OSError, ValueError, KeyError, TypeError) as err:
-        raise _corrupt(path, "summary", err, "delete it and rerun `morphformer study run`: it is rebuilt from trials.csv, nothing is recomputed") from err
+        fix = "delete it and rerun `morphformer study run`: it is rebuilt from trials.csv, nothing is recomputed"
+        raise _corrupt(path, "summary", err, fix) from err
     return summary
 
 

@@ -26,6 +26,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from morphformer.errors import StudyError
 from morphformer.evaluate.rollout import Condition as Task
@@ -33,6 +34,9 @@ from morphformer.evaluate.rollout import RolloutConfig, TrialResult
 from morphformer.study import results
 from morphformer.study.definitions import Condition, Evaluation, Study
 from morphformer.study.progress import StudyProgress, format_duration
+
+if TYPE_CHECKING:  # train/ pulls in torch; `study list` and the planning need only its configs, imported late
+    from morphformer.train.config import TrainConfig
 
 Block = tuple[int, Task, tuple[int, ...]]  # (checkpoint step, task, trial seeds)
 
@@ -58,6 +62,7 @@ class RunOptions:
     trials: int  # trials per task at the final step
     workers: int = 1  # processes for collection and evaluation
     allow_uncalibrated: bool = False
+    conditions: tuple[str, ...] = ()  # only these (e.g. the baseline alone, to calibrate the budget); () = all
 
 
 @dataclass(frozen=True)
@@ -67,7 +72,7 @@ class Job:
     study: Study
     condition: Condition
     seed: int
-    config: object  # TrainConfig
+    config: TrainConfig
     tasks: tuple[Task, ...]  # trained on and evaluated on
     points: tuple[tuple[int, int], ...]  # (checkpoint step, trials per task); the last is the final step
     results_dir: Path
@@ -112,11 +117,13 @@ def _task_of(spec) -> Task:
 
     task = spec.repo_id.removeprefix(f"local/{spec.embodiment}_")
     if (spec.embodiment, task) not in TASKS:
-        raise StudyError(f"dataset {spec.repo_id}: studies train on the sim presets' datasets (local/<embodiment>_<task>); {task!r} is no sim task")
+        raise StudyError(
+            f"dataset {spec.repo_id}: studies train on the sim presets' datasets (local/<embodiment>_<task>); {task!r} is no sim task"
+        )
     return spec.embodiment, task
 
 
-def train_config(study: Study, condition: Condition, seed: int, work: Path):
+def train_config(study: Study, condition: Condition, seed: int, work: Path) -> TrainConfig:
     """The condition's preset with the study's and its own overrides, on the datasets under
     `<work>/data/`, sized by the study's budget."""
     from morphformer.train.config import apply_overrides
@@ -129,7 +136,7 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path):
     if condition.train_tasks:
         chosen = [(spec, task) for spec, task in chosen if task[1] in condition.train_tasks]
         if {t for _, (_, t) in chosen} != set(condition.train_tasks):
-            raise StudyError(f"condition {condition.name}: train_tasks {condition.train_tasks} are not all tasks of preset {condition.preset}")
+            raise StudyError(f"condition {condition.name}: not every one of train_tasks {condition.train_tasks} is a task of {condition.preset}")
     for spec, task in chosen:
         if spec.env_state_key is None:
             raise StudyError(f"condition {condition.name}: {condition.preset} reads cameras; studies run the state track (sim_* presets)")
@@ -152,12 +159,16 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path):
 
 def plan(study: Study, options: RunOptions) -> list[Job]:
     """Every (condition, seed) job, seed by seed."""
+    unknown = set(options.conditions) - {c.name for c in study.conditions}
+    if unknown:
+        known = ", ".join(c.name for c in study.conditions)
+        raise StudyError(f"study {study.name} has no condition {', '.join(sorted(unknown))}; its conditions: {known}")
     budget = study.budget
     curve_trials = min(budget.curve_trials, options.trials)
     points = tuple((step, curve_trials) for step in budget.curve_steps()[:-1]) + ((budget.train_steps, options.trials),)
     jobs = []
     for seed in range(options.seeds):
-        for condition in study.conditions:
+        for condition in (c for c in study.conditions if not options.conditions or c.name in options.conditions):
             config = train_config(study, condition, seed, options.work)
             tasks = tuple(_task_of(spec) for spec in config.datasets)
             jobs.append(Job(study, condition, seed, config, tasks, points, results.seed_dir(options.out, condition.name, seed)))
@@ -174,7 +185,7 @@ def data_needs(jobs: Sequence[Job]) -> dict[Task, DataNeed]:
         for spec, task in zip(job.config.datasets, job.tasks):
             need = DataNeed(job.study.budget.demos, "state", COMMAND_MODE[spec.action_space], get_rig(task[0]).action_noise)
             if needs.setdefault(task, need) != need:
-                raise StudyError(f"study {job.study.name}: {task[0]}/{task[1]} is needed as {needs[task]} and as {need}; give one of them its own study")
+                raise StudyError(f"study {job.study.name}: {task[0]}/{task[1]} is needed as {needs[task]} and as {need}; split the study")
     return needs
 
 
@@ -408,7 +419,7 @@ def run_study(study: Study, options: RunOptions, log: Callable[[str], None] = pr
     todo = [i for i, job in enumerate(jobs) if not is_finished(job)]
     remaining = [remaining_units(job) if i in todo else {"train": 0, "trial": 0} for i, job in enumerate(jobs)]
     left = COSTS.per_train_step * sum(r["train"] for r in remaining) + COSTS.per_trial * sum(r["trial"] for r in remaining)
-    log(f"study {study.name}: {len(study.conditions)} conditions x {options.seeds} seed(s), {study.budget.demos} demos per task, "
+    log(f"study {study.name}: {len(jobs) // options.seeds} conditions x {options.seeds} seed(s), {study.budget.demos} demos per task, "
         f"{study.budget.train_steps} steps, {options.trials} trials per task; estimated {format_duration(sum(whole.values()))} of CPU "
         f"for the whole study (collect {format_duration(whole['collect'])}, train {format_duration(whole['train'])}, evaluate "
         f"{format_duration(whole['evaluate'])}); {len(jobs) - len(todo)} of {len(jobs)} runs finished, about {format_duration(left)} left")  # fmt: skip
