@@ -336,7 +336,8 @@ def _collect_into(
                 frames += episode.num_frames
                 instruction = episode.instruction
                 progress.update(1)
-            progress.set_postfix(attempts=attempts, success=f"{len(kept) / attempts:.0%}")
+            # refresh=False: the bar redraws at its own interval (every 30 s in a log), not per attempt
+            progress.set_postfix(attempts=attempts, success=f"{len(kept) / attempts:.0%}", refresh=False)
             if len(kept) == args.episodes:
                 break
     except BaseException:

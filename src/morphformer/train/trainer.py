@@ -339,7 +339,7 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
                 mean_loss = accelerator.reduce(loss.detach(), reduction="mean") if world > 1 else loss.detach()
                 values = {"loss": mean_loss.item(), "lr": scheduler.get_last_lr()[0], "grad_norm": float(grad_norm),
                           "samples_per_s": window_steps * config.batch_size / elapsed, "data_wait": window_wait / elapsed}  # fmt: skip
-                progress.set_postfix(loss=f"{values['loss']:.4f}", lr=f"{values['lr']:.2e}", sps=f"{values['samples_per_s']:.1f}")
+                progress.set_postfix(loss=f"{values['loss']:.4f}", lr=f"{values['lr']:.2e}", sps=f"{values['samples_per_s']:.1f}", refresh=False)
                 if logger:
                     logger.log(step, values)
                 window_start, window_steps, window_wait = time.perf_counter(), 0, 0.0
