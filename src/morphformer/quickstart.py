@@ -94,7 +94,7 @@ class QuickstartPlan:
 FULL = QuickstartPlan(
     name="full", episodes=100, train_steps=6000, batch_size=32, trials=50, curve_points=3, curve_trials=20,
     replan_steps=8, num_envs=10, workers=2, train_processes=2, max_steps=None,
-    costs=StageCosts(per_episode=0.7, per_train_step=0.16, per_trial=0.35, overhead=60),
+    costs=StageCosts(per_episode=0.35, per_train_step=0.165, per_trial=0.5, overhead=60),  # 2026-12-16, idle machine
 )  # fmt: skip
 SMOKE = QuickstartPlan(
     name="smoke", episodes=2, train_steps=6, batch_size=4, trials=2, curve_points=1, curve_trials=1,
