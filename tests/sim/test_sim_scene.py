@@ -80,3 +80,27 @@ def test_layouts_keep_the_task_object_yaw_range_reach_and_separation(embodiment,
         assert spec.min_separation <= separation <= spec.max_separation
         for placed in (layout.obj, layout.container, *layout.distractors):
             assert np.hypot(*placed.xy) <= spec.reach
+
+
+@pytest.mark.parametrize(("embodiment", "task"), [("panda", "banana_in_bin"), ("g1_dex1", "red_block_in_yellow_box")])
+def test_object_and_container_start_in_their_placement_regions_and_cover_them(embodiment, task):
+    from morphformer.sim.tasks import get_task, sample_layout
+
+    spec = get_task(embodiment, task)
+    rng = np.random.default_rng(0)
+    layouts = [sample_layout(spec, rng) for _ in range(200)]
+    for region, placed in ((spec.obj_region, [lay.obj for lay in layouts]), (spec.container_region, [lay.container for lay in layouts])):
+        xy = np.array([p.xy for p in placed])  # [200, 2]
+        (x_lo, x_hi), (y_lo, y_hi) = region
+        assert xy[:, 0].min() >= x_lo and xy[:, 0].max() <= x_hi and xy[:, 1].min() >= y_lo and xy[:, 1].max() <= y_hi
+        assert np.ptp(xy[:, 0]) > 0.5 * (x_hi - x_lo) and np.ptp(xy[:, 1]) > 0.5 * (y_hi - y_lo)  # not one spot
+
+
+def test_a_placement_region_off_the_workspace_is_an_error():
+    import dataclasses
+
+    from morphformer.sim.tasks import get_task, sample_layout
+
+    spec = dataclasses.replace(get_task("panda", "cube_in_bowl"), obj_region=((2.0, 3.0), (0.0, 0.1)))
+    with pytest.raises(SimError, match="does not fit"):
+        sample_layout(spec, np.random.default_rng(0))

@@ -272,7 +272,7 @@ TASKS: dict[tuple[str, str], Task] = {
         Task(
             "g1_dex1", "red_block_in_yellow_box", "pick up the red block and place it inside the yellow box",
             RED_BLOCK, YELLOW_BOX, workspace=((0.22, 0.38), (-0.26, 0.26)), max_separation=0.25, min_gap=0.05,
-            obj_yaw=_BOX_YAW, obj_region=((0.25, 0.35), (-0.24, -0.14)), container_region=((0.25, 0.35), (0.02, 0.10)),
+            obj_yaw=_BOX_YAW, obj_region=((0.25, 0.35), (-0.24, -0.14)), container_region=((0.29, 0.31), (0.02, 0.10)),
             distractor_objects=(BLUE_BLOCK, GREEN_BLOCK), distractor_containers=(BLUE_BOX,),
         ),
     )
