@@ -148,6 +148,18 @@ def test_workers_do_not_change_the_dataset(collected, tmp_path):
     np.testing.assert_array_equal(np.stack(one["episode_index"]), np.stack(two["episode_index"]))
 
 
+def test_collect_with_a_config_writes_what_the_command_writes(tmp_path):
+    cli_out = tmp_path / "cli" / "ds"
+    assert main(_collect(cli_out, "--obs-mode", "state", episodes=1, embodiment="so101", task="orange_on_plate")) == 0
+    config = collect.CollectConfig("so101", "orange_on_plate", 1, tmp_path / "api" / "ds", image_size=IMAGE_SIZE, obs_mode="state")
+    result = collect.collect(config)
+    assert not result.short and result.out == config.out and result.summary()["episodes"] == 1
+    cli, api = _load(cli_out).hf_dataset, _load(config.out).hf_dataset
+    for key in ("observation.state", "observation.environment_state", "action", "episode_index"):
+        np.testing.assert_array_equal(np.stack(cli[key]), np.stack(api[key]))
+    assert (cli_out / collect.SIDECAR).read_text() == (config.out / collect.SIDECAR).read_text()
+
+
 @pytest.mark.parametrize(
     "case",
     [

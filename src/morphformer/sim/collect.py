@@ -1,5 +1,7 @@
 """`morphformer collect`: scripted-expert demonstrations written as a LeRobotDataset v3.
 
+In code: `collect(CollectConfig(...))`; the command only parses its flags into that config.
+
 Seeds are attempted in order (`--seed`, `--seed`+1, ...) and only successful episodes are kept,
 in seed order, so the dataset depends on `--seed` and `--episodes` but never on `--workers`. The
 default first seed, DEMO_SEED, keeps demonstrations off the scenes that evaluation trials use
@@ -108,73 +110,122 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
 
 
-def run(args: argparse.Namespace) -> int:
+@dataclass(frozen=True)
+class CollectConfig:
+    """One collection; the fields are `morphformer collect`'s flags (see `add_arguments`), and the
+    checks that need no env or filesystem run here, with the flags' names in their messages."""
+
+    embodiment: str
+    task: str
+    episodes: int  # successful episodes to keep
+    out: Path  # dataset directory to create
+    workers: int = 1
+    seed: int = DEMO_SEED  # first episode seed; later attempts use seed+1, ...
+    obs_mode: str = "rgb"
+    image_size: int = 64
+    action_mode: str | None = None  # None: the rig's
+    action_noise: float | None = None  # None: the rig's
+    max_attempts: int | None = None  # None: 2 * episodes + 10
+    repo_id: str | None = None  # None: local/<out name>
+    overwrite: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "out", Path(self.out))
+        for flag, value in (("--episodes", self.episodes), ("--workers", self.workers)):
+            if value < 1:
+                raise SimError(f"{flag} must be at least 1, got {value}")
+        if self.max_attempts is not None and self.max_attempts < self.episodes:
+            raise SimError(f"--max-attempts {self.max_attempts} is below --episodes {self.episodes}; raise it")
+        if self.seed < 0:
+            raise SimError(f"--seed {self.seed}: seeds must be >= 0; give 0 or a positive integer")
+        if self.action_noise is not None and not (np.isfinite(self.action_noise) and self.action_noise >= 0):
+            raise SimError(f"--action-noise {self.action_noise}: give a standard deviation >= 0 (rad)")
+
+    @property
+    def attempt_limit(self) -> int:
+        return self.max_attempts or 2 * self.episodes + 10
+
+
+@dataclass(frozen=True)
+class CollectResult:
+    """What `collect` wrote: `episodes` successful ones of the `requested`, out of `attempts`."""
+
+    out: Path  # absolute
+    requested: int
+    episodes: int
+    attempts: int
+    frames: int
+    seconds: float
+
+    @property
+    def short(self) -> bool:
+        """The expert fell short within the attempt limit; the dataset holds what succeeded."""
+        return self.episodes < self.requested
+
+    def summary(self) -> dict[str, float]:
+        """The `--json` summary."""
+        return {
+            "episodes": self.episodes,
+            "attempts": self.attempts,
+            "expert_success_rate": self.episodes / self.attempts,
+            "frames": self.frames,
+            "seconds": self.seconds,
+        }
+
+
+def collect(config: CollectConfig) -> CollectResult:
+    """Collect and publish the dataset at `config.out`; raises SimError on bad input or when the
+    expert succeeds on no attempt. Falling short of `config.episodes` is no error (`result.short`)."""
     start = time.perf_counter()
-    _check_counts(args)
-    out = args.out.expanduser().absolute()
-    _check_output(out, args.overwrite)
-    spec = _env_spec(args)
-    max_attempts = args.max_attempts or 2 * args.episodes + 10
+    out = config.out.expanduser().absolute()
+    _check_output(out, config.overwrite)
+    spec = _env_spec(config)
     staging = _make_staging_dir(out)
     try:
-        env, joint_names, fps = _open_env(spec, args.seed)
+        env, joint_names, fps = _open_env(spec, config.seed)
         spec = dataclasses.replace(spec, action_mode=env.action_mode)  # the sidecar names the mode used
         try:
-            kept, attempts, frames = _collect_into(
-                staging / "dataset", spec, env, joint_names, fps, args, max_attempts
-            )
+            kept, attempts, frames = _collect_into(staging / "dataset", spec, env, joint_names, fps, config)
         finally:
             env.close()
         _publish(staging / "dataset", out)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    summary = {
-        "episodes": len(kept),
-        "attempts": attempts,
-        "expert_success_rate": len(kept) / attempts,
-        "frames": frames,
-        "seconds": round(time.perf_counter() - start, 3),
-    }
-    short = len(kept) < args.episodes
-    if short:
+    return CollectResult(out, config.episodes, len(kept), attempts, frames, round(time.perf_counter() - start, 3))
+
+
+def run(args: argparse.Namespace) -> int:
+    config = CollectConfig(**{field.name: getattr(args, field.name) for field in dataclasses.fields(CollectConfig)})
+    result = collect(config)
+    if result.short:
         print(
-            f"warning: only {len(kept)} of {args.episodes} episodes succeeded within --max-attempts "
-            f"{max_attempts}; the dataset at {out} holds those",
+            f"warning: only {result.episodes} of {config.episodes} episodes succeeded within --max-attempts "
+            f"{config.attempt_limit}; the dataset at {result.out} holds those",
             file=sys.stderr,
         )
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(result.summary()))
     else:
         print(
-            f"wrote {out}: {summary['episodes']} episodes, {frames} frames "
-            f"({summary['episodes']}/{attempts} expert successes) in {summary['seconds']:.1f} s"
+            f"wrote {result.out}: {result.episodes} episodes, {result.frames} frames "
+            f"({result.episodes}/{result.attempts} expert successes) in {result.seconds:.1f} s"
         )
-    return 1 if short else 0
+    return 1 if result.short else 0
 
 
 # --- input checks ----------------------------------------------------------------------------
 
 
-def _check_counts(args: argparse.Namespace) -> None:
-    for flag, value in (("--episodes", args.episodes), ("--workers", args.workers)):
-        if value < 1:
-            raise SimError(f"{flag} must be at least 1, got {value}")
-    if args.max_attempts is not None and args.max_attempts < args.episodes:
-        raise SimError(f"--max-attempts {args.max_attempts} is below --episodes {args.episodes}; raise it")
-
-
-def _env_spec(args: argparse.Namespace) -> EnvSpec:
+def _env_spec(config: CollectConfig) -> EnvSpec:
     """The env to collect in; the DART noise defaults to the rig's (an unknown embodiment has no
     rig, and fails with its own error when the env is built)."""
-    noise = args.action_noise
+    noise = config.action_noise
     if noise is None:
         try:
-            noise = get_rig(args.embodiment).action_noise
+            noise = get_rig(config.embodiment).action_noise
         except SimError:
             noise = 0.0
-    if not (np.isfinite(noise) and noise >= 0):
-        raise SimError(f"--action-noise {noise}: give a standard deviation >= 0 (rad)")
-    return EnvSpec(args.embodiment, args.task, args.image_size, args.obs_mode, args.action_mode, float(noise))
+    return EnvSpec(config.embodiment, config.task, config.image_size, config.obs_mode, config.action_mode, float(noise))
 
 
 def _check_output(out: Path, overwrite: bool) -> None:
@@ -303,7 +354,7 @@ def dataset_features(joint_names: list[str], image_size: int | None) -> dict[str
 
 
 def _collect_into(
-    root: Path, spec: EnvSpec, env, joint_names: list[str], fps: int, args: argparse.Namespace, max_attempts: int
+    root: Path, spec: EnvSpec, env, joint_names: list[str], fps: int, config: CollectConfig
 ) -> tuple[list[int], int, int]:
     """Write successful rollouts into a new dataset at `root`. Returns (kept seeds, attempts, frames)."""
     # Imported here, not at the top: worker processes load this module and never need torch.
@@ -313,7 +364,7 @@ def _collect_into(
 
     datasets.disable_progress_bars()  # one bar per saved episode otherwise; ours is the progress
     dataset = LeRobotDataset.create(
-        repo_id=args.repo_id or f"local/{args.out.name}",
+        repo_id=config.repo_id or f"local/{config.out.name}",
         fps=fps,
         features=dataset_features(joint_names, spec.image_size if spec.obs_mode == "rgb" else None),
         root=root,
@@ -324,9 +375,9 @@ def _collect_into(
     kept: list[int] = []
     attempts = frames = 0
     instruction = ""
-    seeds = range(args.seed, args.seed + max_attempts)
-    progress = progress_bar(total=args.episodes, desc=f"collect {spec.embodiment}/{spec.task}", unit="ep")
-    episodes = _rollouts(env, spec, seeds, args.workers)
+    seeds = range(config.seed, config.seed + config.attempt_limit)
+    progress = progress_bar(total=config.episodes, desc=f"collect {spec.embodiment}/{spec.task}", unit="ep")
+    episodes = _rollouts(env, spec, seeds, config.workers)
     try:
         for episode in episodes:
             attempts += 1
@@ -338,11 +389,11 @@ def _collect_into(
                 progress.update(1)
             # refresh=False: the bar redraws at its own interval (every 30 s in a log), not per attempt
             progress.set_postfix(attempts=attempts, success=f"{len(kept) / attempts:.0%}", refresh=False)
-            if len(kept) == args.episodes:
+            if len(kept) == config.episodes:
                 break
     except BaseException:
         # LeRobot flushes an unfinalized dataset when it is garbage-collected, which would recreate
-        # files in the staging dir after run() removed it: flush now, while the dir still exists.
+        # files in the staging dir after collect() removed it: flush now, while the dir still exists.
         with contextlib.suppress(Exception):
             dataset.finalize()
         raise
