@@ -34,11 +34,8 @@ def collect_demos(embodiment: str, task: str, episodes: int, action_space: str, 
     from morphformer.data.actions import COMMAND_MODE
     from morphformer.sim import collect
 
-    parser = argparse.ArgumentParser()
-    collect.add_arguments(parser)
-    args = parser.parse_args(["--embodiment", embodiment, "--task", task, "--episodes", str(episodes), "--out", str(root),
-                              "--obs-mode", "state", "--action-mode", COMMAND_MODE[action_space]])  # fmt: skip
-    if collect.run(args) != 0:
+    config = collect.CollectConfig(embodiment, task, episodes, root, obs_mode="state", action_mode=COMMAND_MODE[action_space])
+    if collect.collect(config).short:
         raise SystemExit(f"collect {embodiment}/{task} fell short of {episodes} episodes")
     return root
 

@@ -146,14 +146,10 @@ def _collect(plan: QuickstartPlan, out: Path, log: _Log) -> dict[tuple[str, str]
                 and made.get("action_mode") == mode):  # fmt: skip
             log(f"collect {embodiment}/{task}: reusing {root}")
             continue
-        parser = argparse.ArgumentParser()
-        collect.add_arguments(parser)
-        args = parser.parse_args([
-            "--embodiment", embodiment, "--task", task, "--episodes", str(plan.episodes), "--out", str(root),
-            "--workers", str(plan.workers), "--obs-mode", "state", "--action-mode", mode, "--overwrite",
-        ])  # fmt: skip
+        config = collect.CollectConfig(embodiment, task, plan.episodes, root, workers=plan.workers, obs_mode="state",
+                                       action_mode=mode, overwrite=True)  # fmt: skip
         start = time.perf_counter()
-        if collect.run(args) != 0:
+        if collect.collect(config).short:
             raise ConfigError(f"collect {embodiment}/{task}: the expert fell short of {plan.episodes} episodes; see the warning above")
         log(f"collect {embodiment}/{task}: {plan.episodes} episodes in {time.perf_counter() - start:.0f} s")
     return roots

@@ -15,7 +15,6 @@ Killed at any point, the same command continues where the last complete file lef
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import dataclasses
 import functools
@@ -215,22 +214,19 @@ def _dataset_ready(root: Path, need: DataNeed) -> bool:
 
 
 def collect_datasets(needs: dict[Task, DataNeed], work: Path, workers: int, log: Callable[[str], None]) -> None:
-    """`morphformer collect` (in-process) for each task whose dataset is not there as needed."""
+    """`collect` (in-process) for each task whose dataset is not there as needed."""
     from morphformer.sim import collect
 
     for (embodiment, task), need in needs.items():
         root = Path(work) / "data" / f"{embodiment}_{task}"
         if _dataset_ready(root, need):
             continue
-        parser = argparse.ArgumentParser()
-        collect.add_arguments(parser)
-        args = parser.parse_args([
-            "--embodiment", embodiment, "--task", task, "--episodes", str(need.demos), "--out", str(root),
-            "--workers", str(workers), "--obs-mode", need.obs_mode, "--action-mode", need.action_mode,
-            "--action-noise", repr(need.action_noise), "--repo-id", f"local/{embodiment}_{task}", "--overwrite",
-        ])  # fmt: skip
+        config = collect.CollectConfig(
+            embodiment, task, need.demos, root, workers=workers, obs_mode=need.obs_mode, action_mode=need.action_mode,
+            action_noise=need.action_noise, repo_id=f"local/{embodiment}_{task}", overwrite=True,
+        )  # fmt: skip
         start = time.perf_counter()
-        if collect.run(args) != 0:
+        if collect.collect(config).short:
             raise StudyError(f"collect {embodiment}/{task}: the expert fell short of {need.demos} demonstrations (see above)")
         log(f"collected {embodiment}/{task}: {need.demos} demonstrations in {time.perf_counter() - start:.0f} s -> {root}")
 
