@@ -101,7 +101,7 @@ def probe(embodiment: str, task: str, root: Path, action_space: str, trials: int
             done, step = terminated or truncated, step + 1
         successes += bool(info["success"])
     low, high = wilson_interval(successes, trials)
-    return {"embodiment": embodiment, "task": task, "action_space": action_space, "episodes": len(dataset.episodes),
+    return {"embodiment": embodiment, "task": task, "action_space": action_space, "episodes": dataset.lerobot.num_episodes,
             "frames": len(states), "train_steps": steps, "final_loss": round(loss, 4), "train_s": round(train_s, 1),
             "successes": successes, "trials": trials, "sr": successes / trials, "ci_low": low, "ci_high": high}  # fmt: skip
 

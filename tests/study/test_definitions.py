@@ -57,7 +57,7 @@ def test_multi_embodiment_trains_each_robot_alone_on_the_mixtures_budget():
 
 def test_datasets_are_recorded_in_the_action_mode_their_binding_reads():
     needs = data_needs(_jobs(STUDIES["multi_embodiment"]))
-    assert needs[("panda", "cube_in_bowl")].action_mode == "velocity"  # DROID's joint velocities
+    assert needs[("panda", "cube_in_bowl")].action_mode == "absolute"  # position targets, read as `delta`
     assert needs[("so101", "orange_on_plate")].action_mode == "absolute"
     assert {need.obs_mode for need in needs.values()} == {"state"}
 
