@@ -19,9 +19,9 @@ the morphology modules are newly initialised, zero-init where SPEC §2 says so);
 train from scratch and keep an EMA of the weights (decay 0.999), which is what `load_policy`
 evaluates. The sim presets read the datasets `morphformer collect` writes as
 `data/<embodiment>_<task>` (override `datasets.N.root=...` to point elsewhere): the state track's
-with `--obs-mode state`, the rgb track's with `--obs-mode rgb --image-size 64`. The Panda is
-commanded as DROID is (joint velocities + gripper position at 15 Hz), the SO-101 and the G1 in
-absolute joint positions, as their datasets (docs/design/learning.md has what each choice measured).
+with `--obs-mode state`, the rgb track's with `--obs-mode rgb --image-size 64`. The Panda predicts
+joint targets relative to its state (`delta`, gripper absolute) at DROID's 15 Hz, the SO-101 and the
+G1 absolute joint positions, as their datasets (docs/design/learning.md has what each choice measured).
 """
 
 from __future__ import annotations
