@@ -82,7 +82,7 @@ def test_layouts_keep_the_task_object_yaw_range_reach_and_separation(embodiment,
             assert np.hypot(*placed.xy) <= spec.reach
 
 
-@pytest.mark.parametrize(("embodiment", "task"), [("panda", "banana_in_bin"), ("g1_dex1", "red_block_in_yellow_box")])
+@pytest.mark.parametrize(("embodiment", "task"), [("panda", "cube_in_bowl"), ("panda", "banana_in_bin")])
 def test_object_and_container_start_in_their_placement_regions_and_cover_them(embodiment, task):
     from morphformer.sim.tasks import get_task, sample_layout
 

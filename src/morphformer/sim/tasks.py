@@ -267,12 +267,12 @@ TASKS: dict[tuple[str, str], Task] = {
         ),
         # The G1 carries with one arm, so block and box lie within 25 cm of each other and 38 cm of
         # its base (further, its expert failed on reach: carries that could not lower into the box).
-        # The block starts on its right, the box near the middle, so that nearby scenes need the same
-        # arm (bench/imitability.py, 150 demos: 3/30 held-out over the whole table, 7/30 with these regions).
+        # Placement regions (block on its right, box near the middle) were tried and not kept: the
+        # exact-pose probe imitated 7/30 instead of 3/30, but random flailing succeeded 6/600, not 2/600.
         Task(
             "g1_dex1", "red_block_in_yellow_box", "pick up the red block and place it inside the yellow box",
             RED_BLOCK, YELLOW_BOX, workspace=((0.22, 0.38), (-0.26, 0.26)), max_separation=0.25, min_gap=0.05,
-            obj_yaw=_BOX_YAW, obj_region=((0.25, 0.35), (-0.24, -0.14)), container_region=((0.29, 0.31), (0.02, 0.10)),
+            obj_yaw=_BOX_YAW,
             distractor_objects=(BLUE_BLOCK, GREEN_BLOCK), distractor_containers=(BLUE_BOX,),
         ),
     )
