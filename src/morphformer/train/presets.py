@@ -70,7 +70,9 @@ _PAPER = dict(model="pi05", init_weights=PI05_BASE, tokenizer=PALIGEMMA_TOKENIZE
 # The CPU benchmark trains from scratch (docs/design/learning.md). Its state track reads the robot
 # state and the environment state as continuous prefix tokens and no camera; the rgb track reads
 # both cameras at 64 px (the objects are more than a few pixels there).
-_SIM = dict(finetune="full", lr=1e-3, min_lr=1e-4, warmup_steps=200, ema_decay=0.999, log_interval=50, num_workers=0)
+# lr 2e-3 (chosen on the baseline alone): the quickstart's baseline went from 40.5 % Avg SR at 1e-3 to
+# 50 % at 2e-3, same data, steps and seeds (docs/design/learning.md).
+_SIM = dict(finetune="full", lr=2e-3, min_lr=2e-4, warmup_steps=200, ema_decay=0.999, log_interval=50, num_workers=0)
 _SIM_STATE = dict(_SIM, model="tiny", image_slots=(), model_overrides={"state_token": True, "env_state_dim": 14},
                   batch_size=32, steps=6000, save_interval=1500)  # fmt: skip
 _SIM_RGB = dict(_SIM, model="small", model_overrides={"state_token": True}, batch_size=16, steps=6000, save_interval=1500)
