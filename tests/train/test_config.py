@@ -27,8 +27,8 @@ def test_droid_so101_mixture_is_eight_to_two():
 
 
 def test_overrides_reach_nested_fields():
-    cfg = load_config("sim_panda_so101/kt_mix_film", ["steps=10", "lr=1e-4", "model_overrides.horizon=32", "datasets.1.root=/x"])
-    assert (cfg.steps, cfg.lr, cfg.model_config().horizon, cfg.datasets[1].root) == (10, 1e-4, 32, "/x")
+    cfg = load_config("sim_panda_so101/kt_mix_film", ["steps=10", "lr=5e-4", "model_overrides.horizon=32", "datasets.1.root=/x"])
+    assert (cfg.steps, cfg.lr, cfg.model_config().horizon, cfg.datasets[1].root) == (10, 5e-4, 32, "/x")
     with pytest.raises(ConfigError, match="unknown field 'stepz'"):
         load_config("sim_panda", ["stepz=3"])
     with pytest.raises(ConfigError, match="key=value"):
