@@ -150,22 +150,30 @@ def report_markdown(results: Mapping[str, Mapping[Condition, TaskResult]]) -> st
     return markdown_table(success_rates(results)) + "\n" + progress_table(results)
 
 
-def latex_table(results: ResultTable, caption: str = "Success rate (SR\\%) with the Wilson 95\\% CI half-width.") -> str:
-    """A booktabs table like the paper's (needs `booktabs` and `ulem` for \\uline)."""
-    header, rows = _table_cells(results)
-    marks = [rank_marks([row[c][0] for row in rows]) for c in range(len(header))]
-    escape = str.maketrans({"_": r"\_", "%": r"\%", "&": r"\&"})
-    lines = [
+LATEX_ESCAPE = str.maketrans({"_": r"\_", "%": r"\%", "&": r"\&"})
+
+
+def latex_table_head(caption: str, first_column: str, header: Sequence[str]) -> list[str]:
+    """The paper-style booktabs table's opening lines, up to \\midrule: caption, column spec, the
+    "Success Rate" super-header over the `header` columns (escaped here)."""
+    return [
         r"\begin{table}[t]",
         r"\centering",
         rf"\caption{{{caption}}}",
         r"\begin{tabular}{l " + "r " * len(header) + "}",
         r"\toprule",
-        r"Variant & \multicolumn{" + str(len(header)) + r"}{c}{Success Rate (SR\%) $\uparrow$ (95\% CI)} \\",
+        first_column + r" & \multicolumn{" + str(len(header)) + r"}{c}{Success Rate (SR\%) $\uparrow$ (95\% CI)} \\",
         r"\cmidrule(lr){2-" + str(len(header) + 1) + "}",
-        " & " + " & ".join(h.translate(escape) for h in header) + r" \\",
+        " & " + " & ".join(h.translate(LATEX_ESCAPE) for h in header) + r" \\",
         r"\midrule",
     ]
+
+
+def latex_table(results: ResultTable, caption: str = "Success rate (SR\\%) with the Wilson 95\\% CI half-width.") -> str:
+    """A booktabs table like the paper's (needs `booktabs` and `ulem` for \\uline)."""
+    header, rows = _table_cells(results)
+    marks = [rank_marks([row[c][0] for row in rows]) for c in range(len(header))]
+    lines = latex_table_head(caption, "Variant", header)
     for r, (name, cells) in enumerate(zip(results, rows)):
         texts = []
         for c, (sr, delta) in enumerate(cells):
@@ -174,7 +182,7 @@ def latex_table(results: ResultTable, caption: str = "Success rate (SR\\%) with 
                 continue
             value = {1: rf"\textbf{{{sr:.1f}}}", 2: rf"\uline{{{sr:.1f}}}"}.get(marks[c][r], f"{sr:.1f}")
             texts.append(value if delta is None else rf"{value}{{\footnotesize\,$\pm$\,{delta:.1f}}}")
-        label = variant_label(name).translate(escape).replace("pi0.5", r"$\pi_{0.5}$")
+        label = variant_label(name).translate(LATEX_ESCAPE).replace("pi0.5", r"$\pi_{0.5}$")
         lines.append(label + " & " + " & ".join(texts) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
     return "\n".join(lines) + "\n"

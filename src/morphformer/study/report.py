@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from morphformer.errors import StudyError
-from morphformer.evaluate.report import condition_label, learning_curves, rank_marks
+from morphformer.evaluate.report import LATEX_ESCAPE, condition_label, latex_table_head, learning_curves, rank_marks
 from morphformer.evaluate.rollout import Condition
 from morphformer.evaluate.stats import SuccessRate, macro_sr, pooled
 from morphformer.study.definitions import AVG, Study
@@ -143,22 +143,11 @@ def latex_table(study: Study, rows: Mapping[str, SeedRates]) -> str:
     """A booktabs table as the paper's (needs `booktabs` and `ulem` for \\uline)."""
     header, cells = table_cells(rows)
     marks = _marks(header, cells)
-    escape = str.maketrans({"_": r"\_", "%": r"\%", "&": r"\&"})
     spread = "; [min--max] over the seeds" if study.seeds > 1 else ""
-    caption = f"{study.title.translate(escape)}. Success rate (SR\\%) pooled over training seeds, Wilson 95\\% CI half-width{spread}."
-    lines = [
-        r"\begin{table}[t]",
-        r"\centering",
-        rf"\caption{{{caption}}}",
-        r"\begin{tabular}{l " + "r " * len(header) + "}",
-        r"\toprule",
-        r"Condition & \multicolumn{" + str(len(header)) + r"}{c}{Success Rate (SR\%) $\uparrow$ (95\% CI)} \\",
-        r"\cmidrule(lr){2-" + str(len(header) + 1) + "}",
-        " & " + " & ".join(h.translate(escape) for h in header) + r" \\",
-        r"\midrule",
-    ]
+    caption = f"{study.title.translate(LATEX_ESCAPE)}. Success rate (SR\\%) pooled over training seeds, Wilson 95\\% CI half-width{spread}."
+    lines = latex_table_head(caption, "Condition", header)
     for name, row in cells.items():
-        label = study.condition(name).label.translate(escape).replace("pi0.5", r"$\pi_{0.5}$")
+        label = study.condition(name).label.translate(LATEX_ESCAPE).replace("pi0.5", r"$\pi_{0.5}$")
         lines.append(label + " & " + " & ".join(_latex_cell(c, m) for c, m in zip(row, marks[name])) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}", rf"\label{{tab:study_{study.name}}}", r"\end{table}"]
     return "\n".join(lines) + "\n"
