@@ -241,12 +241,17 @@ def test_gradient_checkpointing_gives_the_same_gradients():
     torch.testing.assert_close(grads[0], grads[1])
 
 
-def test_bfloat16_model_runs():
-    policy = make_policy().to(torch.bfloat16)
-    obs = make_obs(policy)
-    actions, dims = actions_and_dims(policy)
-    assert torch.isfinite(policy.compute_loss(obs, actions, dims)).all()
-    assert torch.isfinite(policy.sample_actions(obs)).all()
+def test_a_bfloat16_model_computes_what_the_float32_model_does_to_bfloat16_precision():
+    full, half = make_policy(), make_policy().to(torch.bfloat16)
+    obs = make_obs(full)
+    actions, dims = actions_and_dims(full)
+    noise, time = torch.randn(B, full.config.horizon, 32), torch.tensor([0.3, 0.8])
+    with torch.no_grad():
+        loss = [policy.compute_loss(obs, actions, dims, noise=noise, time=time) for policy in (full, half)]
+        sampled = [policy.sample_actions(obs, noise=noise) for policy in (full, half)]
+    assert loss[1].dtype == sampled[1].dtype == torch.float32  # float32 out, whatever the weights
+    torch.testing.assert_close(loss[1], loss[0], rtol=5e-3, atol=0)  # measured: 5e-4
+    torch.testing.assert_close(sampled[1], sampled[0], rtol=0, atol=0.03)  # measured: 0.007, actions ~0.9
 
 
 def test_vanilla_model_has_no_morphology_parameters():
