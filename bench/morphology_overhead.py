@@ -253,11 +253,11 @@ def flop_ratios(preset: str, batch: int) -> dict[str, float]:
 
 
 def lerobot_cases(config: Pi05Config, inputs) -> dict[str, Callable[[], object]]:
-    """LeRobot's own PI05Pytorch at `config`'s sizes (`morphformer.model.lerobot_peer`, as in the
+    """LeRobot's own PI05Pytorch at `config`'s sizes (`morphformer.testing.lerobot_peer`, as in the
     parity test), AP-FT (`train_expert_only`)."""
     from lerobot.policies.pi05 import modeling_pi05
 
-    from morphformer.model.lerobot_peer import lerobot_config, lerobot_sizes
+    from morphformer.testing.lerobot_peer import lerobot_config, lerobot_sizes
 
     obs, actions, dims, _ = inputs
     with lerobot_sizes(config):

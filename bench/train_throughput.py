@@ -34,7 +34,7 @@ TARGET_RATIO = 5.0
 def _datasets(config, root: Path, image_size: int):
     from dataclasses import replace
 
-    from morphformer.data.synthetic import write_random_dataset
+    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.embodiment import load_embodiment
 
     specs = []

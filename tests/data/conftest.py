@@ -3,7 +3,7 @@ small SentencePiece model trained on pi0.5 prompts (the PaliGemma tokenizer's co
 
 import pytest
 
-from morphformer.data.synthetic import write_random_dataset
+from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.data.tokenizer import SENTENCEPIECE_FILE
 from morphformer.embodiment import load_embodiment
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from morphformer.data.dataset import DatasetSpec, EmbodimentDataset
-from morphformer.data.synthetic import write_random_dataset
+from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.errors import ConfigError, DatasetMismatchError
 
 

@@ -2,8 +2,9 @@
 
 LeRobot's smallest runnable config is gemma_2b + So400m (~14 GB; the gemma_300m VLM variant does
 not run: the projector is fixed at 2048 outputs), so the test builds it at the `lerobot_parity`
-preset's sizes (`morphformer.model.lerobot_peer.lerobot_sizes`) and runs LeRobot's own code unchanged: `PaliGemmaWithExpertModel`, its per-layer joint attention,
-masks, RoPE, adaRMS, `forward` (loss) and `sample_actions` (DynamicCache prefix cache, Euler).
+preset's sizes (`morphformer.testing.lerobot_peer.lerobot_sizes`) and runs LeRobot's own code
+unchanged: `PaliGemmaWithExpertModel`, its per-layer joint attention, masks, RoPE, adaRMS,
+`forward` (loss) and `sample_actions` (DynamicCache prefix cache, Euler).
 """
 
 import pytest
@@ -17,7 +18,7 @@ from transformers.initialization import no_init_weights  # noqa: E402
 
 from morphformer.model import Observation, Pi05Policy, get_config  # noqa: E402
 from morphformer.model.convert import lerobot_key, load_pretrained  # noqa: E402
-from morphformer.model.lerobot_peer import lerobot_config, lerobot_sizes  # noqa: E402
+from morphformer.testing.lerobot_peer import lerobot_config, lerobot_sizes  # noqa: E402
 
 CONFIG = get_config("lerobot_parity")
 B, REAL_DIMS = 2, 7

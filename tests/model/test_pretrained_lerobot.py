@@ -20,7 +20,7 @@ from torch import nn  # noqa: E402
 from morphformer.errors import ConfigError  # noqa: E402
 from morphformer.model import Pi05Policy, get_config  # noqa: E402
 from morphformer.model.convert import lerobot_key, load_pretrained  # noqa: E402
-from morphformer.model.lerobot_peer import lerobot_config, lerobot_sizes  # noqa: E402
+from morphformer.testing.lerobot_peer import lerobot_config, lerobot_sizes  # noqa: E402
 from morphformer.train.trainer import resolve_weights  # noqa: E402
 
 VOCAB = 512

@@ -11,7 +11,7 @@ import pytest
 import torch
 from robust_helpers import assert_bad_input, run_cli, snapshot
 
-from morphformer.data.synthetic import write_random_dataset
+from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.embodiment import BUILTIN_EMBODIMENTS, load_embodiment
 from morphformer.errors import CheckpointError
 from morphformer.train import checkpoint as ckpt

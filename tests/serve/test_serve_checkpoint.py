@@ -19,7 +19,7 @@ TASK = "put the cube in the bowl"
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
     from morphformer.data.dataset import DatasetSpec
-    from morphformer.data.synthetic import write_random_dataset
+    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.embodiment import load_embodiment
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
@@ -88,7 +88,7 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
     """The DROID runtime's request (exterior_image_1_left, wrist_image_left, joint_position +
     gripper_position, prompt) on a checkpoint trained through the `droid` dataset preset."""
     from morphformer.data.presets import DATASET_PRESETS, PI05_SLOTS, paper_dataset
-    from morphformer.data.synthetic import write_random_dataset
+    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 
@@ -119,7 +119,7 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
 
 def test_a_checkpoint_of_two_robots_is_served_by_one_server(tmp_path):
     from morphformer.data.dataset import DatasetSpec
-    from morphformer.data.synthetic import write_random_dataset
+    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.embodiment import load_embodiment
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train

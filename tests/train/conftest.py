@@ -3,7 +3,7 @@
 import pytest
 from train_helpers import TASK
 
-from morphformer.data.synthetic import write_random_dataset
+from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.embodiment import load_embodiment
 
 

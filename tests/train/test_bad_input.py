@@ -4,7 +4,7 @@ import pytest
 from train_helpers import TASK, write_config
 
 from morphformer.cli import main
-from morphformer.data.synthetic import write_random_dataset
+from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.embodiment import load_embodiment
 from morphformer.errors import CheckpointError
 from morphformer.train.checkpoint import list_checkpoints, load_policy

@@ -16,7 +16,7 @@ import pytest  # noqa: E402
 import torch  # noqa: E402
 from safetensors.torch import load_file  # noqa: E402
 
-from morphformer.data.synthetic import write_random_dataset  # noqa: E402
+from morphformer.testing.random_dataset import write_random_dataset  # noqa: E402
 from morphformer.embodiment import load_embodiment  # noqa: E402
 from morphformer.model.configuration import MorphologyConfig  # noqa: E402
 
