@@ -1,4 +1,4 @@
-"""Graph contraction (SPEC §2.1): nodes = action joints, edges to the nearest action-joint ancestor."""
+"""Graph contraction (docs/design/embodiment.md): nodes = action joints, edges to the nearest action-joint ancestor."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,5 @@
-"""FiLM joint-attribute conditioning: z~ = (1 + gamma_j) * z + beta_j from s_j (SPEC §2.4)."""
+"""FiLM joint-attribute conditioning: z~ = (1 + gamma_j) * z + beta_j from s_j
+(paper §3, "Joint-attribute conditioning")."""
 
 import torch
 

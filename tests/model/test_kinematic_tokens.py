@@ -1,4 +1,5 @@
-"""Kinematic tokens b_{j,k} = x_t[:, k*g:(k+1)*g, j], KT/AKT encoders, joint-major order (SPEC §2.2)."""
+"""Kinematic tokens b_{j,k} = x_t[:, k*g:(k+1)*g, j], KT/AKT encoders, joint-major order
+(docs/design/morphology.md, "Kinematic tokens")."""
 
 import pytest
 import torch

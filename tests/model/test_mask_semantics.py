@@ -1,6 +1,6 @@
 """Mask semantics through the model (tiny preset), read from its per-layer attention probabilities.
 
-SPEC §2.3: Full-Mask zeroes non-neighbour KT->KT attention on every layer, Mix-Mask on even
+Full-Mask zeroes non-neighbour KT->KT attention on every layer, Mix-Mask on even
 layers only; one Soft-Mask table entry moves exactly the pairs at its distance; padded joints
 receive no attention; the prefix never depends on the suffix; zero-initialised morphology
 modules change the actions only through the appended tokens' share of attention.

@@ -1,4 +1,5 @@
-"""The mask builder: pi0.5's base mask, the KT block, padding, and sampling rows (SPEC §1, §2.3)."""
+"""The mask builder: pi0.5's base mask, the KT block, padding, and sampling rows
+(docs/design/morphology.md, "Attention mask")."""
 
 import pytest
 import torch

@@ -1,5 +1,6 @@
-"""Bad inputs that were already handled before issue 13, checked here so the table in
-docs/design/robustness.md stays true: one error line, exit 2, nothing written in the working folder."""
+"""The "handled" rows of docs/design/robustness.md's table, bad inputs the commands already
+answered right, checked here so the table stays true: one error line, exit 2, nothing written in
+the working folder."""
 
 import pytest
 from robust_helpers import assert_bad_input, run_cli, snapshot

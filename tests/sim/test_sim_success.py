@@ -1,4 +1,4 @@
-"""SPEC §3 success: AABB centre inside the target AABB, for the dwell time, nearly stationary."""
+"""Success: AABB centre inside the target AABB, for the dwell time, nearly stationary (docs/design/sim.md)."""
 
 import numpy as np
 import pytest

@@ -9,18 +9,20 @@ from morphformer.errors import StudyError
 from morphformer.study.definitions import STUDIES, Budget, Claim, Condition, Study, get_study
 from morphformer.study.runner import RunOptions, data_needs, plan
 
-ISSUE_ORDER = ["droid_variants", "multi_embodiment", "g1_variants", "chunks", "akt", "bias_init", "encoders", "film_axis_frame"]
+HEADLINE_TABLES_FIRST = [
+    "droid_variants", "multi_embodiment", "g1_variants", "chunks", "akt", "bias_init", "encoders", "film_axis_frame",
+]  # fmt: skip
 
 
 def _jobs(study):
     return plan(study, RunOptions(out=Path("results"), work=Path("runs"), seeds=1, trials=study.budget.trials))
 
 
-def test_the_issue_names_eight_studies_headline_tables_first():
-    assert list(STUDIES) == ISSUE_ORDER
+def test_there_are_eight_studies_headline_tables_first():
+    assert list(STUDIES) == HEADLINE_TABLES_FIRST
 
 
-@pytest.mark.parametrize("name", ISSUE_ORDER)
+@pytest.mark.parametrize("name", HEADLINE_TABLES_FIRST)
 def test_every_condition_is_a_valid_config_and_no_two_train_the_same_model(name):
     jobs = _jobs(STUDIES[name])
     configs = [(job.config.model_config(), [(d.embodiment, d.root) for d in job.config.datasets]) for job in jobs]

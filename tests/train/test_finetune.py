@@ -56,7 +56,7 @@ def test_bf16_autocast_trains_and_saves_float32_weights(tmp_path, datasets):
 
 
 def test_apft_split_of_the_full_model_is_the_papers():
-    """Paper appendix (SPEC §1): AP-FT freezes exactly 2,923,335,408 VLM parameters and trains 430,098,464."""
+    """Paper appendix: AP-FT freezes exactly 2,923,335,408 VLM parameters and trains 430,098,464."""
     config = load_config("droid_apft/baseline").model_config()
     with torch.device("meta"):
         policy = Pi05Policy(config)

@@ -1,5 +1,6 @@
-"""Per-embodiment quantile normalisation (SPEC §1): q01 -> -1, q99 -> +1, for state, actions (as
-the model predicts them, data/actions.py) and the environment state when there is one.
+"""Per-embodiment quantile normalisation: q01 -> -1, q99 -> +1, for state, actions (as the model
+predicts them, data/actions.py) and the environment state when there is one
+(docs/design/training.md, "Normalisation").
 
 Statistics are computed once over the training data (a seeded sample of at most
 `max_samples` frames when the dataset is larger) and saved as `norm_stats.json` next to

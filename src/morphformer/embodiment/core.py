@@ -23,8 +23,8 @@ DESCRIPTOR_FEATURES: tuple[str, ...] = (
     "damping_log", "friction_anchor", "lateral_friction", "spinning_friction", "stiffness_log",
 )  # fmt: skip
 
-# Fixed standardisation of s_j (SPEC §2.4: fixed, documented, never per batch). Centred on the
-# built-in robots' typical values with spreads that keep each feature O(1); see docs/design.md.
+# Fixed standardisation of s_j, never per batch (docs/design/embodiment.md, "Standardisation"):
+# centred on the built-in robots' typical values, with spreads that keep each feature O(1).
 DESCRIPTOR_MEAN = np.array([0.1, 0.9, 0.0, 0.0, 0.0, -2.0, 2.0, 6.9, 0.5, 1.0, 0.1, 10.3])
 DESCRIPTOR_STD = np.array([0.3, 0.3, 0.6, 0.6, 0.6, 1.5, 1.5, 2.0, 0.5, 0.5, 0.1, 2.0])
 

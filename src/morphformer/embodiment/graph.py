@@ -1,4 +1,5 @@
-"""Kinematic graph of the action joints: contraction, adjacency M_ij and SPD d(i, j) (SPEC §2.1).
+"""Kinematic graph of the action joints: contraction, adjacency M_ij and SPD d(i, j)
+(docs/design/embodiment.md, "Contraction rule").
 
 Nodes are the action joints. Every other joint (fixed, mimic, passive) is contracted: walking
 up from an action joint through non-action joints, the first action joint met is its nearest

@@ -1,4 +1,5 @@
-"""Model configs as frozen dataclasses: pi0.5 shapes (SPEC §1) and the morphology switches (§2).
+"""Model configs as frozen dataclasses: pi0.5 shapes (docs/design/model.md) and the morphology switches
+(docs/design/morphology.md).
 
 `PRESETS` holds the model sizes (same code path, only numbers differ); `MORPHOLOGY_VARIANTS`
 holds the paper's model variants (Table 3 rows). A full config is `preset` x `variant`.

@@ -1,4 +1,5 @@
-"""Gemma blocks (SPEC §1): RMSNorm with (1 + w), adaRMSNorm, GeGLU MLP, RoPE, GQA projections.
+"""Gemma blocks: RMSNorm with (1 + w), adaRMSNorm, GeGLU MLP, RoPE, GQA projections
+(docs/design/model.md, "Numerics").
 
 A `GemmaLayer` is split in two halves around the attention: `qkv` (norm -> Q/K/V) and `finish`
 (o_proj -> gated residual -> norm -> MLP -> gated residual). The attention itself is not

@@ -1,4 +1,5 @@
-"""Attention masks of the pi0.5 sequence extended with kinematic tokens (SPEC §1 "Masks", §2.3).
+"""Attention masks of the pi0.5 sequence extended with kinematic tokens
+(docs/design/morphology.md, "Attention mask").
 
 The sequence is [prefix (images + prompt), P | action tokens, H | kinematic tokens, N]; the suffix
 is actions + KT. Masks are additive float tensors for `scaled_dot_product_attention`: 0 where a

@@ -1,4 +1,4 @@
-"""The paper's three mechanisms behind one module that `Pi05Policy` calls (SPEC §2.2–2.4).
+"""The paper's three mechanisms behind one module that `Pi05Policy` calls (docs/design/morphology.md).
 
 - `tokens(x_t, emb)`: the kinematic tokens (KT + AKT, FiLM-modulated) appended after the action
   tokens; `token_valid(emb)`: which of them belong to real joints.

@@ -1,4 +1,4 @@
-"""pi0.5 (SPEC §1): PaliGemma prefix, Gemma action expert with adaRMSNorm, flow matching.
+"""pi0.5 (docs/design/model.md): PaliGemma prefix, Gemma action expert with adaRMSNorm, flow matching.
 
 The sequence is [prefix: image tokens + prompt tokens | suffix: H action tokens (+ N kinematic
 tokens)]. At each layer the suffix (expert weights) attends over [prefix | suffix] with that

@@ -26,7 +26,7 @@ from torch import Tensor, nn
 from morphformer.embodiment.core import SPD_UNREACHABLE
 from morphformer.model.configuration import MorphologyConfig
 
-# SPD "hard" / "linear" inits (SPEC §2.3): far pairs start at this logit offset.
+# SPD "hard" / "linear" inits: far pairs start at this logit offset (docs/design/morphology.md, "Topology biases").
 SOFT_HARD_VALUE = -3.0
 
 
@@ -62,7 +62,7 @@ def hard_mask_bias(adjacency: Tensor, dtype: torch.dtype) -> Tensor:
 class SpdSoftBias(nn.Module):
     """SPD Soft-Mask: a learnable table theta[l, h, d] indexed by min(d(i, j), D_max); unreachable -> D_max + 1.
 
-    Inits (SPEC §2.3): `zero`; `hard` (-3 for d >= 2 and unreachable, 0 for d <= 1); `mix` (hard on
+    Inits: `zero`; `hard` (-3 for d >= 2 and unreachable, 0 for d <= 1); `mix` (hard on
     the Mix-Mask layers, zero on the others); `linear` (0 at d <= 1 falling linearly to -3 at D_max; unreachable -3).
     """
 

@@ -228,6 +228,6 @@ def build_scene(base: mujoco.MjSpec, embodiment: Embodiment, rig: RobotRig, layo
 
 
 def target_region(task: Task, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
-    """World AABB (lo, hi) the object's AABB centre must reach (SPEC §3)."""
+    """World AABB (lo, hi) the object's AABB centre must reach (docs/design/sim.md, "Success")."""
     placed = layout.container
     return task.container.region(np.array(placed.xy), placed.scale)

@@ -1,5 +1,5 @@
-"""Success (SPEC §3): the object's AABB centre inside the target AABB for a dwell time while its
-speed stays under a threshold. Checked once per control step, on simulated time."""
+"""Success: the object's AABB centre inside the target AABB for a dwell time while its speed
+stays under a threshold (docs/design/sim.md, "Success"). Checked once per control step, on simulated time."""
 
 from __future__ import annotations
 

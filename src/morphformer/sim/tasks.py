@@ -53,7 +53,8 @@ class ContainerKind:
     """An open container built from boxes: a floor and walls (a polygon ring when `round`).
 
     inner: inner radius (round) or inner half-extents (x, y) (square).
-    region_height: height of the target region above the floor's top (SPEC §3's target AABB).
+    region_height: height of the target region above the floor's top (the target AABB of
+        docs/design/sim.md, "Success").
     """
 
     name: str

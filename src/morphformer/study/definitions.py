@@ -71,8 +71,8 @@ class Condition:
 @dataclass(frozen=True)
 class Budget:
     """What each condition gets, per training seed. `calibrated` is set once the numbers were chosen
-    on the baseline alone (its SR within 30-70 %, issue 12) on the frozen regime; until then
-    `study run` refuses the study without --allow-uncalibrated."""
+    on the baseline alone (its SR within 30-70 %) on the frozen regime (docs/design/study.md,
+    "Budget and calibration"); until then `study run` refuses the study without --allow-uncalibrated."""
 
     demos: int  # successful expert demonstrations per task
     train_steps: int
@@ -228,8 +228,8 @@ G1_VARIANTS = Study(
     ),
 )
 
-# The issue asks for G with KT + Mix + FiLM; the paper's chunk table is KT alone (its G=1 row is the
-# KT row), so the paper's numbers are not this table's and are left out.
+# G is swept with KT + Mix + FiLM; the paper's chunk table is KT alone (its G=1 row is the KT row),
+# so the paper's numbers are not this table's and are left out.
 CHUNKS = Study(
     name="chunks",
     title="Effect of the temporal chunk size G (KT + Mix-Mask + FiLM)",
@@ -304,7 +304,7 @@ FILM_AXIS_FRAME = Study(
     budget=PLACEHOLDER,
 )
 
-# In the issue's order of work: the headline tables first.
+# The headline tables first: `study list` shows them in this order.
 STUDIES: dict[str, Study] = {
     s.name: s for s in (DROID_VARIANTS, MULTI_EMBODIMENT, G1_VARIANTS, CHUNKS, AKT, BIAS_INIT, ENCODERS, FILM_AXIS_FRAME)
 }
