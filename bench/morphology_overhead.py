@@ -14,12 +14,13 @@
    the full 257,152 vocabulary, a 2-layer 256-wide expert, 28x28 images, H = 8), float32 on the
    CPU, both from random weights, same inputs.
 
-Training steps follow AP-FT (SPEC §3): the VLM (SigLIP + Gemma) is frozen, the expert, projections,
-time MLP and morphology modules train (LeRobot: `train_expert_only=True`). Each measurement is the
-median over `--reps` repetitions after one warm-up; the cases of one comparison are interleaved
-(A B C, C B A, ...) so that load on a shared machine hits both alike.
+Training steps follow AP-FT (docs/design/training.md, "Optimisation"): the VLM (SigLIP + Gemma) is
+frozen, the expert, projections, time MLP and morphology modules train (LeRobot:
+`train_expert_only=True`). Each measurement is the median over `--reps` repetitions after one
+warm-up; the cases of one comparison are interleaved (A B C, C B A, ...) so that load on a shared
+machine hits both alike.
 
-Targets (issue 3): inference <= 1.05x, training step <= 1.10x; ours vs LeRobot <= 1.0x.
+Targets, the method's cost budget: inference <= 1.05x, training step <= 1.10x; ours vs LeRobot <= 1.0x.
 
     python bench/morphology_overhead.py [--reps 7] [--preset tiny] [--batch 8] [--skip-lerobot] [--json]
                                         [--pi05-cpu [--pi05-batch 1] [--pi05-reps 3]]
@@ -338,10 +339,10 @@ def overhead_rows(medians: dict[str, float]) -> list[tuple[str, str, str, float]
 
 
 def print_targets(results: dict[str, float]) -> None:
-    """Each target of issue 3 against what this run measured (the CPU preset, and the full preset
+    """Each target (`TARGETS`) against what this run measured (the CPU preset, and the full preset
     on CUDA / with --pi05-cpu when run), with the counted FLOP ratio, which bounds a measured
     overhead ratio from below: no implementation of the method does less work."""
-    print("\ntargets (issue 3):")
+    print("\ntargets:")
     for key, target in TARGETS.items():
         runs = [""] + (["pi05_", "pi05_cpu_"] if key in ("inference_ratio", "train_ratio") else [])
         measured = [run for run in runs if run + key in results]

@@ -11,7 +11,8 @@ step. `env.reset` and `env.step` are timed apart from the expert's own computati
 - 300 episodes: 300 x (reset + time-limit steps / steps/s), the worst case of an evaluation in which
   every episode runs to the task's time limit; policy inference is not included.
 
-Targets (issue 4): 300 episodes state-only <= 3 min and with 64x64 cameras <= 10 min on one core.
+Targets, the simulation budget of an evaluation: 300 episodes state-only <= 3 min and with 64x64
+cameras <= 10 min on one core.
 Rendering is pinned to one thread (`LP_NUM_THREADS=1` for Mesa llvmpipe) and everything is timed in
 process CPU time, so the figures are per core even on a busy shared machine; wall-clock rates are
 reported beside them (equal on an idle core).
