@@ -35,9 +35,9 @@ TASK = "put the cube in the bowl"
 
 def one_step_checkpoint(preset: str, root: Path) -> Path:
     from morphformer.data.dataset import DatasetSpec
-    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.embodiment import load_embodiment
     from morphformer.model.configuration import PRESETS
+    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 

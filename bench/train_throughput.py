@@ -34,8 +34,8 @@ TARGET_RATIO = 5.0
 def _datasets(config, root: Path, image_size: int):
     from dataclasses import replace
 
-    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.embodiment import load_embodiment
+    from morphformer.testing.random_dataset import write_random_dataset
 
     specs = []
     for spec in config.datasets:

@@ -3,9 +3,9 @@ small SentencePiece model trained on pi0.5 prompts (the PaliGemma tokenizer's co
 
 import pytest
 
-from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.data.tokenizer import SENTENCEPIECE_FILE
 from morphformer.embodiment import load_embodiment
+from morphformer.testing.random_dataset import write_random_dataset
 
 
 @pytest.fixture(scope="session")

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from morphformer.data.dataset import DatasetSpec, EmbodimentDataset
-from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.errors import ConfigError, DatasetMismatchError
+from morphformer.testing.random_dataset import write_random_dataset
 
 
 def test_samples_carry_an_action_chunk_of_horizon_h(so101_dataset, so101):

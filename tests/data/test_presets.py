@@ -11,9 +11,9 @@ import pytest
 
 from morphformer.data.dataset import EmbodimentDataset, select_episodes
 from morphformer.data.presets import DATASET_PRESETS, DROID_SUBSET_FRACTION, PI05_SLOTS, droid_so101_mixture, paper_dataset
-from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.embodiment import load_embodiment
 from morphformer.errors import ConfigError
+from morphformer.testing.random_dataset import write_random_dataset
 
 TASK = "put the marker in the cup"
 

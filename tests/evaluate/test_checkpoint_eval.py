@@ -12,8 +12,8 @@ from morphformer.evaluate.rollout import RolloutConfig
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
     from morphformer.data.dataset import DatasetSpec
-    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.embodiment import load_embodiment
+    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 

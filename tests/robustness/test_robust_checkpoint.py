@@ -11,9 +11,9 @@ import pytest
 import torch
 from robust_helpers import assert_bad_input, run_cli, snapshot
 
-from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.embodiment import BUILTIN_EMBODIMENTS, load_embodiment
 from morphformer.errors import CheckpointError
+from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.train import checkpoint as ckpt
 from morphformer.train.state_io import load_state, save_state
 

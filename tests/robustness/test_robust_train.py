@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from robust_helpers import assert_bad_input, run_cli, snapshot
 
-from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.embodiment import EmbodimentBatch, load_embodiment
 from morphformer.errors import ConfigError
+from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.train.checkpoint import load_policy
 
 TASK = "put the cube in the bowl"

@@ -19,8 +19,8 @@ TASK = "put the cube in the bowl"
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
     from morphformer.data.dataset import DatasetSpec
-    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.embodiment import load_embodiment
+    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 
@@ -119,8 +119,8 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
 
 def test_a_checkpoint_of_two_robots_is_served_by_one_server(tmp_path):
     from morphformer.data.dataset import DatasetSpec
-    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.embodiment import load_embodiment
+    from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 

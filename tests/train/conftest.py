@@ -3,8 +3,8 @@
 import pytest
 from train_helpers import TASK
 
-from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.embodiment import load_embodiment
+from morphformer.testing.random_dataset import write_random_dataset
 
 
 @pytest.fixture(scope="session")

@@ -4,9 +4,9 @@ import pytest
 from train_helpers import TASK, write_config
 
 from morphformer.cli import main
-from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.embodiment import load_embodiment
 from morphformer.errors import CheckpointError
+from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.train.checkpoint import list_checkpoints, load_policy
 
 

@@ -16,9 +16,9 @@ import pytest  # noqa: E402
 import torch  # noqa: E402
 from safetensors.torch import load_file  # noqa: E402
 
-from morphformer.testing.random_dataset import write_random_dataset  # noqa: E402
 from morphformer.embodiment import load_embodiment  # noqa: E402
 from morphformer.model.configuration import MorphologyConfig  # noqa: E402
+from morphformer.testing.random_dataset import write_random_dataset  # noqa: E402
 
 pytest.importorskip("lerobot_policy_morphformer", reason="pip install -e plugins/lerobot_policy_morphformer")
 
