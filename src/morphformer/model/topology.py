@@ -26,7 +26,8 @@ from torch import Tensor, nn
 from morphformer.embodiment.core import SPD_UNREACHABLE
 from morphformer.model.configuration import MorphologyConfig
 
-# SPD "hard" / "linear" inits: far pairs start at this logit offset (docs/design/morphology.md, "Topology biases").
+# SPD "hard" / "linear" inits: far pairs start at this logit offset (docs/design/morphology.md,
+# "Topology biases").
 SOFT_HARD_VALUE = -3.0
 
 
