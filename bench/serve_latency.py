@@ -37,13 +37,13 @@ def one_step_checkpoint(preset: str, root: Path) -> Path:
     from morphformer.data.dataset import DatasetSpec
     from morphformer.data.synthetic import write_random_dataset
     from morphformer.embodiment import load_embodiment
-    from morphformer.model.configuration import PRESETS
+    from morphformer.model.configuration import PRESETS, get_config
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 
     size = PRESETS[preset].vision.image_size
     write_random_dataset(root / "data", load_embodiment("panda").joint_names, episodes=2, frames=8, image_size=size, tasks=(TASK,))
-    config = TrainConfig(model=preset, variant="kt_mix_film", steps=1, batch_size=2, warmup_steps=0, save_interval=1,
+    config = TrainConfig(model=get_config(preset, "kt_mix_film"), steps=1, batch_size=2, warmup_steps=0, save_interval=1,
                          log_interval=1, num_workers=0, output_dir=str(root / "run"),
                          datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),))  # fmt: skip
     return train(config, show_progress=False)

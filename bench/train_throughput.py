@@ -55,13 +55,14 @@ def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int |
     from morphformer.data.mixture import MixtureDataset, make_loader, make_sampler
     from morphformer.data.tokenizer import make_tokenizer
     from morphformer.model import Pi05Policy
+    from morphformer.model.configuration import size_of
     from morphformer.train import checkpoint as ckpt
     from morphformer.train.presets import PRESETS
     from morphformer.train.trainer import LossModel, compute_norm_stats, frozen_modules, open_datasets
 
     config = PRESETS[preset]
     config = config.replace(batch_size=batch_size or config.batch_size)
-    model_config = config.model_config()
+    model_config = config.model
     config = _datasets(config, root, model_config.vision.image_size)
     embodiments = ckpt.load_embodiments(config)
     datasets = open_datasets(config, embodiments, model_config.horizon)
@@ -99,7 +100,7 @@ def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int |
     return {
         **({"step_modes": step_modes} if step_modes else {}),
         "preset": preset,
-        "model": config.model,
+        "model": size_of(config.model),
         "batch_size": config.batch_size,
         "threads": torch.get_num_threads(),
         "loader_workers": workers,

@@ -1,6 +1,7 @@
 """`morphformer <command>`: one entry point; each command lives beside the code it drives.
 
-Each command module defines `add_arguments(parser)` and `run(args) -> int`. Only the module of
+Each command module defines `add_arguments(parser)` and `run(args) -> int` (and `parse_args(parser,
+argv)` where it reads more than its flags: `train`'s config overrides). Only the module of
 the command being run is imported, so `morphformer embodiment show` never pays for torch's import.
 User errors (`MorphformerError`) become one line on stderr and exit status 2; so do argparse's
 own errors (a missing or malformed flag) and a negative `--seed` of any command.
@@ -73,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = OneLineParser(prog=f"morphformer {name}", description=COMMANDS[name][1])
     module.add_arguments(parser)
     try:
-        args = parser.parse_args(rest)
+        args = module.parse_args(parser, rest) if hasattr(module, "parse_args") else parser.parse_args(rest)
     except SystemExit as exit_:  # --help (0) or a bad flag (2, its line already printed)
         return exit_.code if isinstance(exit_.code, int) else 2
     try:

@@ -38,12 +38,13 @@ def test_training_run_with_the_sentencepiece_tokenizer_serves_its_prompts(senten
     from morphformer.data.synthetic import write_random_dataset
     from morphformer.embodiment import load_embodiment
     from morphformer.train.checkpoint import load_policy
+    from morphformer.model.configuration import get_config
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 
     joints = load_embodiment("so101").joint_names
     write_random_dataset(tmp_path / "data", joints, episodes=1, frames=8, image_size=32, tasks=(TASK,))
-    config = TrainConfig(model="tiny", tokenizer=str(sentencepiece_model), model_overrides={"max_token_len": 128}, steps=1, batch_size=2, warmup_steps=0, save_interval=1,
+    config = TrainConfig(model=get_config("tiny", max_token_len=128), tokenizer=str(sentencepiece_model), steps=1, batch_size=2, warmup_steps=0, save_interval=1,
                          log_interval=1, num_workers=0, output_dir=str(tmp_path / "run"),
                          datasets=(DatasetSpec("local/so101", "so101", root=str(tmp_path / "data")),))  # fmt: skip
     checkpoint = train(config, show_progress=False)

@@ -74,7 +74,7 @@ def _train(datasets, tmp_path):
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 
-    config = TrainConfig(model="tiny", image_slots=PI05_SLOTS, steps=2, batch_size=2, warmup_steps=0, save_interval=2,
+    config = TrainConfig(image_slots=PI05_SLOTS, steps=2, batch_size=2, warmup_steps=0, save_interval=2,
                          log_interval=1, num_workers=0, output_dir=str(tmp_path / "run"), datasets=datasets)  # fmt: skip
     return load_policy(train(config, show_progress=False))
 

@@ -14,13 +14,14 @@ def checkpoint(tmp_path_factory):
     from morphformer.data.dataset import DatasetSpec
     from morphformer.data.synthetic import write_random_dataset
     from morphformer.embodiment import load_embodiment
+    from morphformer.model.configuration import get_config
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 
     root = tmp_path_factory.mktemp("ckpt")
     joints = [j.name for j in load_embodiment("panda").joints]
     write_random_dataset(root / "data", joints, episodes=2, frames=20, image_size=32, tasks=("put the cube in the bowl",))
-    config = TrainConfig(model="tiny", variant="kt_mix_film", steps=2, batch_size=2, warmup_steps=0, save_interval=2,
+    config = TrainConfig(model=get_config("tiny", "kt_mix_film"), steps=2, batch_size=2, warmup_steps=0, save_interval=2,
                          log_interval=1, num_workers=0, output_dir=str(root / "run"),
                          datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),))  # fmt: skip
     return train(config, show_progress=False)

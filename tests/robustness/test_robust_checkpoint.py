@@ -82,7 +82,7 @@ def test_planted_pickle_in_the_training_state_is_refused_and_never_runs(target, 
 
 
 def test_legacy_pickled_training_state_is_never_unpickled(run, tmp_path, capsys):
-    """A format-1 checkpoint (training_state.pt, a pickle) is refused for --resume, unopened."""
+    """A format-1 checkpoint (training_state.pt, a pickle) is refused for --resume and for inference, unopened."""
     folder = copy_run(run, tmp_path)
     step = ckpt.list_checkpoints(folder)[-1]
     marker = tmp_path / "payload_ran"
@@ -92,9 +92,21 @@ def test_legacy_pickled_training_state_is_never_unpickled(run, tmp_path, capsys)
     meta = json.loads((step / "config.json").read_text())
     (step / "config.json").write_text(json.dumps({**meta, "format": 1}))
     before = snapshot(folder)
-    assert_bad_input(resume(capsys, run, folder), "training_state.pt is a pickle, which is never loaded", "start a new run")
+    assert_bad_input(resume(capsys, run, folder), "checkpoint format 1 predates self-describing checkpoints",
+                     "training_state.pt is a pickle, which is never loaded", "retrain with this version")  # fmt: skip
+    with pytest.raises(CheckpointError, match="format 1 predates"):
+        ckpt.load_policy(step)
     assert not marker.exists() and snapshot(folder) == before
-    assert ckpt.load_policy(step).step == 2  # inference still loads it: no pickle is involved
+
+
+def test_format_2_checkpoint_is_refused_with_the_reason(run, tmp_path, capsys):
+    """Format 2 named its model preset (and so broke when the preset changed); this version says so."""
+    folder = copy_run(run, tmp_path)
+    step = ckpt.list_checkpoints(folder)[-1]
+    meta = json.loads((step / "config.json").read_text())
+    (step / "config.json").write_text(json.dumps({**meta, "format": 2}))
+    assert_bad_input(run_cli(capsys, "eval", "--checkpoint", step, "--trials", "1"), "format 2 predates self-describing checkpoints",
+                     "names a model preset")  # fmt: skip
 
 
 def test_no_module_unpickles():

@@ -21,12 +21,13 @@ def checkpoint(tmp_path_factory):
     from morphformer.data.dataset import DatasetSpec
     from morphformer.data.synthetic import write_random_dataset
     from morphformer.embodiment import load_embodiment
+    from morphformer.model.configuration import get_config
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 
     root = tmp_path_factory.mktemp("serve_ckpt")
     write_random_dataset(root / "data", load_embodiment("panda").joint_names, episodes=2, frames=12, image_size=32, tasks=(TASK,))
-    config = TrainConfig(model="tiny", variant="kt_mix_film", steps=1, batch_size=2, warmup_steps=0, save_interval=1,
+    config = TrainConfig(model=get_config("tiny", "kt_mix_film"), steps=1, batch_size=2, warmup_steps=0, save_interval=1,
                          log_interval=1, num_workers=0, output_dir=str(root / "run"),
                          datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),))  # fmt: skip
     return train(config, show_progress=False)
@@ -96,7 +97,7 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
     data = write_random_dataset(tmp_path / "droid", list(preset.state_names), episodes=2, frames=8, image_size=16,
                                 cameras=tuple(preset.cameras), tasks=(TASK,), fps=preset.fps,
                                 action_splits=preset.action_splits)  # fmt: skip
-    config = TrainConfig(model="tiny", image_slots=PI05_SLOTS, steps=1, batch_size=2, warmup_steps=0, save_interval=1,
+    config = TrainConfig(image_slots=PI05_SLOTS, steps=1, batch_size=2, warmup_steps=0, save_interval=1,
                          log_interval=1, num_workers=0, output_dir=str(tmp_path / "run"),
                          datasets=(paper_dataset("droid", root=str(data), episode_fraction=1.0),))  # fmt: skip
     server = policy_server_for(str(train(config, show_progress=False)), device="cpu")
@@ -128,7 +129,7 @@ def test_a_checkpoint_of_two_robots_is_served_by_one_server(tmp_path):
     for name in ("panda", "so101"):
         write_random_dataset(tmp_path / name, load_embodiment(name).joint_names, episodes=2, frames=8, image_size=16, tasks=(TASK,))
         datasets.append(DatasetSpec(f"local/{name}", name, root=str(tmp_path / name)))
-    config = TrainConfig(model="tiny", steps=1, batch_size=2, warmup_steps=0, save_interval=1, log_interval=1, num_workers=0,
+    config = TrainConfig(steps=1, batch_size=2, warmup_steps=0, save_interval=1, log_interval=1, num_workers=0,
                          output_dir=str(tmp_path / "run"), datasets=tuple(datasets))  # fmt: skip
     server = policy_server_for(str(train(config, show_progress=False)), device="cpu")
     assert set(server.embodiments) == {"panda", "so101"}

@@ -23,7 +23,7 @@ def test_the_issue_names_eight_studies_headline_tables_first():
 @pytest.mark.parametrize("name", ISSUE_ORDER)
 def test_every_condition_is_a_valid_config_and_no_two_train_the_same_model(name):
     jobs = _jobs(STUDIES[name])
-    configs = [(job.config.model_config(), [(d.embodiment, d.root) for d in job.config.datasets]) for job in jobs]
+    configs = [(job.config.model, [(d.embodiment, d.root) for d in job.config.datasets]) for job in jobs]
     assert len({repr(c) for c in configs}) == len(jobs)
     for job in jobs:  # one budget for every row
         assert job.config.steps == STUDIES[name].budget.train_steps and job.points[-1] == (job.config.steps, STUDIES[name].budget.trials)
@@ -35,12 +35,12 @@ def test_the_headline_studies_train_two_seeds_and_none_is_calibrated_yet():
 
 
 def test_the_ablations_change_only_the_field_they_ablate():
-    chunks = {job.condition.name: job.config.model_config().morphology for job in _jobs(STUDIES["chunks"])}
+    chunks = {job.condition.name: job.config.model.morphology for job in _jobs(STUDIES["chunks"])}
     assert {name: m.chunks for name, m in chunks.items()} == {"g1": 1, "g2": 2, "g4": 4, "g8": 8, "g16": 16}
     assert len({(m.topology, m.film) for m in chunks.values()}) == 1
-    inits = {job.condition.name: job.config.model_config().morphology for job in _jobs(STUDIES["bias_init"])}
+    inits = {job.condition.name: job.config.model.morphology for job in _jobs(STUDIES["bias_init"])}
     assert [inits[f"soft_{i}"].topology_init for i in ("zero", "hard", "mix", "linear")] == ["zero", "hard", "mix", "linear"]
-    frames = [job.config.model_config().morphology.axis_frame for job in _jobs(STUDIES["film_axis_frame"])]
+    frames = [job.config.model.morphology.axis_frame for job in _jobs(STUDIES["film_axis_frame"])]
     assert frames == ["joint", "base"]
 
 

@@ -54,8 +54,9 @@ def trained(tmp_path_factory, datasets):
 
 def test_resuming_with_another_model_config_is_a_checkpoint_error(trained, capsys):
     config, run = trained
-    code, lines = _train(capsys, "--config", str(config), "--output", str(run), "--resume", "variant=kt_mix_film", "steps=6")
-    assert code == 2 and "written by another config" in _error_line(lines) and "variant" in _error_line(lines)
+    code, lines = _train(capsys, "--config", str(config), "--output", str(run), "--resume", "--model.morphology.kinematic_tokens=true", "--steps=6")
+    line = _error_line(lines)
+    assert code == 2 and "written by another config" in line and "model.morphology.kinematic_tokens: checkpoint False vs config True" in line
     assert [p.name for p in list_checkpoints(run)] == ["step_00000002", "step_00000004"]
 
 

@@ -1,13 +1,13 @@
-"""Presets are the paper's protocol x variants; configs load from presets/files with key=value overrides."""
+"""Presets are the paper's protocol x variants, complete configs; configs load from presets/files with --field=value overrides."""
 
 import json
 
 import pytest
 
 from morphformer.errors import ConfigError
-from morphformer.model.configuration import MORPHOLOGY_VARIANTS
-from morphformer.train.config import TrainConfig, load_config
-from morphformer.train.presets import PRESETS
+from morphformer.model.configuration import MORPHOLOGY_VARIANTS, size_of, variant_of
+from morphformer.train.config import TrainConfig
+from morphformer.train.presets import PRESETS, load_config
 from morphformer.train.trainer import lr_factor
 
 
@@ -18,31 +18,52 @@ from morphformer.train.trainer import lr_factor
 def test_paper_protocols(protocol, finetune, batch_size, horizon, steps):
     for variant in MORPHOLOGY_VARIANTS:
         cfg = PRESETS[f"{protocol}/{variant}"]
-        assert (cfg.finetune, cfg.batch_size, cfg.model_config().horizon, cfg.steps) == (finetune, batch_size, horizon, steps)
-        assert cfg.variant == variant and cfg.model == "pi05"
+        assert (cfg.finetune, cfg.batch_size, cfg.model.horizon, cfg.steps) == (finetune, batch_size, horizon, steps)
+        assert variant_of(cfg.model.morphology) == variant and size_of(cfg.model) == "pi05"
 
 
 def test_droid_so101_mixture_is_eight_to_two():
     assert [(d.embodiment, d.weight) for d in PRESETS["droid_so101_apft/kt_mix_film"].datasets] == [("panda", 8.0), ("so101", 2.0)]
 
 
+def test_every_preset_is_a_complete_config():
+    """The registry holds the model itself: size and variant are in the config, not looked up by name."""
+    for name, cfg in PRESETS.items():
+        assert cfg.name == name and TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+        protocol, _, variant = name.partition("/")
+        assert variant_of(cfg.model.morphology) == (variant or "baseline")
+    assert PRESETS["sim_panda"].model.env_state_dim == 14 and size_of(PRESETS["sim_panda_rgb"].model) == "small"
+
+
 def test_overrides_reach_nested_fields():
-    cfg = load_config("sim_panda_so101/kt_mix_film", ["steps=10", "lr=5e-4", "model_overrides.horizon=32", "datasets.1.root=/x"])
-    assert (cfg.steps, cfg.lr, cfg.model_config().horizon, cfg.datasets[1].root) == (10, 5e-4, 32, "/x")
-    with pytest.raises(ConfigError, match="unknown field 'stepz'"):
-        load_config("sim_panda", ["stepz=3"])
-    with pytest.raises(ConfigError, match="key=value"):
+    cfg = load_config("sim_panda_so101/kt_mix_film", ["--steps=10", "--lr=5e-4", "--model.horizon=32", "--datasets.1.root=/x"])
+    assert (cfg.steps, cfg.lr, cfg.model.horizon, cfg.datasets[1].root) == (10, 5e-4, 32, "/x")
+    same = load_config("sim_panda_so101/kt_mix_film", ["--steps", "10", "lr=5e-4", "model.horizon=32", "--datasets.1.root", "/x"])
+    assert same == cfg  # `--key value` and `key=value` are the same overrides
+    with pytest.raises(ConfigError, match="`stepz` are not valid for TrainConfig"):
+        load_config("sim_panda", ["--stepz=3"])
+    with pytest.raises(ConfigError, match="expected --key=value"):
         load_config("sim_panda", ["steps"])
 
 
 def test_morphology_ablations_are_overrides():
-    cfg = load_config("droid_apft/kt_mix_film", ["morphology_overrides.chunks=4", "morphology_overrides.aux_tokens=2"])
-    morphology = cfg.model_config().morphology
+    cfg = load_config("droid_apft/kt_mix_film", ["--model.morphology.chunks=4", "--model.morphology.aux_tokens=2"])
+    morphology = cfg.model.morphology
     assert (morphology.chunks, morphology.aux_tokens, morphology.topology, morphology.film) == (4, 2, "mix", True)
-    with pytest.raises(ConfigError, match="morphology_overrides"):
-        load_config("droid_apft/kt", ["morphology_overrides.no_such=1"]).model_config()
+    assert load_config("sim_panda_so101/kt_mix_film", ["--model.morphology.topology=soft"]).model.morphology.topology == "soft"
+    with pytest.raises(ConfigError, match="model.morphology: The fields `no_such` are not valid for MorphologyConfig"):
+        load_config("droid_apft/kt", ["--model.morphology.no_such=1"])
     with pytest.raises(ConfigError, match="divisible"):
-        load_config("droid_apft/kt", ["morphology_overrides.chunks=16", "model_overrides.horizon=8"]).model_config()
+        load_config("droid_apft/kt", ["--model.morphology.chunks=16", "--model.horizon=8"])
+
+
+def test_old_format_fields_say_what_replaced_them(tmp_path):
+    path = tmp_path / "old.yaml"
+    path.write_text("preset: sim_tiny\nvariant: kt_mix_film\nmodel_overrides: {horizon: 32}\n")
+    with pytest.raises(ConfigError, match="model_overrides, variant is the old config format.*model: {horizon: 32"):
+        load_config(str(path))
+    with pytest.raises(ConfigError, match="old config format"):
+        load_config("sim_tiny", ["morphology_overrides.chunks=4"])
 
 
 def test_config_file_round_trips(tmp_path):
@@ -54,13 +75,25 @@ def test_config_file_round_trips(tmp_path):
         load_config("droid_aptf")
 
 
+def test_written_config_file_is_complete_and_rereads_equal(tmp_path):
+    """The run folder's config.yaml: the whole config (model included), readable, and what it reloads to."""
+    from morphformer.train.config import write_config_file
+
+    cfg = load_config("sim_panda_so101/kt_mix_film", ["--model.morphology.chunks=4", "--steps=10"])
+    write_config_file(cfg, tmp_path / "config.yaml")
+    text = (tmp_path / "config.yaml").read_text()
+    assert "preset" not in text and "  morphology:\n    kinematic_tokens: true" in text and "chunks: 4" in text
+    assert load_config(str(tmp_path / "config.yaml")) == cfg
+
+
 def test_yaml_numbers_take_the_field_type(tmp_path):
     path = tmp_path / "c.yaml"
-    path.write_text("preset: sim_tiny\nlr: 3e-4\nsteps: 1e3\nema_decay: 0.99\n")  # PyYAML reads 3e-4 as a string
+    path.write_text("preset: sim_tiny\nlr: 3e-4\nsteps: 1000\nema_decay: 0.99\nmodel: {horizon: 8}\n")  # PyYAML reads 3e-4 as a string
     cfg = load_config(str(path))
-    assert (cfg.lr, cfg.steps, cfg.ema_decay) == (3e-4, 1000, 0.99) and isinstance(cfg.steps, int)
-    with pytest.raises(ConfigError, match="steps: expected an integer"):
-        load_config("sim_tiny", ["steps=1.5"])
+    assert (cfg.lr, cfg.steps, cfg.ema_decay, cfg.model.horizon) == (3e-4, 1000, 0.99, 8) and isinstance(cfg.steps, int)
+    assert cfg.model.vision == PRESETS["sim_tiny"].model.vision  # a mapping in a file changes only the fields it names
+    with pytest.raises(ConfigError, match="steps: Couldn't parse '1.5' into an int"):
+        load_config("sim_tiny", ["--steps=1.5"])
 
 
 def test_invalid_values_are_config_errors():
@@ -83,12 +116,12 @@ def test_schedule_warms_up_then_decays_to_min_lr():
 def test_cli_overrides_may_surround_the_flags():
     import argparse
 
-    from morphformer.train.commands import add_arguments
+    from morphformer.train.commands import add_arguments, parse_args
 
     parser = argparse.ArgumentParser()
     add_arguments(parser)
-    args = parser.parse_args(["--config", "sim_tiny", "steps=3", "--output", "out", "--resume", "lr=0.1"])
-    assert (args.overrides, args.output, args.resume) == (["steps=3", "lr=0.1"], "out", True)
+    args = parse_args(parser, ["--config", "sim_tiny", "--steps=3", "--output", "out", "--resume", "lr=0.1", "--output_dir", "x"])
+    assert (args.overrides, args.output, args.resume) == (["--steps=3", "lr=0.1", "--output_dir", "x"], "out", True)
 
 
 def test_episode_fraction_flag_restricts_every_dataset():

@@ -7,7 +7,7 @@ from train_helpers import TASK, write_config
 
 from morphformer.errors import ConfigError
 from morphformer.train.checkpoint import load_policy
-from morphformer.train.config import load_config
+from morphformer.train.presets import load_config
 from morphformer.train.trainer import train
 
 

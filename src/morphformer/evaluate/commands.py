@@ -96,7 +96,8 @@ def describe(results: dict[Condition, TaskResult]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from morphformer.evaluate.report import report_markdown
-    from morphformer.train.checkpoint import read_meta
+    from morphformer.model.configuration import variant_of
+    from morphformer.train.checkpoint import read_meta, saved_config
 
     start = time.perf_counter()
     conditions = task_conditions(args.task, args.embodiment)
@@ -112,12 +113,13 @@ def run(args: argparse.Namespace) -> int:
     checkpoint = check_checkpoint(args.checkpoint)
     meta = read_meta(checkpoint)
     out = args.out or checkpoint / "eval"
-    image_size = args.image_size or meta["model"]["vision"]["image_size"]
+    image_size = args.image_size or meta["train"]["model"]["vision"]["image_size"]
     config = dataclasses.replace(config, image_size=image_size, video_dir=out / "videos")
     results = evaluate_checkpoint(checkpoint, conditions, config)
     for result in results.values():
         result.save(out)
-    variant = meta["train"]["variant"]  # the table's row label
+    # the table's row label: the paper's variant the morphology is, else the run's name
+    variant = variant_of(saved_config(checkpoint).model.morphology) or meta["train"]["name"]
     summary = {**results_summary(results), "variant": variant, "checkpoint": str(checkpoint), "out": str(out),
                "image_size": image_size, "seconds": round(time.perf_counter() - start, 1)}  # fmt: skip
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")

@@ -1,20 +1,47 @@
 """Model configs as frozen dataclasses: pi0.5 shapes (SPEC §1) and the morphology switches (§2).
 
 `PRESETS` holds the model sizes (same code path, only numbers differ); `MORPHOLOGY_VARIANTS`
-holds the paper's model variants (Table 3 rows). A full config is `preset` x `variant`.
+holds the paper's model variants (Table 3 rows). A full config is `preset` x `variant`. Each
+config checks its own fields' types and ranges when built (`check_fields`), so a value from a
+config file or the command line fails where it is given, not inside the model.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
+import typing
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 from morphformer.errors import ConfigError
 
 TopologyKind = Literal["none", "full", "mix", "soft", "adj_v1_0", "adj_v1_1", "adj_v2_0"]
 TopologyInit = Literal["zero", "hard", "mix", "linear"]
 EncoderKind = Literal["linear", "lin_swiglu_lin"]
+
+
+@functools.cache
+def _field_types(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def check_fields(config: Any, zero_ok: tuple[str, ...] = ()) -> None:
+    """Types and ranges of a config's scalar fields: bools are bools; ints are integers >= 1 (>= 0
+    for `zero_ok`); floats finite and > 0 (>= 0 for `zero_ok`); Literal fields one of their choices."""
+    for f in dataclasses.fields(config):
+        kind, value, low = _field_types(type(config))[f.name], getattr(config, f.name), 0 if f.name in zero_ok else 1
+        choices = typing.get_args(kind) if typing.get_origin(kind) is Literal else ()
+        if choices and value not in choices:
+            raise ConfigError(f"{f.name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
+        if kind is bool and not isinstance(value, bool):
+            raise ConfigError(f"{f.name} must be true or false, got {value!r}")
+        if kind is int and (isinstance(value, bool) or not isinstance(value, int) or value < low):
+            raise ConfigError(f"{f.name} must be an integer >= {low}, got {value!r}")
+        if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+                              or not (value >= 0 if low == 0 else value > 0)):  # fmt: skip
+            raise ConfigError(f"{f.name} must be a finite number {'>=' if low == 0 else '>'} 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -28,6 +55,9 @@ class GemmaConfig:
     num_kv_heads: int
     head_dim: int
 
+    def __post_init__(self) -> None:
+        check_fields(self)
+
 
 @dataclass(frozen=True)
 class SiglipConfig:
@@ -39,6 +69,9 @@ class SiglipConfig:
     depth: int
     mlp_dim: int
     num_heads: int
+
+    def __post_init__(self) -> None:
+        check_fields(self)
 
 
 @dataclass(frozen=True)
@@ -64,17 +97,14 @@ class MorphologyConfig:
     axis_frame: Literal["joint", "base"] = "joint"
 
     def __post_init__(self) -> None:
+        check_fields(self, zero_ok=("aux_tokens",))
         uses_tokens = self.topology != "none" or self.film or self.aux_tokens > 0
         if uses_tokens and not self.kinematic_tokens:
             raise ConfigError("topology, film and aux_tokens act on kinematic tokens: set kinematic_tokens=True")
         if self.chunks not in (1, 2, 4, 8, 16):
             raise ConfigError(f"chunks must be one of 1, 2, 4, 8, 16, got {self.chunks}")
-        if self.aux_tokens < 0:
-            raise ConfigError(f"aux_tokens must be >= 0, got {self.aux_tokens}")
         if self.topology_init in ("mix", "linear") and self.topology != "soft":
             raise ConfigError(f"topology_init={self.topology_init!r} applies to topology='soft' only")
-        if self.axis_frame not in ("joint", "base"):
-            raise ConfigError(f"axis_frame must be 'joint' or 'base', got {self.axis_frame!r}")
         if self.soft_per_head and self.topology not in ("soft", "adj_v1_0", "adj_v1_1", "adj_v2_0"):
             raise ConfigError("soft_per_head applies to the learned biases (topology='soft' or 'adj_*') only")
 
@@ -112,12 +142,14 @@ class Pi05Config:
     morphology: MorphologyConfig = field(default_factory=MorphologyConfig)
 
     def __post_init__(self) -> None:
+        check_fields(self, zero_ok=("env_state_dim",))
+        for name, kind in (("vision", SiglipConfig), ("vlm", GemmaConfig), ("expert", GemmaConfig), ("morphology", MorphologyConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise ConfigError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         if (self.vlm.depth, self.vlm.num_heads, self.vlm.num_kv_heads, self.vlm.head_dim) != (
             self.expert.depth, self.expert.num_heads, self.expert.num_kv_heads, self.expert.head_dim
         ):  # fmt: skip
             raise ConfigError("VLM and action expert must share depth, heads, kv heads and head_dim (one attention per layer)")
-        if self.env_state_dim < 0:
-            raise ConfigError(f"env_state_dim must be >= 0, got {self.env_state_dim}")
         if self.env_state_dim and self.env_state_in_prompt:
             raise ConfigError("the environment state goes in one way: env_state_dim (a token) or env_state_in_prompt")
         if self.horizon % self.morphology.chunks:
@@ -189,3 +221,14 @@ def get_config(preset: str, variant: str = "baseline", **overrides) -> Pi05Confi
     if variant not in MORPHOLOGY_VARIANTS:
         raise ConfigError(f"unknown model variant {variant!r}; choose from {', '.join(MORPHOLOGY_VARIANTS)}")
     return PRESETS[preset].replace(morphology=MORPHOLOGY_VARIANTS[variant], **overrides)
+
+
+def variant_of(morphology: MorphologyConfig) -> str | None:
+    """The name of the paper's variant with exactly this morphology (None for another one, e.g. G = 4)."""
+    return next((name for name, m in MORPHOLOGY_VARIANTS.items() if m == morphology), None)
+
+
+def size_of(config: Pi05Config) -> str | None:
+    """The name of the model preset with these vision, VLM and expert shapes (None for another size)."""
+    shapes = (config.vision, config.vlm, config.expert)
+    return next((name for name, p in PRESETS.items() if (p.vision, p.vlm, p.expert) == shapes), None)

@@ -56,8 +56,8 @@ class Claim:
 
 @dataclass(frozen=True)
 class Condition:
-    """One row: `preset` (train/presets.py `<protocol>/<variant>`) with `overrides` (`key=value`, as
-    `morphformer train` takes them, e.g. `morphology_overrides.chunks=4`), trained on the preset's
+    """One row: `preset` (train/presets.py `<protocol>/<variant>`) with `overrides` (as
+    `morphformer train` takes them, e.g. `--model.morphology.chunks=4`), trained on the preset's
     datasets of `train_tasks` (task ids; () = all of them) and evaluated on those tasks."""
 
     name: str  # results folder and claim key
@@ -234,7 +234,7 @@ CHUNKS = Study(
     name="chunks",
     title="Effect of the temporal chunk size G (KT + Mix-Mask + FiLM)",
     conditions=tuple(
-        Condition(f"g{g}", "sim_panda/kt_mix_film", f"G = {g}", overrides=(f"morphology_overrides.chunks={g}",)) for g in (1, 2, 4, 8, 16)
+        Condition(f"g{g}", "sim_panda/kt_mix_film", f"G = {g}", overrides=(f"--model.morphology.chunks={g}",)) for g in (1, 2, 4, 8, 16)
     ),
     budget=PLACEHOLDER,
     claims=_best("g1", ("g2", "g4", "g8", "g16"), "G = 1 best; larger chunks reduce SR"),
@@ -246,7 +246,7 @@ AKT = Study(
     name="akt",
     title="Effect of auxiliary kinematic tokens M (KT + Mix-Mask)",
     conditions=tuple(
-        Condition(f"m{m}", "sim_panda/kt_mix", f"M = {m}", overrides=(f"morphology_overrides.aux_tokens={m}",), paper_sr=paper)
+        Condition(f"m{m}", "sim_panda/kt_mix", f"M = {m}", overrides=(f"--model.morphology.aux_tokens={m}",), paper_sr=paper)
         for m, paper in ((0, 37.0), (1, 47.3), (2, None), (4, None))
     ),
     budget=PLACEHOLDER,
@@ -259,7 +259,7 @@ BIAS_INIT = Study(
     title="Effect of the Soft-Mask bias initialisation",
     conditions=(
         *(
-            Condition(f"soft_{init}", "sim_panda/kt_soft", f"Soft-Mask, {init} init", overrides=(f"morphology_overrides.topology_init={init}",),
+            Condition(f"soft_{init}", "sim_panda/kt_soft", f"Soft-Mask, {init} init", overrides=(f"--model.morphology.topology_init={init}",),
                       paper_sr=paper)  # fmt: skip
             for init, paper in (("zero", 26.1), ("hard", 25.1), ("mix", 28.1), ("linear", 20.4))
         ),
@@ -276,7 +276,7 @@ ENCODERS = Study(
     name="encoders",
     title="Kinematic-token encoder: linear vs lin_swiglu_lin (paper appendix)",
     conditions=tuple(
-        Condition(f"{base}_{encoder}", f"sim_panda/{base}", f"{label}, {encoder}", overrides=(f"morphology_overrides.encoder={encoder}",),
+        Condition(f"{base}_{encoder}", f"sim_panda/{base}", f"{label}, {encoder}", overrides=(f"--model.morphology.encoder={encoder}",),
                   paper_sr=paper)  # fmt: skip
         for base, label, encoder, paper in (
             ("kt", "KT", "linear", 26.7),
@@ -298,7 +298,7 @@ FILM_AXIS_FRAME = Study(
     title="FiLM descriptors with joint-frame vs base-frame axes, Panda:SO-101 8:2 (not in the paper)",
     conditions=tuple(
         Condition(f"axes_{frame}", "sim_panda_so101/kt_mix_film", f"KT + Mix + FiLM, {frame}-frame axes",
-                  overrides=(f"morphology_overrides.axis_frame={frame}",))  # fmt: skip
+                  overrides=(f"--model.morphology.axis_frame={frame}",))  # fmt: skip
         for frame in ("joint", "base")
     ),
     budget=PLACEHOLDER,

@@ -82,7 +82,7 @@ class Job:
 
     def made_with(self) -> dict:
         """condition.json: the resolved training config without paths, how its data was made, how it is evaluated."""
-        train = json.loads(json.dumps(self.config.to_dict()))
+        train = self.config.to_dict()
         train.pop("output_dir")
         for spec in train["datasets"]:
             spec.pop("root")
@@ -125,7 +125,7 @@ def _task_of(spec) -> Task:
 def train_config(study: Study, condition: Condition, seed: int, work: Path) -> TrainConfig:
     """The condition's preset with the study's and its own overrides, on the datasets under
     `<work>/data/`, sized by the study's budget."""
-    from morphformer.train.config import apply_overrides
+    from morphformer.train.config import with_overrides
     from morphformer.train.presets import PRESETS
 
     if condition.preset not in PRESETS:
@@ -140,7 +140,7 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
         if spec.env_state_key is None:
             raise StudyError(f"condition {condition.name}: {condition.preset} reads cameras; studies run the state track (sim_* presets)")
     datasets = tuple(dataclasses.replace(spec, root=str(Path(work) / "data" / f"{e}_{t}")) for spec, (e, t) in chosen)
-    config = apply_overrides(preset.replace(datasets=datasets), [*study.overrides, *condition.overrides])
+    config = with_overrides(preset.replace(datasets=datasets), [*study.overrides, *condition.overrides])
     budget, steps = study.budget, study.budget.train_steps
     curves = budget.curve_points > 1
     return config.replace(

@@ -5,7 +5,7 @@ so a folder named `step_*` is always complete):
 
     model.safetensors      all policy weights (float32)
     ema.safetensors        EMA of the trainable weights (when `ema_decay` is set)
-    config.json            {"format", "step", "train": TrainConfig, "model": Pi05Config, "embodiments"}
+    config.json            {"format", "step", "train": the complete TrainConfig (its Pi05Config inside), "embodiments"}
     norm_stats.json        per-embodiment q01/q99 of state and actions
     tokenizer.json         (+ tokenizer.model for SentencePiece)
     embodiments.json       every robot the run binds, resolved (joints, graph, descriptors): the
@@ -13,8 +13,10 @@ so a folder named `step_*` is always complete):
     training_state.safetensors   optimizer, LR scheduler (tensors + a JSON header, `state_io.py`)
     rng_state_<rank>.safetensors torch / numpy / python RNG states of each process, the same way
 
-Nothing in a checkpoint is a pickle: loading one from someone else cannot run code. Format 1
-checkpoints (pickled `training_state.pt`) still load for inference, never for `--resume`.
+A checkpoint describes itself: loading it reads nothing but its folder (not the presets, which
+may have changed since, nor the robot description files, which may be gone). Nothing in it is a
+pickle: loading one from someone else cannot run code. Checkpoints of formats 1 and 2 (which
+named a model preset) are refused with that reason; format 1 also pickled its training state.
 Old step folders are pruned by renaming them to `.pruned-step_*` first, so a kill at any moment
 never leaves a half-deleted `step_*` folder; leftovers are removed by the next prune.
 
@@ -31,8 +33,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+import draccus
 import numpy as np
 import torch
+from draccus.utils import flatten
 
 from morphformer.data.actions import COMMAND_MODE, ActionSpace
 from morphformer.data.normalize import EmbodimentStats, load_norm_stats, save_norm_stats
@@ -43,11 +47,12 @@ from morphformer.embodiment.core import check_action_dims
 from morphformer.embodiment.serialize import embodiment_from_dict, embodiment_to_dict, same_robot
 from morphformer.errors import CheckpointError, ConfigError, EmbodimentError
 from morphformer.model import Pi05Config, Pi05Policy
+from morphformer.model.configuration import size_of
 from morphformer.train.config import MODEL_FIELDS, TrainConfig
 from morphformer.train.state_io import load_state, save_state
 
-FORMAT_VERSION = 2
-READABLE_FORMATS = (1, 2)  # 1: pickled training state (inference only), no embodiments.json
+FORMAT_VERSION = 3  # 3: the complete config (format 2 named a model preset; 1 also pickled its training state)
+CONFIG_JSON = "config.json"
 STEP_PREFIX = "step_"
 TMP_SUFFIX = ".tmp"
 PRUNED_PREFIX = ".pruned-"  # an old step folder being deleted: never a step_* name
@@ -71,7 +76,7 @@ def list_checkpoints(run_dir: Path) -> list[Path]:
 def resolve_checkpoint(path: Path) -> Path:
     """A step folder as is; a run folder (or its checkpoints/) -> its latest complete step."""
     path = Path(path)
-    if (path / "config.json").is_file():
+    if (path / CONFIG_JSON).is_file():
         return path
     run = path.parent if path.name == "checkpoints" else path
     found = list_checkpoints(run)
@@ -113,15 +118,16 @@ def axis_frame_of(model_config: Pi05Config) -> str:
     return model_config.morphology.axis_frame
 
 
-def check_fits_model(embodiments: Mapping[str, Embodiment], model_config: Pi05Config, config: TrainConfig) -> None:
+def check_fits_model(embodiments: Mapping[str, Embodiment], model_config: Pi05Config) -> None:
     """Each robot has at most as many action joints as the model has action dims."""
-    check_action_dims(list(embodiments.values()), model_config.max_action_dim, f"model {config.model!r} (max_action_dim)")
+    size = size_of(model_config)
+    check_action_dims(list(embodiments.values()), model_config.max_action_dim, f"model {size or 'config'!r} (max_action_dim)")
 
 
 def load_embodiments(config: TrainConfig) -> dict[str, Embodiment]:
     """Dataset `embodiment` field (built-in name or path) -> Embodiment, one per distinct binding,
     checked against the model's action dims."""
-    model_config = config.model_config()
+    model_config = config.model
     out: dict[str, Embodiment] = {}
     selections: dict[str, tuple[str, ...] | None] = {}
     for spec in config.datasets:
@@ -135,7 +141,7 @@ def load_embodiments(config: TrainConfig) -> dict[str, Embodiment]:
     names = [e.name for e in out.values()]
     if len(set(names)) != len(names):
         raise ConfigError(f"datasets bind different descriptions with the same embodiment name ({', '.join(names)})")
-    check_fits_model(out, model_config, config)
+    check_fits_model(out, model_config)
     return out
 
 
@@ -144,11 +150,11 @@ def save_embodiments(embodiments: Mapping[str, Embodiment], directory: Path) -> 
     (Path(directory) / EMBODIMENTS_FILE).write_text(json.dumps(data, indent=1))
 
 
-def stored_embodiments(directory: Path) -> dict[str, Embodiment] | None:
-    """The robots a checkpoint was trained with, by dataset binding; None for a format-1 checkpoint."""
+def stored_embodiments(directory: Path) -> dict[str, Embodiment]:
+    """The robots a checkpoint was trained with, by dataset binding."""
     path = Path(directory) / EMBODIMENTS_FILE
     if not path.is_file():
-        return None
+        raise CheckpointError(f"{path}: missing; the checkpoint is incomplete, use an earlier one")
     try:
         data = json.loads(path.read_text())
         if not isinstance(data, dict):
@@ -162,8 +168,6 @@ def check_same_embodiments(directory: Path, embodiments: Mapping[str, Embodiment
     """A resumed run must bind the robots its checkpoint was trained with (a description edited
     since would silently change the FiLM inputs and graph)."""
     stored = stored_embodiments(directory)
-    if stored is None:
-        return
     for key, e in embodiments.items():
         if key in stored and not same_robot(stored[key], e):
             raise CheckpointError(
@@ -217,7 +221,7 @@ def write_rank_state(final: Path, rank: int) -> None:
     save_state(_rng_state(), tmp / f"rng_state_{rank}.safetensors")
 
 
-def write_checkpoint(final: Path, step: int, config: TrainConfig, model_config: Pi05Config, weights: Mapping[str, torch.Tensor],
+def write_checkpoint(final: Path, step: int, config: TrainConfig, weights: Mapping[str, torch.Tensor],
                      training_state: dict, tokenizer: PromptTokenizer, norm_stats: dict[str, EmbodimentStats],
                      embodiments: Mapping[str, Embodiment], ema: dict[str, torch.Tensor] | None = None) -> Path:  # fmt: skip
     """Rank 0: weights (the policy's full state dict), config, stats, tokenizer and training state
@@ -233,10 +237,9 @@ def write_checkpoint(final: Path, step: int, config: TrainConfig, model_config: 
         "format": FORMAT_VERSION,
         "step": step,
         "train": config.to_dict(),
-        "model": dataclasses.asdict(model_config),
         "embodiments": {key: {"name": e.name, "joints": e.joint_names} for key, e in embodiments.items()},
     }
-    (tmp / "config.json").write_text(json.dumps(meta, indent=1))
+    (tmp / CONFIG_JSON).write_text(json.dumps(meta, indent=1))
     save_norm_stats(norm_stats, tmp)
     tokenizer.save(tmp)
     save_embodiments(embodiments, tmp)
@@ -272,21 +275,46 @@ def prune_checkpoints(run_dir: Path, keep: int) -> None:
 
 
 def read_meta(directory: Path) -> dict:
-    path = Path(directory) / "config.json"
+    """The checkpoint's config.json (format 3); an older format is refused, its files unopened."""
+    path = Path(directory) / CONFIG_JSON
     try:
         meta = json.loads(path.read_text())
     except (OSError, ValueError) as err:
         raise CheckpointError(f"{path}: unreadable checkpoint config ({err})") from err
-    if not isinstance(meta, dict) or meta.get("format") not in READABLE_FORMATS or "train" not in meta:
-        raise CheckpointError(f"{path}: not a morphformer checkpoint (format {' or '.join(map(str, READABLE_FORMATS))})")
+    if isinstance(meta, dict) and meta.get("format") in (1, 2):
+        pickled = " (and its training_state.pt is a pickle, which is never loaded: it could run code)" if (path.parent / "training_state.pt").exists() else ""
+        raise CheckpointError(
+            f"{path.parent}: checkpoint format {meta['format']} predates self-describing checkpoints: it names a model preset "
+            f"instead of holding its model config{pickled}; retrain with this version (docs/design/config.md)"
+        )
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT_VERSION or not isinstance(meta.get("train"), dict):
+        raise CheckpointError(f"{path}: not a morphformer checkpoint (format {FORMAT_VERSION})")
     return meta
 
 
+def saved_config(directory: Path) -> TrainConfig:
+    """The complete config a checkpoint was trained with."""
+    try:
+        return TrainConfig.from_dict(read_meta(directory)["train"], str(Path(directory) / CONFIG_JSON))
+    except ConfigError as err:
+        raise CheckpointError(f"{err}; the checkpoint is corrupt, use an earlier one") from None
+
+
+def _differences(name: str, saved: Any, config: Any) -> list[str]:
+    """`name` differs between checkpoint and config: one entry per differing leaf field of a config
+    (`model.morphology.chunks: checkpoint 1 vs config 4`)."""
+    if dataclasses.is_dataclass(saved) and dataclasses.is_dataclass(config):
+        a, b = flatten(draccus.encode(saved), name), flatten(draccus.encode(config), name)
+        return [f"{key}: checkpoint {a.get(key)!r} vs config {b.get(key)!r}" for key in {**a, **b} if a.get(key) != b.get(key)]
+    return [] if saved == config else [f"{name}: checkpoint {saved!r} vs config {config!r}"]
+
+
 def check_compatible(directory: Path, config: TrainConfig) -> None:
-    """A run resumed from `directory` must build the same model and bind the same embodiments."""
-    saved = TrainConfig.from_dict(read_meta(directory)["train"], str(directory / "config.json"))
-    diffs = [f"{name}: checkpoint {getattr(saved, name)!r} vs config {getattr(config, name)!r}"
-             for name in MODEL_FIELDS if getattr(saved, name) != getattr(config, name)]  # fmt: skip
+    """A run resumed from `directory` must build the same model and bind the same embodiments
+    (gradient checkpointing aside: the trainer chooses it per device)."""
+    saved = saved_config(directory)
+    saved = saved.replace(model=saved.model.replace(gradient_checkpointing=config.model.gradient_checkpointing))
+    diffs = [d for name in MODEL_FIELDS for d in _differences(name, getattr(saved, name), getattr(config, name))]
     bindings = [sorted({(d.embodiment, d.action_joints) for d in c.datasets}) for c in (saved, config)]
     if bindings[0] != bindings[1]:
         diffs.append(f"embodiments: checkpoint {bindings[0]} vs config {bindings[1]}")
@@ -319,12 +347,10 @@ def load_training_state(directory: Path, rank: int) -> tuple[dict, dict | None]:
     fewer processes). Safetensors + JSON only: nothing is unpickled, so nothing in a run folder
     handed over by someone else can run."""
     directory = Path(directory)
-    if read_meta(directory)["format"] != FORMAT_VERSION or not (directory / TRAINING_STATE_FILE).is_file():
-        legacy = " (its training_state.pt is a pickle, which is never loaded: it could run code)" if (directory / "training_state.pt").exists() else ""
-        raise CheckpointError(
-            f"{directory}: no {TRAINING_STATE_FILE}{legacy}; --resume needs a checkpoint written by this version: "
-            "start a new run (a new --output) or resume from a complete checkpoint"
-        )
+    read_meta(directory)  # refuses older formats
+    if not (directory / TRAINING_STATE_FILE).is_file():
+        raise CheckpointError(f"{directory}: no {TRAINING_STATE_FILE}; the checkpoint is incomplete: "
+                              "start a new run (a new --output) or resume from a complete checkpoint")  # fmt: skip
     state = load_state(directory / TRAINING_STATE_FILE)
     if not isinstance(state, dict) or not {"optimizer", "scheduler"} <= set(state):
         raise CheckpointError(f"{directory / TRAINING_STATE_FILE}: unreadable training state (no optimizer/scheduler); the checkpoint is corrupt, use an earlier one")
@@ -393,18 +419,15 @@ def load_policy(checkpoint_dir: str | Path, device: str | torch.device = "cpu", 
     """A step or run folder -> RobotPolicy (EMA weights when the checkpoint has them and `use_ema`)."""
     directory = resolve_checkpoint(Path(checkpoint_dir))
     meta = read_meta(directory)
-    config = TrainConfig.from_dict(meta["train"], str(directory / "config.json"))
-    model_config = config.model_config().replace(gradient_checkpointing=False)
-    rebuilt = json.loads(json.dumps(dataclasses.asdict(model_config)))
-    if rebuilt != {**meta["model"], "gradient_checkpointing": False}:
-        raise CheckpointError(f"{directory}: its model config no longer matches preset {config.model!r}/{config.variant!r} of this version")
-    by_key = stored_embodiments(directory)  # self-contained: the robot description files are not read
-    if by_key is None:  # format 1: re-read the descriptions the config names
-        by_key = load_embodiments(config)
-    elif set(by_key) != {spec.embodiment for spec in config.datasets}:
+    # Self-contained: the model is the saved config's (no preset is looked up) and the robots are
+    # the resolved ones in embodiments.json (no description file is read).
+    config = saved_config(directory)
+    model_config = config.model.replace(gradient_checkpointing=False)
+    by_key = stored_embodiments(directory)
+    if set(by_key) != {spec.embodiment for spec in config.datasets}:
         raise CheckpointError(f"{directory / EMBODIMENTS_FILE}: holds {sorted(by_key)}, but the config binds "
                               f"{sorted({spec.embodiment for spec in config.datasets})}; the checkpoint is corrupt")  # fmt: skip
-    check_fits_model(by_key, model_config, config)
+    check_fits_model(by_key, model_config)
     model = Pi05Policy(model_config)
     load_into(model, load_weights(directory), directory)
     if use_ema and (directory / "ema.safetensors").is_file():

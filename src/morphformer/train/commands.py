@@ -1,6 +1,9 @@
-"""`morphformer train --config FILE_OR_PRESET [key=value ...] [--resume] [--output DIR] [--episode-fraction F]`.
+"""`morphformer train --config PRESET_OR_FILE [--field=value ...] [--resume] [--output DIR] [--episode-fraction F]`.
 
-The same command runs on one CPU and under `accelerate launch --num_processes N` (DDP).
+Every flag that is not one of this command's own overrides a config field, nested ones by dotted
+path: `--steps=500 --model.morphology.topology=soft --datasets.0.root=data/panda` (`--key value`
+and `key=value` work too). The same command runs on one CPU and under `accelerate launch
+--num_processes N` (DDP).
 """
 
 from __future__ import annotations
@@ -11,17 +14,23 @@ import os
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    # key=value overrides may sit before and after the flags (`... a=1 --resume b=2`): plain
-    # parse_args stops at the first group of positionals; the intermixed parse collects them all.
-    parser.parse_args = parser.parse_intermixed_args
-    parser.add_argument("--config", help="a preset name (see --list), a .yaml/.json file, or a checkpoint folder")
-    parser.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. steps=500 datasets.0.root=data/panda")
+    parser.allow_abbrev = False  # `--out=x` is no abbreviation of --output: it is a config field or an error
+    parser.epilog = ("Any other --field=value overrides the config, nested fields by dotted path: --steps=500 "
+                     "--model.morphology.chunks=4 --datasets.0.root=data/panda (docs/design/config.md).")  # fmt: skip
+    parser.add_argument("--config", help="a preset name (see --list), a .yaml/.json file (a run's config.yaml), or a checkpoint folder")
     parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in the output folder")
     parser.add_argument("--output", help="run folder (default runs/train/<preset>)")
     parser.add_argument("--episode-fraction", type=float, metavar="F",
                         help="train on a fixed seeded share F of every dataset's episodes (the paper's DROID 1/8: 0.125)")
     parser.add_argument("--list", action="store_true", help="list the presets and exit")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar (logs still go to metrics.jsonl)")
+
+
+def parse_args(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """This command's flags; every other argument, wherever it stands, is a config override (in order)."""
+    args, overrides = parser.parse_known_args(argv)
+    args.overrides = overrides
+    return args
 
 
 def with_episode_fraction(config, fraction: float):
@@ -34,21 +43,21 @@ def with_episode_fraction(config, fraction: float):
 
 def run(args: argparse.Namespace) -> int:
     from morphformer.errors import ConfigError
-    from morphformer.train.config import load_config
+    from morphformer.train.presets import PRESETS, load_config
 
     if args.list:
-        from morphformer.train.presets import PRESETS
+        from morphformer.model.configuration import size_of
 
         for name, cfg in PRESETS.items():
             weights: dict[str, float] = {}
             for d in cfg.datasets:
                 weights[d.embodiment] = weights.get(d.embodiment, 0.0) + d.weight
             data = ", ".join(f"{e}:{w:g}" for e, w in weights.items()) + f" ({len(cfg.datasets)} datasets)"
-            print(f"{name:<34} {cfg.model:<6} {cfg.finetune:<5} bs {cfg.batch_size:<3} {cfg.steps:>7} steps  {data}")
+            print(f"{name:<34} {size_of(cfg.model) or 'custom':<6} {cfg.finetune:<5} bs {cfg.batch_size:<3} {cfg.steps:>7} steps  {data}")
         return 0
     if not args.config:
         raise ConfigError("--config is required: a preset name (`morphformer train --list`) or a config file")
-    overrides = list(args.overrides) + ([f"output_dir={args.output}"] if args.output else [])
+    overrides = list(args.overrides) + ([f"--output_dir={args.output}"] if args.output else [])
     config = load_config(args.config, overrides)
     if args.episode_fraction is not None:
         config = with_episode_fraction(config, args.episode_fraction)

@@ -1,39 +1,51 @@
-"""`TrainConfig`: everything a training run depends on, as one frozen dataclass.
+"""`TrainConfig`: everything a training run depends on, as one frozen dataclass, the model itself
+included: `model` is a complete `Pi05Config` with its `MorphologyConfig` inside.
 
-Loaded from a preset name (`train/presets.py`), a YAML/JSON file, or a saved checkpoint's
-`config.json`; then `key=value` overrides (dotted for nested fields: `model_overrides.horizon=32`, `morphology_overrides.chunks=4`,
-`datasets.0.root=data/panda`). Optimiser defaults are openpi's pi0.5 fine-tuning ones
-(AdamW b=(0.9, 0.95), eps 1e-8, wd 1e-10, peak lr 2.5e-5, cosine to 2.5e-6, clip 1.0).
+A config comes from a preset (`train/presets.py`), a YAML/JSON file or a checkpoint, then
+command-line overrides of any field, nested ones by dotted path (`--lr=1e-4`,
+`--model.morphology.topology=soft`, `--datasets.0.root=data/panda`; `key=value` too). draccus
+turns the nested mapping into the typed dataclasses and each config class checks its own fields,
+so a bad value fails naming its field (docs/design/config.md). Optimiser defaults are openpi's
+pi0.5 fine-tuning ones (AdamW b=(0.9, 0.95), eps 1e-8, wd 1e-10, peak lr 2.5e-5, cosine to 2.5e-6,
+clip 1.0).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
+import os
+import re
 import typing
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import draccus
+from draccus.parsers.decoding import decode_dataclass
+from draccus.utils import DecodingError, ParsingError
+
 from morphformer.data.actions import ACTION_KINDS
 from morphformer.data.dataset import DatasetSpec
 from morphformer.errors import ConfigError
-from morphformer.model.configuration import Pi05Config, get_config
+from morphformer.model.configuration import GemmaConfig, MorphologyConfig, Pi05Config, SiglipConfig, get_config
 
 Finetune = Literal["apft", "full"]
-# Fields a resumed run or a loaded checkpoint must share with the config it was written by.
-MODEL_FIELDS = ("model", "variant", "model_overrides", "morphology_overrides", "tokenizer", "image_slots")
+# Fields a resumed run must share with the checkpoint it continues (besides the robots it binds).
+MODEL_FIELDS = ("model", "tokenizer", "image_slots")
+CONFIG_FILE = "config.yaml"  # the run folder's readable copy of its config
+
+
+def _tiny() -> Pi05Config:
+    return get_config("tiny")
 
 
 @dataclass(frozen=True)
 class TrainConfig:
     name: str = "custom"
-    model: str = "tiny"  # model preset in morphformer.model.configuration.PRESETS
-    variant: str = "baseline"  # one of MORPHOLOGY_VARIANTS
-    model_overrides: dict[str, Any] = field(default_factory=dict)  # Pi05Config fields, e.g. horizon
-    morphology_overrides: dict[str, Any] = field(default_factory=dict)  # MorphologyConfig fields, e.g. chunks=4
+    model: Pi05Config = field(default_factory=_tiny)  # the complete model config (sizes, morphology)
     datasets: tuple[DatasetSpec, ...] = ()
     init_weights: str = ""  # pretrained pi0.5 weights for a fresh run: safetensors file/dir or hub id ("" = random init)
     tokenizer: str = "word"  # "word" (built from the tasks) or a PaliGemma SentencePiece path / hub id
@@ -55,15 +67,15 @@ class TrainConfig:
     keep_checkpoints: int = 3  # most recent step_* folders kept (0 = all)
     num_workers: int = 2
     norm_max_samples: int = 100_000  # frames sampled for the q01/q99 statistics
-    gradient_checkpointing: bool = True  # used only on a GPU
+    # used only on a GPU; the trainer sets `model.gradient_checkpointing` from it
+    gradient_checkpointing: bool = True
     mixed_precision: Literal["auto", "bf16", "no"] = "auto"  # auto: bf16 autocast on a GPU that has it, fp32 on CPU
     fsdp: bool = False  # shard weights, gradients and optimizer state over the processes (FSDP2, per layer): full-size Full-FT
     wandb: bool = False
     output_dir: str = ""  # "" = runs/train/<name with / as _>
 
     def __post_init__(self) -> None:
-        """Every field's type and range (docs/design/robustness.md); the model overrides are
-        type-checked and the model config is built once, so a bad one fails here, not in training."""
+        """Every field's type and range (docs/design/robustness.md); the model config checked its own."""
         for name in ("datasets", "image_slots", "betas"):  # lists from Python callers are fine too
             if isinstance(getattr(self, name), list):
                 object.__setattr__(self, name, tuple(getattr(self, name)))
@@ -71,6 +83,8 @@ class TrainConfig:
             _check_type(getattr(self, name), str, name)
         if not self.name:
             raise ConfigError("name must be a non-empty string")
+        if not isinstance(self.model, Pi05Config):
+            raise ConfigError(f"model must be a Pi05Config (a mapping of its fields in a file), got {self.model!r}")
         if self.finetune not in ("apft", "full"):
             raise ConfigError(f"finetune must be 'apft' or 'full', got {self.finetune!r}")
         if self.mixed_precision not in ("auto", "bf16", "no"):
@@ -98,57 +112,53 @@ class TrainConfig:
             raise ConfigError(f"datasets must be a list of dataset mappings (repo_id, embodiment, ...); got {self.datasets!r}")
         for i, spec in enumerate(self.datasets):
             check_dataset_spec(spec, f"datasets[{i}]")
-        object.__setattr__(self, "model_overrides", _checked_overrides(self.model_overrides, "model_overrides", _model_fields()))
-        object.__setattr__(self, "morphology_overrides",
-                           _checked_overrides(self.morphology_overrides, "morphology_overrides", _morphology_fields()))  # fmt: skip
-        self.model_config()  # unknown preset/variant, overrides the model refuses
 
     @property
     def run_dir(self) -> Path:
         return Path(self.output_dir or f"runs/train/{self.name.replace('/', '_')}")
 
-    def model_config(self) -> Pi05Config:
-        """preset x variant, then `model_overrides` and `morphology_overrides` (the paper's ablations:
-        chunks G, aux_tokens M, topology_init, encoder, ...)."""
-        try:
-            config = get_config(self.model, self.variant, **self.model_overrides)
-            if self.morphology_overrides:
-                config = config.replace(morphology=dataclasses.replace(config.morphology, **self.morphology_overrides))
-        except (TypeError, ValueError) as err:
-            raise ConfigError(f"model_overrides {self.model_overrides} / morphology_overrides {self.morphology_overrides}: {err}") from err
-        return config
-
     def replace(self, **changes) -> "TrainConfig":
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """Plain JSON/YAML values (tuples as lists), the model config nested: what `from_dict` reads back."""
+        return draccus.encode(self)
 
     @classmethod
-    def from_dict(cls, data: dict, source: str = "config") -> "TrainConfig":
-        types = {f.name: f.type for f in dataclasses.fields(cls)}
-        known = set(types)
-        unknown = set(data) - known
-        if unknown:
-            raise ConfigError(f"{source}: unknown field(s) {', '.join(sorted(unknown))}; known: {', '.join(sorted(known))}")
-        data = {name: _coerce(value, types[name], f"{source}: {name}") for name, value in data.items()}
-        if "datasets" in data:
-            if not isinstance(data["datasets"], (list, tuple)):
-                raise ConfigError(f"{source}: datasets must be a list of dataset mappings (repo_id, embodiment, ...); got {data['datasets']!r}")
-            data["datasets"] = tuple(_dataset_spec(d, f"{source}: datasets[{i}]") for i, d in enumerate(data["datasets"]))
-        for name, example in (("image_slots", "[scene, wrist]"), ("betas", "[0.9, 0.95]")):
-            if name in data:
-                if not isinstance(data[name], (list, tuple)):
-                    raise ConfigError(f"{source}: {name} must be a list, e.g. {example}; got {data[name]!r}")
-                data[name] = tuple(data[name])
+    def from_dict(cls, data: Any, source: str = "config") -> "TrainConfig":
+        """A complete or partial mapping of fields (missing ones take the defaults; a `model` given is
+        complete), typed by draccus and checked by each config class."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"{source}: expected a mapping of TrainConfig fields, got {type(data).__name__}")
+        gone = sorted({"variant", "model_overrides", "morphology_overrides"} & set(data))
+        if gone or isinstance(data.get("model"), str):
+            raise ConfigError(
+                f"{source}: {', '.join(gone) or 'model: <preset name>'} is the old config format: the config now holds the model "
+                "itself; start from a preset (`preset: sim_tiny/kt_mix_film`) and set model fields under `model:` "
+                "(e.g. `model: {horizon: 32, morphology: {chunks: 4}}`; docs/design/config.md)"
+            )
         try:
-            return cls(**data)
+            return draccus.decode(cls, data)
         except ConfigError as err:
             raise ConfigError(f"{source}: {err}") from None
+        except ParsingError as err:
+            raise ConfigError(f"{source}: {_reason(err)}") from None
+
+
+def _reason(err: ParsingError) -> str:
+    """One line from draccus's error: the field's path, then the config class's own ConfigError
+    where one caused it (e.g. `model.morphology: chunks must be one of ...`), else draccus's words."""
+    path = ".".join(getattr(err, "key_path", ()))
+    cause = err.__cause__
+    while cause is not None and not isinstance(cause, ConfigError):
+        cause = cause.__cause__
+    message = " ".join((str(cause) if cause is not None else getattr(err, "message", str(err))).split())
+    message = re.sub(r" \(<class '\w+'>\)", "", message)  # draccus's "'lora' (<class 'str'>)"
+    return f"{path}: {message}" if path else message
 
 
 # Field rules (TrainConfig.__post_init__); the table in docs/design/robustness.md lists them.
-STRING_FIELDS = ("name", "model", "variant", "init_weights", "tokenizer", "output_dir")
+STRING_FIELDS = ("name", "init_weights", "tokenizer", "output_dir")
 BOOL_FIELDS = ("gradient_checkpointing", "fsdp", "wandb")
 INT_MINIMUM = {
     "batch_size": 1, "steps": 1, "save_interval": 1, "log_interval": 1, "norm_max_samples": 1,
@@ -200,187 +210,144 @@ def check_dataset_spec(spec: DatasetSpec, where: str) -> None:
         raise ConfigError(f"{where}.cameras must map dataset camera names to image slots (strings), got {spec.cameras!r}")
 
 
-def _fields_of(cls: type) -> dict[str, tuple[Any, Any]]:
-    """name -> (type, default) of a config dataclass."""
+# ---- draccus decoding of our dataclasses ----------------------------------------------------
+
+
+def _list_fields(cls: type) -> frozenset[str]:
+    """Fields that hold a tuple (or None or a tuple)."""
     hints = typing.get_type_hints(cls)
-    return {f.name: (hints[f.name], f.default) for f in dataclasses.fields(cls)}
+    return frozenset(name for name, kind in hints.items()
+                     if tuple in (typing.get_origin(kind), *map(typing.get_origin, typing.get_args(kind))))  # fmt: skip
 
 
-@functools.cache
-def _model_fields() -> dict[str, tuple[Any, Any]]:
-    from morphformer.model.configuration import Pi05Config
-
-    return _fields_of(Pi05Config)
-
-
-@functools.cache
-def _morphology_fields() -> dict[str, tuple[Any, Any]]:
-    from morphformer.model.configuration import MorphologyConfig
-
-    return _fields_of(MorphologyConfig)
+def _mapping_for(cls: type, raw: Any, path: Sequence[str], example: str) -> dict:
+    """`raw` as a mapping for `cls`; text where a list belongs is refused (draccus would read 'scene'
+    as the tuple of its letters)."""
+    if not isinstance(raw, dict):
+        raise DecodingError(path, f"expected a mapping ({example}), got {raw!r}")
+    for name in _list_fields(cls) & raw.keys():
+        if isinstance(raw[name], str) and not (cls is DatasetSpec and name == "action_key"):
+            raise DecodingError((*path, name), f"expected a list, got {raw[name]!r}")
+    return raw
 
 
-def _checked_overrides(overrides: Any, where: str, fields: dict[str, tuple[Any, Any]]) -> dict[str, Any]:
-    """`model_overrides` / `morphology_overrides`: known scalar fields with values of their type
-    (numbers finite and > 0, or >= 0 where the field's default is 0, e.g. aux_tokens; Literal
-    fields one of their choices); ints and YAML strings are converted where a float is meant."""
-    if not isinstance(overrides, dict):
-        raise ConfigError(f"{where} must be a mapping of field: value, got {overrides!r}")
-    out = {}
-    for key, value in overrides.items():
-        name = f"{where}.{key}"
-        if key not in fields:
-            raise ConfigError(f"{name}: unknown field; known: {', '.join(sorted(fields))}")
-        kind, default = fields[key]
-        zero_ok = isinstance(default, (int, float)) and not isinstance(default, bool) and default == 0
-        choices = typing.get_args(kind) if typing.get_origin(kind) is typing.Literal else None
-        if choices:
-            if value not in choices:
-                raise ConfigError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
-        elif kind is bool:
-            _check_type(value, bool, name)
-        elif kind is int:
-            value = _coerce(value, "int", name)
-            _check_int(value, name, 0 if zero_ok else 1)
-        elif kind is float:
-            value = _coerce(value, "float", name)
-            if zero_ok:
-                _check_float(value, name, ">= 0", lambda x: 0 <= x < math.inf)
-            else:
-                _check_float(value, name, "> 0", lambda x: 0 < x < math.inf)
-        elif kind is str:
-            _check_type(value, str, name)
-        else:
-            raise ConfigError(f"{name}: a nested config cannot be overridden ({getattr(kind, '__name__', kind)}); choose another model preset")
-        out[key] = value
+def _strict_decoder(cls: type, example: str):
+    def decode(raw: Any, path: Sequence[str] = ()):
+        return decode_dataclass(cls, _mapping_for(cls, raw, path, example), path)
+
+    return decode
+
+
+for _cls, _example in ((TrainConfig, "TrainConfig fields"), (Pi05Config, "Pi05Config fields: horizon, morphology, ..."),
+                       (MorphologyConfig, "MorphologyConfig fields: chunks, topology, ..."),
+                       (SiglipConfig, "SiglipConfig fields"), (GemmaConfig, "GemmaConfig fields")):  # fmt: skip
+    draccus.decode.register(_cls, _strict_decoder(_cls, _example))
+
+
+@draccus.decode.register(DatasetSpec)
+def _decode_dataset_spec(raw: Any, path: Sequence[str] = ()) -> DatasetSpec:
+    """`action_key` is one column name or a list of them: draccus would turn a list into its text."""
+    raw = _mapping_for(DatasetSpec, raw, path, "repo_id, embodiment, ...")
+    keys = raw.get("action_key", "action")
+    spec = decode_dataclass(DatasetSpec, {k: v for k, v in raw.items() if k != "action_key"}, path)
+    return dataclasses.replace(spec, action_key=tuple(keys) if isinstance(keys, list) else keys)
+
+
+# ---- overrides ------------------------------------------------------------------------------
+
+
+def with_overrides(config: TrainConfig, args: Sequence[str], source: str = "overrides") -> TrainConfig:
+    """`config` with command-line overrides: `--key=value`, `--key value` or `key=value`, the key a
+    dotted path into the config (`model.morphology.chunks`, `datasets.0.root`)."""
+    tree = config.to_dict()
+    for path, value, item in _parse_overrides(args):
+        _set_path(tree, path, value, item)
+    return TrainConfig.from_dict(tree, source)
+
+
+def _parse_overrides(args: Sequence[str]) -> list[tuple[list[str], Any, str]]:
+    items, out, i = list(args), [], 0
+    while i < len(items):
+        item, i = items[i], i + 1
+        key, sep, text = item.removeprefix("--").partition("=")
+        if not sep and item.startswith("--") and i < len(items) and not items[i].startswith("--"):
+            sep, text, i = "=", items[i], i + 1  # `--key value`
+        if not sep or not key or "" in key.split("."):
+            raise ConfigError(f"override {item!r}: expected --key=value, e.g. --lr=1e-4 or --model.morphology.chunks=4")
+        out.append((key.split("."), _value(text), item))
     return out
 
 
-def _coerce(value: Any, annotation: str, where: str) -> Any:
-    """YAML reads `3e-4` as a string and `1` where a float is meant: numbers become the field's type.
-    Booleans never become numbers (`batch_size: true` is an error, not 1)."""
-    if isinstance(value, bool):
-        if annotation in ("float", "float | None", "int"):
-            raise ConfigError(f"{where}: expected a number, got {str(value).lower()}")
-        return value
-    try:
-        if annotation in ("float", "float | None") and isinstance(value, (str, int)):
-            return float(value)
-        if annotation == "int" and isinstance(value, (str, float)):
-            number = float(value)
-            if not number.is_integer():
-                raise ValueError(f"{value!r} is not an integer")
-            return int(number)
-    except (ValueError, OverflowError) as err:
-        kind = "an integer" if annotation == "int" else "a number"
-        raise ConfigError(f"{where}: expected {kind}, got {value!r}") from err
-    return value
-
-
-def _dataset_spec(data: dict | DatasetSpec, where: str) -> DatasetSpec:
-    if isinstance(data, DatasetSpec):
-        return data
-    types = {f.name: f.type for f in dataclasses.fields(DatasetSpec)}
-    if not isinstance(data, dict) or set(data) - set(types) or not {"repo_id", "embodiment"} <= set(data):
-        raise ConfigError(f"{where}: expected a mapping with repo_id, embodiment and optional {', '.join(sorted(types))}")
-    data = {name: _coerce(value, types[name], f"{where}.{name}") for name, value in data.items()}
-    for name in ("action_joints", "absolute_joints"):
-        if data.get(name) is not None:
-            if not isinstance(data[name], (list, tuple)):
-                raise ConfigError(f"{where}.{name} must be a list of joint names, got {data[name]!r}")
-            data[name] = tuple(data[name])
-    if isinstance(data.get("action_key"), list):  # several columns, concatenated
-        data["action_key"] = tuple(data["action_key"])
-    return DatasetSpec(**data)
-
-
-def parse_value(text: str) -> Any:
-    """CLI override value: YAML scalar/list/mapping (`1e-4` and `.5` read as floats too)."""
+def _value(text: str) -> Any:
+    """The text as written, for draccus to read as its field's type (`3` an int, `1e-4` a float,
+    `true` a bool, `2024` a name, `007` a folder); YAML only where the text is null, a list or a mapping."""
     import yaml
 
-    value = yaml.safe_load(text)
-    if isinstance(value, str):
-        try:
-            return float(value)
-        except ValueError:
-            return value
-    return value
+    try:
+        value = yaml.safe_load(text) if text else text
+    except yaml.YAMLError:
+        return text
+    return value if value is None or isinstance(value, (list, dict)) else text
 
 
-def apply_overrides(config: TrainConfig, overrides: list[str]) -> TrainConfig:
-    """`key=value` strings; dotted keys reach into dicts and lists (`datasets.0.weight=2`)."""
-    data = json.loads(json.dumps(config.to_dict()))  # tuples -> lists, so that list indices apply
-    for item in overrides:
-        key, sep, text = item.partition("=")
-        if not sep or not key:
-            raise ConfigError(f"override {item!r}: expected key=value")
-        *path, last = key.split(".")
-        node = data
-        for part in path:
-            try:
-                node = node[int(part)] if isinstance(node, list) else node[part]
-            except (KeyError, IndexError, ValueError, TypeError) as err:
-                raise ConfigError(f"override {item!r}: no field {part!r}") from err
-        if isinstance(node, dict) and not path and last not in node:
-            raise ConfigError(f"override {item!r}: unknown field {last!r}")
-        # a text field keeps the text as written (`name=2024`, `output_dir=1e3` are not numbers)
-        value = text if _is_text_field(path, last) else parse_value(text)
+def _set_path(tree: dict, path: list[str], value: Any, item: str) -> None:
+    """tree[path] = value, list entries by index; a missing mapping key is created (draccus then
+    names it if it is no field)."""
+    node: Any = tree
+    for depth, part in enumerate(path):
+        where = ".".join(path[:depth]) or "the config"
+        last = depth == len(path) - 1
         if isinstance(node, list):
-            try:
-                node[int(last)] = value
-            except (IndexError, ValueError) as err:
-                raise ConfigError(f"override {item!r}: {'.'.join(path)} has no entry {last!r} (it has {len(node)})") from err
-        elif isinstance(node, dict):
-            node[last] = value
-        else:
-            raise ConfigError(f"override {item!r}: {'.'.join(path)} is a value ({node!r}), not a mapping or list")
-    return TrainConfig.from_dict(data, source="overrides")
-
-
-def _is_text_field(path: list[str], last: str) -> bool:
-    """`key` of an override names a plain string field (TrainConfig, or a dataset's)."""
-    if not path:
-        return last in STRING_FIELDS
-    if len(path) == 2 and path[0] == "datasets":
-        return last in ("repo_id", "embodiment", "root", "state_key", "action_key")
-    return False
-
-
-def load_config(source: str, overrides: list[str] = ()) -> TrainConfig:
-    """A preset name, a .yaml/.yml/.json file, or a checkpoint folder (its config.json); then overrides."""
-    from morphformer.train.presets import PRESETS
-
-    path = Path(source)
-    if source in PRESETS:
-        config = PRESETS[source]
-    elif path.is_dir() and (path / "config.json").is_file():
-        try:
-            saved = json.loads((path / "config.json").read_text())["train"]
-        except (OSError, ValueError, KeyError, TypeError) as err:
-            raise ConfigError(f"{path / 'config.json'}: not a checkpoint config ({type(err).__name__}: {err}); pass a preset or a config file") from None
-        config = TrainConfig.from_dict(saved, str(path / "config.json"))
-    elif path.is_file():
-        import yaml
-
-        try:
-            if path.suffix in (".yaml", ".yml"):
-                data = yaml.safe_load(path.read_text())
+            if not part.isdigit() or int(part) >= len(node):
+                raise ConfigError(f"override {item!r}: {where} has no entry {part!r} (it has {len(node)})")
+            if last:
+                node[int(part)] = value
             else:
-                data = json.loads(path.read_text())
-        except yaml.MarkedYAMLError as err:
-            mark = err.problem_mark
-            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-            raise ConfigError(f"{path}: not valid YAML ({err.problem or err.context}{where}); fix the file") from None
-        except (OSError, ValueError, yaml.YAMLError) as err:
-            raise ConfigError(f"{path}: cannot parse ({' '.join(str(err).split())}); fix the file") from None
-        if not isinstance(data, dict):
-            raise ConfigError(f"{path}: expected a mapping of TrainConfig fields")
-        base = PRESETS[data.pop("preset")] if data.get("preset") in PRESETS else TrainConfig()
-        if "preset" in data:
-            raise ConfigError(f"{path}: unknown preset {data['preset']!r}")
-        config = TrainConfig.from_dict({**base.to_dict(), **data}, str(path))
-    else:
-        close = [name for name in PRESETS if source in name][:5]
-        hint = f" (did you mean {', '.join(close)}?)" if close else " (`morphformer train --list` shows the presets)"
-        raise ConfigError(f"config {source!r}: not a preset name or a file{hint}")
-    return apply_overrides(config, list(overrides))
+                node = node[int(part)]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                node = node.setdefault(part, {})
+        else:
+            raise ConfigError(f"override {item!r}: {where} is a value ({node!r}), not a mapping or list")
+
+
+# ---- files ----------------------------------------------------------------------------------
+
+
+def read_config_file(path: Path) -> dict:
+    """A .yaml/.yml/.json file as a mapping (safe YAML: no tags that build objects or read other files)."""
+    import yaml
+
+    try:
+        text = path.read_text()
+        data = yaml.safe_load(text) if path.suffix in (".yaml", ".yml") else json.loads(text)
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}: not valid YAML ({err.problem or err.context}{where}); fix the file") from None
+    except (OSError, ValueError, yaml.YAMLError) as err:
+        raise ConfigError(f"{path}: cannot parse ({' '.join(str(err).split())}); fix the file") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of TrainConfig fields")
+    return data
+
+
+def merged(base: dict, changes: dict) -> dict:
+    """`changes` over `base`: mappings merge key by key, anything else (lists included) is replaced."""
+    out = dict(base)
+    for key, value in changes.items():
+        out[key] = merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def write_config_file(config: TrainConfig, path: Path) -> None:
+    """The complete config as YAML (written to a temporary name, then renamed): `morphformer train
+    --config <path>` reruns it."""
+    import yaml
+
+    head = "# morphformer TrainConfig, complete (docs/design/config.md): `morphformer train --config <this file>` reruns it\n"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(head + yaml.safe_dump(config.to_dict(), sort_keys=False))
+    os.replace(tmp, path)

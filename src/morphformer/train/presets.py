@@ -1,6 +1,8 @@
 """Training presets: the paper's protocol (Table 3) x its model variants, plus small CPU presets.
 
-A preset name is `<protocol>/<variant>`, e.g. `droid_apft/kt_mix_film`; `<protocol>` alone is the
+`PRESETS` is one flat registry of complete `TrainConfig`s (the model config inside each), and
+`get_config(name)` picks one; `load_config` also reads config files and checkpoint folders. A
+preset name is `<protocol>/<variant>`, e.g. `droid_apft/kt_mix_film`; `<protocol>` alone is the
 baseline. The protocols are data, one row each:
 
 | protocol            | model | fine-tune | bs | H  | steps | data (embodiment: weight)                  |
@@ -18,7 +20,7 @@ The paper presets start from the pi05 base weights (`init_weights`, LeRobot's `l
 the morphology modules are newly initialised, zero-init where SPEC §2 says so); the sim presets
 train from scratch and keep an EMA of the weights (decay 0.999), which is what `load_policy`
 evaluates. The sim presets read the datasets `morphformer collect` writes as
-`data/<embodiment>_<task>` (override `datasets.N.root=...` to point elsewhere): the state track's
+`data/<embodiment>_<task>` (override `--datasets.N.root=...` to point elsewhere): the state track's
 with `--obs-mode state`, the rgb track's with `--obs-mode rgb --image-size 64`. The Panda predicts
 joint targets relative to its state (`delta`, gripper absolute) at DROID's 15 Hz, the SO-101 and the
 G1 absolute joint positions, as their datasets (docs/design/learning.md has what each choice measured).
@@ -26,10 +28,15 @@ G1 absolute joint positions, as their datasets (docs/design/learning.md has what
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from pathlib import Path
+
 from morphformer.data.dataset import DatasetSpec
 from morphformer.data.presets import PI05_SLOTS, droid_so101_mixture, paper_dataset
+from morphformer.errors import ConfigError
 from morphformer.model.configuration import MORPHOLOGY_VARIANTS
-from morphformer.train.config import TrainConfig
+from morphformer.model.configuration import get_config as model_config
+from morphformer.train.config import TrainConfig, merged, read_config_file, with_overrides
 
 PALIGEMMA_TOKENIZER = "google/paligemma-3b-pt-224"
 PI05_BASE = "lerobot/pi05_base"
@@ -65,7 +72,7 @@ SIM_PANDA = tuple(("panda", t, 1.0) for t in SIM_PANDA_TASKS)
 SIM_PANDA_SO101 = tuple(("panda", t, 8 / len(SIM_PANDA_TASKS)) for t in SIM_PANDA_TASKS) + (("so101", "orange_on_plate", 2.0),)
 SIM_G1 = (("g1_dex1", "red_block_in_yellow_box", 1.0),)
 
-_PAPER = dict(model="pi05", init_weights=PI05_BASE, tokenizer=PALIGEMMA_TOKENIZER, image_slots=PI05_SLOTS, lr=2.5e-5, min_lr=2.5e-6,
+_PAPER = dict(init_weights=PI05_BASE, tokenizer=PALIGEMMA_TOKENIZER, image_slots=PI05_SLOTS, lr=2.5e-5, min_lr=2.5e-6,
               warmup_steps=1000, save_interval=5000, log_interval=100, num_workers=8)  # fmt: skip
 # The CPU benchmark trains from scratch (docs/design/learning.md). Its state track reads the robot
 # state and the environment state as continuous prefix tokens and no camera; the rgb track reads
@@ -73,9 +80,9 @@ _PAPER = dict(model="pi05", init_weights=PI05_BASE, tokenizer=PALIGEMMA_TOKENIZE
 # lr 2e-3 (chosen on the baseline alone): the quickstart's baseline went from 40.5 % Avg SR at 1e-3 to
 # 50 % at 2e-3, same data, steps and seeds (docs/design/learning.md).
 _SIM = dict(finetune="full", lr=2e-3, min_lr=2e-4, warmup_steps=200, ema_decay=0.999, log_interval=50, num_workers=0)
-_SIM_STATE = dict(_SIM, model="tiny", image_slots=(), model_overrides={"state_token": True, "env_state_dim": 14},
+_SIM_STATE = dict(_SIM, model=model_config("tiny", state_token=True, env_state_dim=14), image_slots=(),
                   batch_size=32, steps=6000, save_interval=1500)  # fmt: skip
-_SIM_RGB = dict(_SIM, model="small", model_overrides={"state_token": True}, batch_size=16, steps=6000, save_interval=1500)
+_SIM_RGB = dict(_SIM, model=model_config("small", state_token=True), batch_size=16, steps=6000, save_interval=1500)
 
 
 def _sim_protocols(name: str, tasks) -> dict[str, TrainConfig]:
@@ -87,24 +94,55 @@ def _sim_protocols(name: str, tasks) -> dict[str, TrainConfig]:
 
 PROTOCOLS: dict[str, TrainConfig] = {
     "droid_apft": TrainConfig(**_PAPER, finetune="apft", batch_size=32, steps=100_000,
-                              model_overrides={"horizon": 16}, datasets=(DROID,)),
+                              model=model_config("pi05", horizon=16), datasets=(DROID,)),
     "g1_dex1_fullft": TrainConfig(**_PAPER, finetune="full", batch_size=8, steps=60_000,
-                                  model_overrides={"horizon": 32}, datasets=(G1_DEX1,)),
+                                  model=model_config("pi05", horizon=32), datasets=(G1_DEX1,)),
     "droid_so101_apft": TrainConfig(**_PAPER, finetune="apft", batch_size=32, steps=125_000,
-                                    model_overrides={"horizon": 16},
+                                    model=model_config("pi05", horizon=16),
                                     datasets=droid_so101_mixture()),
     **_sim_protocols("sim_panda", SIM_PANDA),
     **_sim_protocols("sim_panda_so101", SIM_PANDA_SO101),
     **_sim_protocols("sim_g1", SIM_G1),
-    "sim_tiny": TrainConfig(model="tiny", batch_size=4, steps=20, lr=1e-3, warmup_steps=2, save_interval=10, log_interval=5,
+    "sim_tiny": TrainConfig(model=model_config("tiny"), batch_size=4, steps=20, lr=1e-3, warmup_steps=2, save_interval=10, log_interval=5,
                             num_workers=0, datasets=sim_datasets((("panda", "cube_in_bowl", 1.0), ("so101", "orange_on_plate", 1.0)), "rgb")),
 }  # fmt: skip
 
 PRESETS: dict[str, TrainConfig] = {
     **{name: cfg.replace(name=name) for name, cfg in PROTOCOLS.items()},
     **{
-        f"{name}/{variant}": cfg.replace(name=f"{name}/{variant}", variant=variant)
+        f"{name}/{variant}": cfg.replace(name=f"{name}/{variant}", model=cfg.model.replace(morphology=morphology))
         for name, cfg in PROTOCOLS.items()
-        for variant in MORPHOLOGY_VARIANTS
+        for variant, morphology in MORPHOLOGY_VARIANTS.items()
     },
 }
+
+
+def get_config(name: str) -> TrainConfig:
+    """The preset `name` (`morphformer train --list` lists them)."""
+    if name not in PRESETS:
+        close = [preset for preset in PRESETS if name in preset][:5]
+        hint = f" (did you mean {', '.join(close)}?)" if close else " (`morphformer train --list` shows the presets)"
+        raise ConfigError(f"config {name!r}: not a preset name or a file{hint}")
+    return PRESETS[name]
+
+
+def load_config(source: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
+    """A preset name, a .yaml/.yml/.json file (complete, or `preset: NAME` plus the fields it changes),
+    or a checkpoint folder (the config it was trained with); then command-line `overrides`."""
+    from morphformer.train.checkpoint import CONFIG_JSON, read_meta
+
+    path = Path(source)
+    if str(source) in PRESETS:
+        config = PRESETS[str(source)]
+    elif path.is_dir() and (path / CONFIG_JSON).is_file():
+        config = TrainConfig.from_dict(read_meta(path)["train"], str(path / CONFIG_JSON))
+    elif path.is_file():
+        data = read_config_file(path)
+        try:
+            base = get_config(str(data.pop("preset"))).to_dict() if "preset" in data else {}
+        except ConfigError as err:
+            raise ConfigError(f"{path}: preset: {err}") from None
+        config = TrainConfig.from_dict(merged(base, data), str(path))
+    else:
+        config = get_config(str(source))  # the error, with close names
+    return with_overrides(config, list(overrides)) if overrides else config

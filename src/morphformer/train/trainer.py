@@ -32,10 +32,11 @@ from morphformer.data.tokenizer import load_tokenizer, make_tokenizer
 from morphformer.data.transforms import PolicyBatch
 from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedError
 from morphformer.model import Pi05Policy
+from morphformer.model.configuration import size_of, variant_of
 from morphformer.model.convert import load_pretrained
 from morphformer.train import checkpoint as ckpt
 from morphformer.train import fsdp as sharding
-from morphformer.train.config import TrainConfig
+from morphformer.train.config import CONFIG_FILE, TrainConfig, write_config_file
 
 METRICS_FILE = "metrics.jsonl"
 EvalHook = Callable[[int, Path], None]  # (step, checkpoint folder), on the main process
@@ -183,8 +184,8 @@ def _tokenizer_and_stats(config: TrainConfig, model_config, datasets: list[Embod
         norm_stats = compute_norm_stats(datasets, config.norm_max_samples, config.seed)
     if tokenizer.vocab_size > model_config.vocab_size:
         raise ConfigError(
-            f"the tokenizer has {tokenizer.vocab_size} ids but model {config.model!r} has vocab_size "
-            f"{model_config.vocab_size}; set model_overrides.vocab_size={tokenizer.vocab_size} or use fewer task words"
+            f"the tokenizer has {tokenizer.vocab_size} ids but the model has vocab_size "
+            f"{model_config.vocab_size}; set --model.vocab_size={tokenizer.vocab_size} or use fewer task words"
         )
     return tokenizer, norm_stats
 
@@ -199,8 +200,9 @@ def _describe(config, model_config, datasets, policy, trainable, start_dir, resu
     frames = sum(len(d) for d in datasets)
     sharded = " (FSDP: sharded per layer)" if fsdp else (" (fsdp=true: one process, nothing to shard)" if config.fsdp else "")
     where = f"resuming from {start_dir}" if start_dir else ("no checkpoint to resume: starting at step 0" if resume else "fresh run")
+    model = f"{size_of(model_config) or 'custom size'}/{variant_of(model_config.morphology) or 'custom morphology'}"
     lines = [
-        f"{config.name}: {config.model}/{config.variant} ({config.finetune}), {total / 1e6:.2f}M parameters, "
+        f"{config.name}: {model} ({config.finetune}), {total / 1e6:.2f}M parameters, "
         f"{sum(p.numel() for p in trainable.values()) / 1e6:.2f}M trainable, H={model_config.horizon}",
         f"data: {len(datasets)} dataset(s), {frames} frames; batches by embodiment: {mixture}",
         f"{config.steps} steps x batch {config.batch_size} on {world} process(es){sharded}, {device}; {where}; logs in {config.run_dir}",
@@ -230,7 +232,7 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
 
     on_gpu = accelerator.device.type == "cuda"
     bf16 = use_bf16(config.mixed_precision, accelerator.device)
-    model_config = config.model_config().replace(gradient_checkpointing=on_gpu and config.gradient_checkpointing)
+    model_config = config.model.replace(gradient_checkpointing=on_gpu and config.gradient_checkpointing)
     embodiments = ckpt.load_embodiments(config)
     if start_dir is not None:
         ckpt.check_same_embodiments(start_dir, embodiments)
@@ -281,6 +283,9 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     main = accelerator.is_main_process
     if main and show_progress:
         _describe(config, model_config, datasets, policy, trainable, start_dir, resume, world, fsdp, accelerator.device)
+    if main:  # the run's config in one readable file: `morphformer train --config <run>/config.yaml` reruns it
+        run_dir.mkdir(parents=True, exist_ok=True)
+        write_config_file(config, run_dir / CONFIG_FILE)
     logger = _Logger(config, run_dir, step if start_dir is not None else None) if main else None
     last_saved = start_dir
 
@@ -292,8 +297,7 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
         accelerator.wait_for_everyone()
         if main:
             training_state = {"optimizer": optimizer_state, "scheduler": scheduler.state_dict()}
-            ckpt.write_checkpoint(final, at, config, model_config, weights, training_state, tokenizer, norm_stats,
-                                  embodiments, ema_state)  # fmt: skip
+            ckpt.write_checkpoint(final, at, config, weights, training_state, tokenizer, norm_stats, embodiments, ema_state)
             ckpt.prune_checkpoints(run_dir, config.keep_checkpoints)
         accelerator.wait_for_everyone()
         return final
