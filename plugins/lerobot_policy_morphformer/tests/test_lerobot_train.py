@@ -84,7 +84,7 @@ def test_reloaded_policy_acts_through_lerobot_processors(trained):
 def _so101_config(**fields) -> MorphPi05Config:
     from lerobot.configs.types import FeatureType, PolicyFeature
 
-    config = MorphPi05Config(embodiment="so101", device="cpu", push_to_hub=False, **fields)
+    config = MorphPi05Config(**{"embodiment": "so101", "device": "cpu", "push_to_hub": False, **fields})
     config.input_features = {
         "observation.state": PolicyFeature(FeatureType.STATE, (6,)),
         "observation.images.front": PolicyFeature(FeatureType.VISUAL, (3, 32, 32)),
@@ -134,3 +134,37 @@ def test_the_paligemma_sentencepiece_tokenizer_is_a_policy_flag(tmp_path):
     assert obs.tokens[0, : len(expected)].tolist() == expected and not obs.token_mask[0, len(expected) :].any()
     loss, _ = policy.forward(batch)
     assert torch.isfinite(loss)
+
+
+def test_a_saved_policy_loads_after_the_model_preset_changed_and_its_description_is_gone(tmp_path, monkeypatch):
+    """config.json holds the complete model config and the resolved robot: from_pretrained reads neither
+    morphformer's model presets nor the robot's description file."""
+    import shutil
+
+    from lerobot_policy_morphformer.modeling_morph_pi05 import MorphPi05Policy
+
+    from morphformer.embodiment import BUILTIN_EMBODIMENTS
+    from morphformer.model import configuration
+
+    robot = tmp_path / "my_so101.urdf"
+    shutil.copy(BUILTIN_EMBODIMENTS["so101"], robot)
+    torch.manual_seed(0)
+    policy = MorphPi05Policy(_so101_config(embodiment=str(robot), kinematic_tokens=True, topology="mix", film=True))
+    policy.save_pretrained(tmp_path / "saved")
+    batch = {"observation.state": torch.zeros(1, 6), "observation.images.front": torch.full((1, 3, 32, 32), 0.5), "task": ["pick"]}
+    noise = torch.randn(1, 16, 32, generator=torch.Generator().manual_seed(0))
+
+    def act(p):
+        obs, emb = p.eval()._inputs(batch)
+        return p.model.sample_actions(obs, emb, noise=noise)
+
+    expected = act(policy)
+    robot.unlink()
+    tiny = configuration.PRESETS["tiny"]
+    monkeypatch.setitem(configuration.PRESETS, "tiny", tiny.replace(vocab_size=1024, horizon=32, vision=configuration.PRESETS["small"].vision))
+    loaded = MorphPi05Policy.from_pretrained(tmp_path / "saved")
+    assert loaded.model_config == policy.model_config and loaded.embodiment.joint_names == policy.embodiment.joint_names
+    torch.testing.assert_close(act(loaded), expected, rtol=0, atol=0)
+    loaded.config.chunk_size = 8  # a saved policy keeps its model: a changed flag is refused, not ignored
+    with pytest.raises(ValueError, match="horizon differ from the saved policy's model"):
+        MorphPi05Policy(loaded.config)

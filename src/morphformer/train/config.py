@@ -16,21 +16,18 @@ import dataclasses
 import json
 import math
 import os
-import re
-import typing
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import draccus
-from draccus.parsers.decoding import decode_dataclass
-from draccus.utils import DecodingError, ParsingError
 
 from morphformer.data.actions import ACTION_KINDS
 from morphformer.data.dataset import DatasetSpec
+from morphformer.decoding import decode, register_strict
 from morphformer.errors import ConfigError
-from morphformer.model.configuration import GemmaConfig, MorphologyConfig, Pi05Config, SiglipConfig, get_config
+from morphformer.model.configuration import Pi05Config, get_config
 
 Finetune = Literal["apft", "full"]
 # Fields a resumed run must share with the checkpoint it continues (besides the robots it binds).
@@ -137,24 +134,7 @@ class TrainConfig:
                 "itself; start from a preset (`preset: sim_tiny/kt_mix_film`) and set model fields under `model:` "
                 "(e.g. `model: {horizon: 32, morphology: {chunks: 4}}`; docs/design/config.md)"
             )
-        try:
-            return draccus.decode(cls, data)
-        except ConfigError as err:
-            raise ConfigError(f"{source}: {err}") from None
-        except ParsingError as err:
-            raise ConfigError(f"{source}: {_reason(err)}") from None
-
-
-def _reason(err: ParsingError) -> str:
-    """One line from draccus's error: the field's path, then the config class's own ConfigError
-    where one caused it (e.g. `model.morphology: chunks must be one of ...`), else draccus's words."""
-    path = ".".join(getattr(err, "key_path", ()))
-    cause = err.__cause__
-    while cause is not None and not isinstance(cause, ConfigError):
-        cause = cause.__cause__
-    message = " ".join((str(cause) if cause is not None else getattr(err, "message", str(err))).split())
-    message = re.sub(r" \(<class '\w+'>\)", "", message)  # draccus's "'lora' (<class 'str'>)"
-    return f"{path}: {message}" if path else message
+        return decode(cls, data, source)
 
 
 # Field rules (TrainConfig.__post_init__); the table in docs/design/robustness.md lists them.
@@ -210,47 +190,7 @@ def check_dataset_spec(spec: DatasetSpec, where: str) -> None:
         raise ConfigError(f"{where}.cameras must map dataset camera names to image slots (strings), got {spec.cameras!r}")
 
 
-# ---- draccus decoding of our dataclasses ----------------------------------------------------
-
-
-def _list_fields(cls: type) -> frozenset[str]:
-    """Fields that hold a tuple (or None or a tuple)."""
-    hints = typing.get_type_hints(cls)
-    return frozenset(name for name, kind in hints.items()
-                     if tuple in (typing.get_origin(kind), *map(typing.get_origin, typing.get_args(kind))))  # fmt: skip
-
-
-def _mapping_for(cls: type, raw: Any, path: Sequence[str], example: str) -> dict:
-    """`raw` as a mapping for `cls`; text where a list belongs is refused (draccus would read 'scene'
-    as the tuple of its letters)."""
-    if not isinstance(raw, dict):
-        raise DecodingError(path, f"expected a mapping ({example}), got {raw!r}")
-    for name in _list_fields(cls) & raw.keys():
-        if isinstance(raw[name], str) and not (cls is DatasetSpec and name == "action_key"):
-            raise DecodingError((*path, name), f"expected a list, got {raw[name]!r}")
-    return raw
-
-
-def _strict_decoder(cls: type, example: str):
-    def decode(raw: Any, path: Sequence[str] = ()):
-        return decode_dataclass(cls, _mapping_for(cls, raw, path, example), path)
-
-    return decode
-
-
-for _cls, _example in ((TrainConfig, "TrainConfig fields"), (Pi05Config, "Pi05Config fields: horizon, morphology, ..."),
-                       (MorphologyConfig, "MorphologyConfig fields: chunks, topology, ..."),
-                       (SiglipConfig, "SiglipConfig fields"), (GemmaConfig, "GemmaConfig fields")):  # fmt: skip
-    draccus.decode.register(_cls, _strict_decoder(_cls, _example))
-
-
-@draccus.decode.register(DatasetSpec)
-def _decode_dataset_spec(raw: Any, path: Sequence[str] = ()) -> DatasetSpec:
-    """`action_key` is one column name or a list of them: draccus would turn a list into its text."""
-    raw = _mapping_for(DatasetSpec, raw, path, "repo_id, embodiment, ...")
-    keys = raw.get("action_key", "action")
-    spec = decode_dataclass(DatasetSpec, {k: v for k, v in raw.items() if k != "action_key"}, path)
-    return dataclasses.replace(spec, action_key=tuple(keys) if isinstance(keys, list) else keys)
+register_strict(TrainConfig, "TrainConfig fields")
 
 
 # ---- overrides ------------------------------------------------------------------------------

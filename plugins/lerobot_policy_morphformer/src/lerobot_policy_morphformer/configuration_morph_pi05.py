@@ -3,11 +3,18 @@
 `lerobot-train --policy.type=morph_pi05 --policy.kinematic_tokens=true --policy.topology=mix
 --policy.film=true --policy.embodiment=panda ...`. The morphology fields are
 `morphformer.model.configuration.MorphologyConfig`'s, one for one (a test holds them equal).
+
+A saved policy describes itself: building the policy the first time fills `resolved_model` (the
+complete `Pi05Config` the flags select) and `resolved_embodiment` (the robot, resolved: joints,
+graph, descriptors), and they are saved in config.json with the rest. A policy that has them is
+built from them alone, so it loads after morphformer's model presets change or the robot's
+description file is gone.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.configs.types import NormalizationMode
@@ -51,6 +58,9 @@ class MorphPi05Config(PreTrainedConfig):
     # a hub id such as google/paligemma-3b-pt-224), which pretrained pi0.5 weights expect.
     tokenizer: str = "word"
     prompt_words: list[str] = field(default_factory=list)  # word-tokenizer vocabulary, filled from the dataset's tasks
+    # Filled when the policy is first built (see the module's docstring); once set, they are the model and the robot.
+    resolved_model: dict[str, Any] = field(default_factory=dict)  # Pi05Config's fields, nested
+    resolved_embodiment: dict[str, Any] = field(default_factory=dict)  # morphformer.embodiment.serialize's data
 
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {

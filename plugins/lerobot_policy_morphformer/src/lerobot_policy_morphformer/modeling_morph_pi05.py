@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections import deque
 
+import draccus
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
@@ -18,9 +19,11 @@ from torch import Tensor
 from lerobot_policy_morphformer.configuration_morph_pi05 import MorphPi05Config
 from morphformer.data.tokenizer import PromptTokenizer, SentencePieceTokenizer, WordTokenizer
 from morphformer.data.transforms import build_prompt, resize_with_pad
-from morphformer.embodiment import load_embodiment
+from morphformer.decoding import decode
+from morphformer.embodiment import Embodiment, load_embodiment
 from morphformer.embodiment.core import EmbodimentBatch, check_action_dims
-from morphformer.model import Observation, Pi05Policy, get_config
+from morphformer.embodiment.serialize import embodiment_from_dict, embodiment_to_dict
+from morphformer.model import Observation, Pi05Config, Pi05Policy, get_config
 from morphformer.model.configuration import MorphologyConfig
 
 
@@ -34,6 +37,25 @@ def _tokenizer(config: MorphPi05Config, dataset_meta) -> PromptTokenizer:
     return WordTokenizer(list(config.prompt_words))
 
 
+def _model_and_robot(config: MorphPi05Config) -> tuple[Pi05Config, Embodiment]:
+    """A saved policy's own model config and robot; else the ones its flags select (a model preset,
+    a robot description), then recorded in `config` so that they are saved with it."""
+    flags = dict(horizon=config.chunk_size, num_steps=config.num_inference_steps, max_token_len=config.max_token_len,
+                 morphology=MorphologyConfig(**config.morphology_fields()))  # fmt: skip
+    if config.resolved_model:
+        model_config = decode(Pi05Config, config.resolved_model, "policy config resolved_model")
+        changed = [name for name, value in flags.items() if getattr(model_config, name) != value]
+        if changed:  # a saved policy's model is fixed: its flags cannot silently say otherwise
+            raise ValueError(f"--policy flags for {', '.join(changed)} differ from the saved policy's model "
+                             "(resolved_model); a saved policy keeps its model: train a new one to change it")  # fmt: skip
+        return model_config, embodiment_from_dict(config.resolved_embodiment, "policy config resolved_embodiment")
+    model_config = get_config(config.model_preset).replace(**flags)
+    embodiment = load_embodiment(config.embodiment, axis_frame=model_config.morphology.axis_frame)
+    config.resolved_model = draccus.encode(model_config)
+    config.resolved_embodiment = embodiment_to_dict(embodiment)
+    return model_config, embodiment
+
+
 class MorphPi05Policy(PreTrainedPolicy):
     config_class = MorphPi05Config
     name = "morph_pi05"
@@ -42,12 +64,7 @@ class MorphPi05Policy(PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self.tokenizer = _tokenizer(config, dataset_meta)
-        self.model_config = get_config(config.model_preset).replace(
-            horizon=config.chunk_size, num_steps=config.num_inference_steps, max_token_len=config.max_token_len,
-            morphology=MorphologyConfig(**config.morphology_fields()),
-        )  # fmt: skip
-        axis_frame = getattr(self.model_config.morphology, "axis_frame", "joint")
-        self.embodiment = load_embodiment(config.embodiment, axis_frame=axis_frame)
+        self.model_config, self.embodiment = _model_and_robot(config)
         check_action_dims([self.embodiment], self.model_config.max_action_dim, f"model_preset {config.model_preset!r}")
         if self.tokenizer.vocab_size > self.model_config.vocab_size:
             raise ValueError(f"--policy.tokenizer={config.tokenizer} has {self.tokenizer.vocab_size} ids but model_preset "
