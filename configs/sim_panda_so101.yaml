@@ -2,7 +2,7 @@
 # Collect the data first:
 #   morphformer collect --embodiment panda --task cube_in_bowl --episodes 50 --out data/panda_cube_in_bowl
 #   (same for can_in_mug, banana_in_bin; so101 orange_on_plate)
-# Train:  morphformer train --config configs/sim_panda_so101.yaml [key=value ...]
+# Train:  morphformer train --config configs/sim_panda_so101.yaml [--field=value ...]
 preset: sim_panda_so101/kt_mix_film   # start from a preset; every field below overrides it
 name: sim_panda_so101_kt_mix_film
 datasets:

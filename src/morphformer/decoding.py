@@ -5,7 +5,8 @@ draccus converts each value to its field's type and each class's `__post_init__`
 values. Any problem is one `ConfigError` line naming the field's path (`model.morphology: chunks
 must be one of 1, 2, 4, 8, 16, got 3`). Two draccus habits are refused here, for our classes
 only (`register_strict`): text where a list belongs (draccus would read `scene` as the tuple of
-its letters) and a list for `DatasetSpec.action_key` (draccus would turn it into its text).
+its letters), a bool where a number belongs (draccus would read `true` as 1), and a list for
+`DatasetSpec.action_key` (draccus would turn it into its text).
 """
 
 from __future__ import annotations
@@ -51,20 +52,24 @@ def _reason(err: ParsingError) -> str:
 
 
 @functools.cache
-def _list_fields(cls: type) -> frozenset[str]:
-    """Fields that hold a tuple (or None or a tuple)."""
+def _fields_holding(cls: type, kinds: tuple[Any, ...]) -> frozenset[str]:
+    """Fields whose type is one of `kinds` (a type or a generic origin such as tuple), alone or in a union."""
     hints = typing.get_type_hints(cls)
     return frozenset(name for name, kind in hints.items()
-                     if tuple in (typing.get_origin(kind), *map(typing.get_origin, typing.get_args(kind))))  # fmt: skip
+                     if {kind, typing.get_origin(kind), *typing.get_args(kind), *map(typing.get_origin, typing.get_args(kind))} & set(kinds))  # fmt: skip
 
 
 def _mapping_for(cls: type, raw: Any, path: Sequence[str], example: str, text_ok: frozenset[str] = frozenset()) -> dict:
-    """`raw` as a mapping for `cls`; text where a list belongs is refused (but for `text_ok` fields)."""
+    """`raw` as a mapping for `cls`; text where a list belongs (but for `text_ok` fields) and a bool
+    where a number belongs are refused."""
     if not isinstance(raw, dict):
         raise DecodingError(path, f"expected a mapping ({example}), got {raw!r}")
-    for name in (_list_fields(cls) - text_ok) & raw.keys():
+    for name in (_fields_holding(cls, (tuple,)) - text_ok) & raw.keys():
         if isinstance(raw[name], str):
             raise DecodingError((*path, name), f"expected a list, got {raw[name]!r}")
+    for name in (_fields_holding(cls, (int, float)) - _fields_holding(cls, (bool,))) & raw.keys():
+        if isinstance(raw[name], bool):
+            raise DecodingError((*path, name), f"expected a number, got {str(raw[name]).lower()}")
     return raw
 
 

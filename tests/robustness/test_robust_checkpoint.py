@@ -105,7 +105,7 @@ def test_format_2_checkpoint_is_refused_with_the_reason(run, tmp_path, capsys):
     step = ckpt.list_checkpoints(folder)[-1]
     meta = json.loads((step / "config.json").read_text())
     (step / "config.json").write_text(json.dumps({**meta, "format": 2}))
-    assert_bad_input(run_cli(capsys, "eval", "--checkpoint", step, "--trials", "1"), "format 2 predates self-describing checkpoints",
+    assert_bad_input(run_cli(capsys, "eval", "--checkpoint", step, "--task", "cube_in_bowl", "--trials", "1"), "format 2 predates self-describing checkpoints",
                      "names a model preset")  # fmt: skip
 
 

@@ -100,3 +100,9 @@ def test_direct_construction_is_checked_too():
 def test_python_lists_are_accepted_as_tuples():
     config = TrainConfig(image_slots=["scene"], betas=[0.9, 0.99])
     assert config.image_slots == ("scene",) and config.betas == (0.9, 0.99)
+
+
+def test_a_bool_in_a_file_is_no_number(capsys, workdir):
+    path = workdir / "c.yaml"
+    path.write_text("preset: sim_tiny\nbatch_size: true\n")  # draccus alone would read it as 1
+    assert_bad_input(run_cli(capsys, "train", "--config", path), f"{path}: batch_size: expected a number, got true")

@@ -42,7 +42,7 @@ def test_robot_with_more_joints_than_action_dims_is_refused_at_binding(capsys, w
     before = snapshot(workdir)
     assert_bad_input(train(capsys, config, workdir / "run"),
                      "embodiment 'chain33' has 33 action joints, more than the 32 action dims of model 'tiny'",
-                     "use a model with more action dims (model_overrides.max_action_dim=33)")  # fmt: skip
+                     "use a model with more action dims (--model.max_action_dim=33)")  # fmt: skip
     assert snapshot(workdir) == before  # no run folder
     assert run_cli(capsys, "embodiment", "show", robot, "--json")[0] == 0  # the robot itself is fine
 

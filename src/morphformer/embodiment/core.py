@@ -115,7 +115,7 @@ def check_action_dims(embodiments: "list[Embodiment]", action_dims: int, model: 
         if e.num_joints > action_dims:
             raise TooManyJointsError(
                 f"embodiment {e.name!r} has {e.num_joints} action joints, more than the {action_dims} action dims of {model}; "
-                f"use a model with more action dims (model_overrides.max_action_dim={e.num_joints}) "
+                f"use a model with more action dims (--model.max_action_dim={e.num_joints}) "
                 f"or drive at most {action_dims} of its joints (action_joints)"
             )
 
