@@ -76,7 +76,7 @@ def test_the_runs_config_file_reruns_it(run, tmp_path):
     written = run / "run" / CONFIG_FILE
     assert written.read_text().startswith("# morphformer TrainConfig, complete")
     config = load_config(written)
-    assert config == saved_config(list_checkpoints(run / "run")[-1])
+    assert config == saved_config(list_checkpoints(run / "run")[-1]) == load_config(run / "run")  # a run folder means its config.yaml
     assert main(["train", "--config", str(written), "--output", str(tmp_path / "again"), "--no-progress"]) == 0
     assert load_config(tmp_path / "again" / CONFIG_FILE) == config.replace(output_dir=str(tmp_path / "again"))
     losses = [[json.loads(line)["loss"] for line in (folder / "metrics.jsonl").read_text().splitlines()]

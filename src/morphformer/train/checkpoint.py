@@ -221,10 +221,21 @@ def write_rank_state(final: Path, rank: int) -> None:
     save_state(_rng_state(), tmp / f"rng_state_{rank}.safetensors")
 
 
-def write_checkpoint(final: Path, step: int, config: TrainConfig, weights: Mapping[str, torch.Tensor],
-                     training_state: dict, tokenizer: PromptTokenizer, norm_stats: dict[str, EmbodimentStats],
-                     embodiments: Mapping[str, Embodiment], ema: dict[str, torch.Tensor] | None = None) -> Path:  # fmt: skip
-    """Rank 0: weights (the policy's full state dict), config, stats, tokenizer and training state
+@dataclass(frozen=True)
+class RunSetup:
+    """What a training run fixes at its start, and every checkpoint saves beside its weights and
+    training state: the complete config, the tokenizer, the normalisation statistics and the robots
+    (by dataset binding)."""
+
+    config: TrainConfig
+    tokenizer: PromptTokenizer
+    norm_stats: dict[str, EmbodimentStats]
+    embodiments: dict[str, Embodiment]
+
+
+def write_checkpoint(final: Path, step: int, run: RunSetup, weights: Mapping[str, torch.Tensor], training_state: dict,
+                     ema: dict[str, torch.Tensor] | None = None) -> Path:  # fmt: skip
+    """Rank 0: weights (the policy's full state dict), the run's setup and training state
     ({"optimizer", "scheduler"} state dicts) into `<final>.tmp`, then one rename."""
     from safetensors.torch import save_file
 
@@ -236,13 +247,13 @@ def write_checkpoint(final: Path, step: int, config: TrainConfig, weights: Mappi
     meta = {
         "format": FORMAT_VERSION,
         "step": step,
-        "train": config.to_dict(),
-        "embodiments": {key: {"name": e.name, "joints": e.joint_names} for key, e in embodiments.items()},
+        "train": run.config.to_dict(),
+        "embodiments": {key: {"name": e.name, "joints": e.joint_names} for key, e in run.embodiments.items()},
     }
     (tmp / CONFIG_JSON).write_text(json.dumps(meta, indent=1))
-    save_norm_stats(norm_stats, tmp)
-    tokenizer.save(tmp)
-    save_embodiments(embodiments, tmp)
+    save_norm_stats(run.norm_stats, tmp)
+    run.tokenizer.save(tmp)
+    save_embodiments(run.embodiments, tmp)
     save_state(training_state, tmp / TRAINING_STATE_FILE)
     if final.exists():  # a re-save of the same step (e.g. after a resume that ended at once)
         _delete(final)

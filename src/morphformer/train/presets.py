@@ -36,7 +36,7 @@ from morphformer.data.presets import PI05_SLOTS, droid_so101_mixture, paper_data
 from morphformer.errors import ConfigError
 from morphformer.model.configuration import MORPHOLOGY_VARIANTS
 from morphformer.model.configuration import get_config as model_config
-from morphformer.train.config import TrainConfig, merged, read_config_file, with_overrides
+from morphformer.train.config import CONFIG_FILE, TrainConfig, merged, read_config_file, with_overrides
 
 PALIGEMMA_TOKENIZER = "google/paligemma-3b-pt-224"
 PI05_BASE = "lerobot/pi05_base"
@@ -127,19 +127,22 @@ def get_config(name: str) -> TrainConfig:
 
 
 def load_config(source: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
-    """A preset name, a .yaml/.yml/.json file (complete, or `preset: NAME` plus the fields it changes),
-    or a checkpoint folder (the config it was trained with); then command-line `overrides`."""
-    from morphformer.train.checkpoint import CONFIG_JSON, read_meta
+    """A preset name, a .yaml/.yml/.json file (the fields it names over `preset: NAME` or over the
+    defaults; a run's config.yaml names them all), a run folder (its config.yaml) or a checkpoint
+    folder (the config it was trained with); then command-line `overrides`."""
+    from morphformer.train.checkpoint import CONFIG_JSON, saved_config
 
     path = Path(source)
+    if path.is_dir() and (path / CONFIG_FILE).is_file():  # a run folder: its config.yaml
+        path = path / CONFIG_FILE
     if str(source) in PRESETS:
         config = PRESETS[str(source)]
     elif path.is_dir() and (path / CONFIG_JSON).is_file():
-        config = TrainConfig.from_dict(read_meta(path)["train"], str(path / CONFIG_JSON))
+        config = saved_config(path)
     elif path.is_file():
         data = read_config_file(path)
         try:
-            base = get_config(str(data.pop("preset"))).to_dict() if "preset" in data else {}
+            base = (get_config(str(data.pop("preset"))) if "preset" in data else TrainConfig()).to_dict()
         except ConfigError as err:
             raise ConfigError(f"{path}: preset: {err}") from None
         config = TrainConfig.from_dict(merged(base, data), str(path))

@@ -190,22 +190,20 @@ def _tokenizer_and_stats(config: TrainConfig, model_config, datasets: list[Embod
     return tokenizer, norm_stats
 
 
-def _describe(config, model_config, datasets, policy, trainable, start_dir, resume, world, fsdp, device) -> None:
-    """What is about to run, on stderr: model, data mixture, where it starts."""
+def _describe(config: TrainConfig, datasets: list[EmbodimentDataset], policy: Pi05Policy, trainable: dict, placement: str, start: str) -> None:
+    """What is about to run, on stderr: model, data mixture, where (`placement`) and from what (`start`)."""
     total = sum(p.numel() for p in policy.parameters())  # DTensor numel: the full size
     share: dict[str, float] = {}
     for d in datasets:
         share[d.embodiment.name] = share.get(d.embodiment.name, 0.0) + d.spec.weight
     mixture = ", ".join(f"{name} {w / sum(share.values()):.0%}" for name, w in share.items())
     frames = sum(len(d) for d in datasets)
-    sharded = " (FSDP: sharded per layer)" if fsdp else (" (fsdp=true: one process, nothing to shard)" if config.fsdp else "")
-    where = f"resuming from {start_dir}" if start_dir else ("no checkpoint to resume: starting at step 0" if resume else "fresh run")
-    model = f"{size_of(model_config) or 'custom size'}/{variant_of(model_config.morphology) or 'custom morphology'}"
+    model = f"{size_of(config.model) or 'custom size'}/{variant_of(config.model.morphology) or 'custom morphology'}"
     lines = [
         f"{config.name}: {model} ({config.finetune}), {total / 1e6:.2f}M parameters, "
-        f"{sum(p.numel() for p in trainable.values()) / 1e6:.2f}M trainable, H={model_config.horizon}",
+        f"{sum(p.numel() for p in trainable.values()) / 1e6:.2f}M trainable, H={config.model.horizon}",
         f"data: {len(datasets)} dataset(s), {frames} frames; batches by embodiment: {mixture}",
-        f"{config.steps} steps x batch {config.batch_size} on {world} process(es){sharded}, {device}; {where}; logs in {config.run_dir}",
+        f"{config.steps} steps x batch {config.batch_size} on {placement}; {start}; logs in {config.run_dir}",
     ]
     print("\n".join(lines), file=sys.stderr)
 
@@ -239,6 +237,7 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     datasets = open_datasets(config, embodiments, model_config.horizon)
     tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start_dir)
     transform = ckpt.make_transform(config, model_config, tokenizer, norm_stats, embodiments)
+    setup = ckpt.RunSetup(config, tokenizer, norm_stats, embodiments)
 
     torch.manual_seed(config.seed)  # identical initial weights on every process
     policy = Pi05Policy(model_config)
@@ -282,7 +281,9 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     loader = make_loader(MixtureDataset(datasets, transform), sampler, step, config.steps, config.num_workers)
     main = accelerator.is_main_process
     if main and show_progress:
-        _describe(config, model_config, datasets, policy, trainable, start_dir, resume, world, fsdp, accelerator.device)
+        sharded = " (FSDP: sharded per layer)" if fsdp else (" (fsdp=true: one process, nothing to shard)" if config.fsdp else "")
+        start = f"resuming from {start_dir}" if start_dir else ("no checkpoint to resume: starting at step 0" if resume else "fresh run")
+        _describe(config, datasets, policy, trainable, f"{world} process(es){sharded}, {accelerator.device}", start)
     if main:  # the run's config in one readable file: `morphformer train --config <run>/config.yaml` reruns it
         run_dir.mkdir(parents=True, exist_ok=True)
         write_config_file(config, run_dir / CONFIG_FILE)
@@ -297,7 +298,7 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
         accelerator.wait_for_everyone()
         if main:
             training_state = {"optimizer": optimizer_state, "scheduler": scheduler.state_dict()}
-            ckpt.write_checkpoint(final, at, config, weights, training_state, tokenizer, norm_stats, embodiments, ema_state)
+            ckpt.write_checkpoint(final, at, setup, weights, training_state, ema_state)
             ckpt.prune_checkpoints(run_dir, config.keep_checkpoints)
         accelerator.wait_for_everyone()
         return final
