@@ -17,7 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.allow_abbrev = False  # `--out=x` is no abbreviation of --output: it is a config field or an error
     parser.epilog = ("Any other --field=value overrides the config, nested fields by dotted path: --steps=500 "
                      "--model.morphology.chunks=4 --datasets.0.root=data/panda (docs/design/config.md).")  # fmt: skip
-    parser.add_argument("--config", help="a preset name (see --list), a .yaml/.json file (a run's config.yaml), or a checkpoint folder")
+    parser.add_argument("--config", help="a preset name (see --list), a .yaml/.json file, a run folder (its config.yaml) or a checkpoint folder")
     parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in the output folder")
     parser.add_argument("--output", help="run folder (default runs/train/<preset>)")
     parser.add_argument("--episode-fraction", type=float, metavar="F",
