@@ -17,7 +17,7 @@ baseline. The protocols are data, one row each:
 | sim_tiny            | tiny  | Full-FT   | 4  | 16 | 20    | panda cube_in_bowl + so101, smoke size     |
 
 The paper presets start from the pi05 base weights (`init_weights`, LeRobot's `lerobot/pi05_base`;
-the morphology modules are newly initialised, zero-init where SPEC §2 says so); the sim presets
+the morphology modules are newly initialised, zero-init as docs/design/morphology.md says); the sim presets
 train from scratch and keep an EMA of the weights (decay 0.999), which is what `load_policy`
 evaluates. The sim presets read the datasets `morphformer collect` writes as
 `data/<embodiment>_<task>` (override `--datasets.N.root=...` to point elsewhere): the state track's
