@@ -13,6 +13,7 @@ of the preset's embodiments with 64x64 images, written to a temporary folder (or
 
     OMP_NUM_THREADS=1 python bench/train_throughput.py [--preset P] [--steps 10] [--workers 1] [--json]
         [--compare-step-modes ROUNDS]   # + the step in eager fp32 / bf16 autocast / torch.compile, side by side
+        [--batch-sizes 32,64,128]       # + the step's samples/s at each batch size, side by side
 """
 
 from __future__ import annotations
@@ -150,6 +151,12 @@ def compare_step_modes(model, policy, optimizer, config, batches, rounds: int) -
     }
 
 
+def compare_batch_sizes(preset: str, sizes: list[int], steps: int, root: Path) -> dict[int, float]:
+    """Training-step samples/s at each batch size, one after the other in this process. The tiny
+    models' step is bound by per-op overhead, so a larger batch can cost less than its size."""
+    return {size: measure(preset, steps, 0, root, size)["train_samples_per_s"] for size in sizes}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="sim_panda_so101/kt_mix_film")
@@ -159,10 +166,14 @@ def main() -> None:
     parser.add_argument("--root", type=Path, default=None, help="folder for (or with) the random datasets")
     parser.add_argument("--compare-step-modes", type=int, default=0, metavar="ROUNDS",
                         help="also time the step eager / bf16 autocast / torch.compile side by side over ROUNDS interleaved rounds")
+    parser.add_argument("--batch-sizes", type=lambda text: [int(size) for size in text.split(",")], default=None,
+                        metavar="B1,B2,...", help="also time the step at each of these batch sizes")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         result = measure(args.preset, args.steps, args.workers, args.root or Path(tmp), args.batch_size, args.compare_step_modes)
+        if args.batch_sizes:
+            result["batch_sizes"] = compare_batch_sizes(args.preset, args.batch_sizes, args.steps, args.root or Path(tmp))
     if args.json:
         print(json.dumps(result))
         return
@@ -174,6 +185,10 @@ def main() -> None:
     for mode, row in result.get("step_modes", {}).items():
         if mode != "compile_seconds":
             print(f"  step {mode:14s}: {row['samples_per_s']:8.1f} samples/s, {row['speedup_vs_eager']:.2f}x eager")
+    sizes = result.get("batch_sizes", {})
+    for size, samples_per_s in sizes.items():
+        ratio = samples_per_s / next(iter(sizes.values()))
+        print(f"  step at batch {size:4d}: {samples_per_s:8.1f} samples/s, {ratio:.2f}x batch {next(iter(sizes))}")
 
 
 if __name__ == "__main__":
