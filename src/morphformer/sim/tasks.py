@@ -261,9 +261,12 @@ TASKS: dict[tuple[str, str], Task] = {
         # The SO-101's table corners lie past 34 cm, where its 5-DoF arm no longer gets the jaws deep
         # enough around the fruit (its remaining expert failures were all there). The fruit starts
         # 18 cm or more from the plate: flung by random flailing from nearer, it landed there in ~1 %.
+        # Placement regions as the Panda's (fruit on the right, plate on the left): the quickstart's
+        # baseline went from 36 % to 68 % on this task with them (docs/design/learning.md).
         Task(
             "so101", "orange_on_plate", "grab the orange and place it into the plate", ORANGE, PLATE,
             workspace=((0.12, 0.34), (-0.2, 0.2)), reach=0.34, min_separation=0.18, distractor_objects=(LIME, SMALL_BLOCK),
+            obj_region=((0.16, 0.28), (-0.18, -0.06)), container_region=((0.19, 0.27), (0.05, 0.135)),
             num_distractors=(1, 1), p_distractor_container=0.0,
         ),
         # The G1 carries with one arm, so block and box lie within 25 cm of each other and 38 cm of

@@ -145,7 +145,7 @@ class Study:
 # The budget is not chosen yet: the regime (tasks, experts, model, steps) is being tuned so that the
 # baseline learns (docs/design/learning.md). These placeholders are the sim presets' own numbers and
 # the paper's trial count; each study's budget is set on its baseline alone, then marked calibrated.
-_PLACEHOLDER = "placeholder (the sim presets' 6000 steps, 100 demos per task): not chosen on the baseline yet"
+_PLACEHOLDER = "placeholder (the quickstart's 6000 steps, 100 demos per task): not chosen on the baseline yet"
 PLACEHOLDER = Budget(demos=100, train_steps=6000, trials=300, note=_PLACEHOLDER)
 PLACEHOLDER_CURVES = Budget(demos=100, train_steps=6000, trials=300, curve_points=4, curve_trials=100, note=_PLACEHOLDER)
 

@@ -10,16 +10,18 @@ baseline. The protocols are data, one row each:
 | droid_apft          | pi05  | AP-FT     | 32 | 16 | 100k  | DROID 1/8 (panda)                          |
 | g1_dex1_fullft      | pi05  | Full-FT   | 8  | 32 | 60k   | Unitree G1 Dex1 (g1_dex1)                  |
 | droid_so101_apft    | pi05  | AP-FT     | 32 | 16 | 125k  | DROID 1/8 (panda: 8) + leisaac orange (so101: 2) |
-| sim_panda           | tiny  | Full-FT   | 32 | 16 | 6k    | our sim, state track: panda's 3 tasks      |
-| sim_panda_so101     | tiny  | Full-FT   | 32 | 16 | 6k    | our sim, state track: panda's 3 tasks (8) + so101 (2) |
-| sim_g1              | tiny  | Full-FT   | 32 | 16 | 6k    | our sim, state track: g1_dex1's task       |
+| sim_panda           | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks      |
+| sim_panda_so101     | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks (8) + so101 (2) |
+| sim_g1              | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: g1_dex1's task       |
 | sim_*_rgb           | small | Full-FT   | 16 | 16 | 6k    | the same tasks, rgb track (cameras at 64 px) |
 | sim_tiny            | tiny  | Full-FT   | 4  | 16 | 20    | panda cube_in_bowl + so101, smoke size     |
 
 The paper presets start from the pi05 base weights (`init_weights`, LeRobot's `lerobot/pi05_base`;
 the morphology modules are newly initialised, zero-init as docs/design/morphology.md says); the sim presets
 train from scratch and keep an EMA of the weights (decay 0.999), which is what `load_policy`
-evaluates. The sim presets read the datasets `morphformer collect` writes as
+evaluates. The state-track sim presets are the benchmark's long runs: 40k steps take about 70 min
+for one variant on 2 idle cores, and 2 h for two side by side (the quickstart trains 6000 steps of
+the same config). The sim presets read the datasets `morphformer collect` writes as
 `data/<embodiment>_<task>` (override `--datasets.N.root=...` to point elsewhere): the state track's
 with `--obs-mode state`, the rgb track's with `--obs-mode rgb --image-size 64`. The Panda predicts
 joint targets relative to its state (`delta`, gripper absolute) at DROID's 15 Hz, the SO-101 and the
@@ -81,7 +83,7 @@ _PAPER = dict(init_weights=PI05_BASE, tokenizer=PALIGEMMA_TOKENIZER, image_slots
 # 50 % at 2e-3, same data, steps and seeds (docs/design/learning.md).
 _SIM = dict(finetune="full", lr=2e-3, min_lr=2e-4, warmup_steps=200, ema_decay=0.999, log_interval=50, num_workers=0)
 _SIM_STATE = dict(_SIM, model=model_config("tiny", state_token=True, env_state_dim=14), image_slots=(),
-                  batch_size=32, steps=6000, save_interval=1500)  # fmt: skip
+                  batch_size=32, steps=40_000, save_interval=5000)  # fmt: skip
 _SIM_RGB = dict(_SIM, model=model_config("small", state_token=True), batch_size=16, steps=6000, save_interval=1500)
 
 
