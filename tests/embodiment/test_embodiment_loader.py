@@ -5,12 +5,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CONTACT
 
 from morphformer.embodiment import DESCRIPTOR_FEATURES, SPD_UNREACHABLE, load_embodiment
 from morphformer.embodiment.descriptors import DEFAULT_CONTACT
 from morphformer.embodiment.errors import UnknownJointError
 from morphformer.embodiment.mjcf import solref_to_stiffness_damping
+from urdf_helpers import CONTACT
 
 PAPER_PANDA_JOINT1 = [0, 1, 0, 0, 1, -2.9671, 2.9671, 6.90776, 1, 1, 0.1, 10.30895]
 
