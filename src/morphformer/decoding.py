@@ -3,7 +3,7 @@
 `decode(cls, data, source)` builds a config dataclass, its nested ones included, from a mapping:
 draccus converts each value to its field's type and each class's `__post_init__` checks its own
 values. Any problem is one `ConfigError` line naming the field's path (`model.morphology: chunks
-must be one of 1, 2, 4, 8, 16, got 3`). Two draccus habits are refused here, for our classes
+must be one of 1, 2, 4, 8, 16, got 3`). Three draccus habits are refused here, for our classes
 only (`register_strict`): text where a list belongs (draccus would read `scene` as the tuple of
 its letters), a bool where a number belongs (draccus would read `true` as 1), and a list for
 `DatasetSpec.action_key` (draccus would turn it into its text).

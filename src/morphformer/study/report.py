@@ -17,8 +17,9 @@ from morphformer.errors import StudyError
 from morphformer.evaluate.report import LATEX_ESCAPE, condition_label, latex_table_head, learning_curves, rank_marks
 from morphformer.evaluate.rollout import Condition
 from morphformer.evaluate.stats import SuccessRate, macro_sr, pooled
+from morphformer.files import write_atomic
 from morphformer.study.definitions import AVG, Study
-from morphformer.study.results import SUMMARY_FILE, Curve, read_curve, read_summary, write_atomic
+from morphformer.study.results import SUMMARY_FILE, Curve, read_curve, read_summary
 from morphformer.study.verdicts import Verdict, judge, sentence
 
 SeedRates = Mapping[int, Mapping[Condition, SuccessRate]]  # training seed -> per-task SR (one step)

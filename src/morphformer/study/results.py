@@ -16,7 +16,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 from collections.abc import Mapping
 from dataclasses import asdict, fields
 from pathlib import Path
@@ -25,6 +24,7 @@ from typing import Any
 from morphformer.errors import StudyError
 from morphformer.evaluate.rollout import TRIAL_FIELDS, Condition, TaskResult, TrialResult
 from morphformer.evaluate.stats import SuccessRate
+from morphformer.files import write_atomic
 
 CONDITION_FILE = "condition.json"
 TRIALS_FILE = "trials.csv"
@@ -36,17 +36,6 @@ Curve = list[tuple[int, dict[Condition, SuccessRate]]]  # (step, per-task SR), b
 
 def seed_dir(out: Path, condition: str, seed: int) -> Path:
     return Path(out) / condition / f"seed_{seed}"
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """`text` into `path` through a temporary file in the same folder and one rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with tmp.open("w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def _corrupt(path: Path, what: str, err: Exception, fix: str) -> StudyError:

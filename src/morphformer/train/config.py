@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +26,7 @@ from morphformer.data.actions import ACTION_KINDS
 from morphformer.data.dataset import DatasetSpec
 from morphformer.decoding import decode, register_strict
 from morphformer.errors import ConfigError
+from morphformer.files import write_atomic
 from morphformer.model.configuration import Pi05Config, get_config
 
 Finetune = Literal["apft", "full"]
@@ -283,11 +283,9 @@ def merged(base: dict, changes: dict) -> dict:
 
 
 def write_config_file(config: TrainConfig, path: Path) -> None:
-    """The complete config as YAML (written to a temporary name, then renamed): `morphformer train
+    """The complete config as YAML (written atomically): `morphformer train
     --config <path>` reruns it."""
     import yaml
 
     head = "# morphformer TrainConfig, complete (docs/design/config.md): `morphformer train --config <this file>` reruns it\n"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(head + yaml.safe_dump(config.to_dict(), sort_keys=False))
-    os.replace(tmp, path)
+    write_atomic(path, head + yaml.safe_dump(config.to_dict(), sort_keys=False))
