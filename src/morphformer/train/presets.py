@@ -20,8 +20,8 @@ The paper presets start from the pi05 base weights (`init_weights`, LeRobot's `l
 the morphology modules are newly initialised, zero-init as docs/design/morphology.md says); the sim presets
 train from scratch and keep an EMA of the weights (decay 0.999), which is what `load_policy`
 evaluates. The state-track sim presets are the benchmark's long runs: 40k steps take about 70 min
-for one variant on 2 idle cores, and 2 h for two side by side (the quickstart trains 6000 steps of
-the same config). The sim presets read the datasets `morphformer collect` writes as
+for one variant on 2 idle cores, and 2 h for two side by side (estimated from the measured step times of
+the quickstart, which trains 6000 steps of the same config). The sim presets read the datasets `morphformer collect` writes as
 `data/<embodiment>_<task>` (override `--datasets.N.root=...` to point elsewhere): the state track's
 with `--obs-mode state`, the rgb track's with `--obs-mode rgb --image-size 64`. The Panda predicts
 joint targets relative to its state (`delta`, gripper absolute) at DROID's 15 Hz, the SO-101 and the
