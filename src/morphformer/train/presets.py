@@ -58,9 +58,11 @@ ENV_STATE_KEY = "observation.environment_state"  # the object's and the target's
 
 
 def sim_dataset(embodiment: str, task: str, weight: float = 1.0, track: str = "state") -> DatasetSpec:
-    """A dataset `morphformer collect --embodiment E --task T --out data/E_T` writes; the state track
-    reads its environment state, the rgb track its cameras (collected with `--obs-mode rgb`)."""
-    return DatasetSpec(f"local/{embodiment}_{task}", embodiment, root=f"data/{embodiment}_{task}", weight=weight,
+    """The state track reads `data/E_T` (`morphformer collect --embodiment E --task T --obs-mode state
+    --out data/E_T`): its environment state. The rgb track reads `data/E_T_rgb` (collected with
+    `--obs-mode rgb`): its cameras. Two folders, as a state-mode dataset has no camera columns."""
+    name = f"{embodiment}_{task}" + ("_rgb" if track == "rgb" else "")
+    return DatasetSpec(f"local/{name}", embodiment, root=f"data/{name}", weight=weight,
                        action_space=SIM_ACTION_SPACE[embodiment], env_state_key=ENV_STATE_KEY if track == "state" else None)  # fmt: skip
 
 
