@@ -34,7 +34,9 @@ def collect_demos(embodiment: str, task: str, episodes: int, action_space: str, 
     from morphformer.data.actions import COMMAND_MODE
     from morphformer.sim import collect
 
-    config = collect.CollectConfig(embodiment, task, episodes, root, obs_mode="state", action_mode=COMMAND_MODE[action_space])
+    config = collect.CollectConfig(
+        embodiment, task, episodes, root, obs_mode="state", action_mode=COMMAND_MODE[action_space]
+    )
     if collect.collect(config).short:
         raise SystemExit(f"collect {embodiment}/{task} fell short of {episodes} episodes")
     return root
@@ -49,8 +51,10 @@ def fit(inputs, targets, steps: int, seed: int):
     x_mean, x_std, y_mean, y_std = x.mean(0), x.std(0) + 1e-3, y.mean(0), y.std(0) + 1e-3
     x, y = (x - x_mean) / x_std, (y - y_mean) / y_std
     layers = [x.shape[1], WIDTH, WIDTH, WIDTH]
-    net = torch.nn.Sequential(*[m for a, b in zip(layers, layers[1:]) for m in (torch.nn.Linear(a, b), torch.nn.GELU())],
-                              torch.nn.Linear(WIDTH, y.shape[1]))  # fmt: skip
+    net = torch.nn.Sequential(
+        *[m for a, b in zip(layers, layers[1:]) for m in (torch.nn.Linear(a, b), torch.nn.GELU())],
+        torch.nn.Linear(WIDTH, y.shape[1]),
+    )
     optimizer = torch.optim.AdamW(net.parameters(), 1e-3, weight_decay=1e-4)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, steps)
     for _ in range(steps):
@@ -78,7 +82,9 @@ def probe(embodiment: str, task: str, root: Path, action_space: str, trials: int
     from morphformer.sim import make_env
     from morphformer.train.presets import ENV_STATE_KEY
 
-    spec = DatasetSpec(f"local/{root.name}", embodiment, root=str(root), action_space=action_space, env_state_key=ENV_STATE_KEY)
+    spec = DatasetSpec(
+        f"local/{root.name}", embodiment, root=str(root), action_space=action_space, env_state_key=ENV_STATE_KEY
+    )
     dataset = EmbodimentDataset(spec, load_embodiment(embodiment), HORIZON)
     arrays = dataset.statistics_arrays()
     states, env_states = arrays["state"], arrays["env_state"]
@@ -101,9 +107,21 @@ def probe(embodiment: str, task: str, root: Path, action_space: str, trials: int
             done, step = terminated or truncated, step + 1
         successes += bool(info["success"])
     low, high = wilson_interval(successes, trials)
-    return {"embodiment": embodiment, "task": task, "action_space": action_space, "episodes": dataset.lerobot.num_episodes,
-            "frames": len(states), "train_steps": steps, "final_loss": round(loss, 4), "train_s": round(train_s, 1),
-            "successes": successes, "trials": trials, "sr": successes / trials, "ci_low": low, "ci_high": high}  # fmt: skip
+    return {
+        "embodiment": embodiment,
+        "task": task,
+        "action_space": action_space,
+        "episodes": dataset.lerobot.num_episodes,
+        "frames": len(states),
+        "train_steps": steps,
+        "final_loss": round(loss, 4),
+        "train_s": round(train_s, 1),
+        "successes": successes,
+        "trials": trials,
+        "sr": successes / trials,
+        "ci_low": low,
+        "ci_high": high,
+    }
 
 
 def main() -> None:
@@ -111,8 +129,12 @@ def main() -> None:
     parser.add_argument("--embodiment", default="panda")
     parser.add_argument("--task", default="cube_in_bowl")
     parser.add_argument("--episodes", type=int, default=150)
-    parser.add_argument("--action-space", choices=("absolute", "velocity", "delta"), default=None,
-                        help="default: the benchmark's binding for the embodiment (train/presets.py SIM_ACTION_SPACE)")
+    parser.add_argument(
+        "--action-space",
+        choices=("absolute", "velocity", "delta"),
+        default=None,
+        help="default: the benchmark's binding for the embodiment (train/presets.py SIM_ACTION_SPACE)",
+    )
     parser.add_argument("--root", type=Path, default=None, help="a state-track dataset collected in that action space")
     parser.add_argument("--trials", type=int, default=30)
     parser.add_argument("--steps", type=int, default=3000)
@@ -124,9 +146,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         root = args.root or collect_demos(args.embodiment, args.task, args.episodes, space, Path(tmp) / "demos")
         result = probe(args.embodiment, args.task, root, space, args.trials, args.steps)
-    print(f"{result['embodiment']}/{result['task']} ({space}, {result['episodes']} demos): MLP on exact poses "
-          f"{result['successes']}/{result['trials']} held-out = {100 * result['sr']:.0f}% "
-          f"[{100 * result['ci_low']:.0f}, {100 * result['ci_high']:.0f}]")  # fmt: skip
+    print(
+        f"{result['embodiment']}/{result['task']} ({space}, {result['episodes']} demos): MLP on exact poses "
+        f"{result['successes']}/{result['trials']} held-out = {100 * result['sr']:.0f}% "
+        f"[{100 * result['ci_low']:.0f}, {100 * result['ci_high']:.0f}]"
+    )
     if args.json:
         print(json.dumps(result))
 

@@ -58,7 +58,12 @@ from morphformer.model import Observation, Pi05Config, Pi05Policy, get_config
 
 CAMERAS = ("base", "wrist")
 HORIZON = 16  # H of the comparison (the paper's DROID protocol); every preset is run with it
-TARGETS = {"inference_ratio": 1.05, "train_ratio": 1.10, "vs_lerobot_inference_ratio": 1.0, "vs_lerobot_train_ratio": 1.0}
+TARGETS = {
+    "inference_ratio": 1.05,
+    "train_ratio": 1.10,
+    "vs_lerobot_inference_ratio": 1.0,
+    "vs_lerobot_train_ratio": 1.0,
+}
 FROZEN = ("vision.", "projector.", "vlm.")  # AP-FT: the prefix modules, frozen in every training step
 # Memory of the CPU bfloat16 run (`pi05_cpu_bytes`), from parameter counts at 2 bytes per bfloat16
 # number: the shared frozen prefix holds weights only (2 B/param); each case's trained parameters
@@ -100,7 +105,9 @@ def log(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-def interleaved_medians(cases: dict[str, Callable[[], object]], reps: int, device: str, progress: bool = False) -> dict[str, float]:
+def interleaved_medians(
+    cases: dict[str, Callable[[], object]], reps: int, device: str, progress: bool = False
+) -> dict[str, float]:
     """One warm-up each, then `reps` rounds of every case in turn -> median seconds per case.
 
     Every other round runs the cases in reverse order (A B C, C B A, ...), so that neither drift
@@ -176,7 +183,9 @@ def default_dtype(dtype: torch.dtype) -> Iterator[None]:
         torch.set_default_dtype(previous)
 
 
-def build_policy(config: Pi05Config, device: str, dtype: torch.dtype, prefix_from: Pi05Policy | None = None) -> Pi05Policy:
+def build_policy(
+    config: Pi05Config, device: str, dtype: torch.dtype, prefix_from: Pi05Policy | None = None
+) -> Pi05Policy:
     """A random-weight policy built directly on `device` in `dtype` (no float32 copy of a bfloat16 one).
 
     With `prefix_from`, its frozen prefix (vision, projector, vlm; `FROZEN`) is replaced by that
@@ -203,7 +212,9 @@ def pi05_cpu_bytes(configs: dict[str, Pi05Config], batch: int) -> int:
     return BF16_BYTES * max(building, timing) + ACTIVATION_BYTES * batch
 
 
-def morphology_overhead(preset: str, batch: int, reps: int, device: str, dtype: torch.dtype, progress: bool = False) -> dict[str, float]:
+def morphology_overhead(
+    preset: str, batch: int, reps: int, device: str, dtype: torch.dtype, progress: bool = False
+) -> dict[str, float]:
     """Vanilla vs kt_mix_film on `preset`: median seconds of each case and the ratios.
 
     Also a control (`overhead_configs`): a suffix as long as kt_mix_film's. kt_mix_film / control
@@ -238,14 +249,18 @@ def flop_ratios(preset: str, batch: int) -> dict[str, float]:
         config = get_config(preset, variant, horizon=HORIZON)
         with torch.device("meta"):
             policy = Pi05Policy(config)
-        obs, actions, dims, emb = (x.to("meta") for x in make_inputs(config, batch, CAMERAS, config.max_token_len // 2, "cpu"))
+        obs, actions, dims, emb = (
+            x.to("meta") for x in make_inputs(config, batch, CAMERAS, config.max_token_len // 2, "cpu")
+        )
         freeze_vlm(policy, FROZEN)
         with FlopCounterMode(display=False) as counter:
             policy.eval().sample_actions(obs, emb, noise=torch.zeros_like(actions))
         flops[f"{tag}_sample"] = counter.get_total_flops()
         time = torch.full((batch,), 0.5, device="meta")
         with FlopCounterMode(display=False) as counter:
-            policy.train().compute_loss(obs, actions, dims, emb, noise=torch.zeros_like(actions), time=time).mean().backward()
+            policy.train().compute_loss(
+                obs, actions, dims, emb, noise=torch.zeros_like(actions), time=time
+            ).mean().backward()
         flops[f"{tag}_train"] = counter.get_total_flops()
     return {
         "flop_inference_ratio": flops["kt_mix_film_sample"] / flops["vanilla_sample"],
@@ -311,7 +326,9 @@ def pi05_cpu_problem(batch: int) -> str | None:
     need = pi05_cpu_bytes(overhead_configs("pi05"), batch)
     available = re.search(r"^MemAvailable:\s+(\d+) kB$", proc_text("/proc/meminfo"), re.MULTILINE)
     if available and int(available[1]) * 1024 < need:
-        return f"--pi05-cpu needs about {need / 2**30:.1f} GiB of memory, {int(available[1]) / 2**20:.1f} GiB is available"
+        return (
+            f"--pi05-cpu needs about {need / 2**30:.1f} GiB of memory, {int(available[1]) / 2**20:.1f} GiB is available"
+        )
     if not {"amx_bf16", "avx512_bf16"} & set(proc_text("/proc/cpuinfo").split()):
         log("warning: this CPU has no amx_bf16 / avx512_bf16 (or no /proc/cpuinfo): --pi05-cpu will be very slow")
     return None
@@ -326,8 +343,10 @@ def print_table(title: str, rows: list[tuple[str, str, str, float]]) -> None:
 
 def overhead_rows(medians: dict[str, float]) -> list[tuple[str, str, str, float]]:
     rows = []
-    for measurement, key, ratio in (("training step (fwd+bwd+AdamW)", "train", "train_ratio"),
-                                    ("sample_actions (10 steps)", "sample", "inference_ratio")):  # fmt: skip
+    for measurement, key, ratio in (
+        ("training step (fwd+bwd+AdamW)", "train", "train_ratio"),
+        ("sample_actions (10 steps)", "sample", "inference_ratio"),
+    ):
         rows += [
             (measurement, f"vanilla (H={HORIZON})", "s", medians[f"vanilla_{key}"]),
             ("", f"kt_mix_film ({HORIZON} + 8 tokens)", "s", medians[f"kt_mix_film_{key}"]),
@@ -362,7 +381,9 @@ def main() -> int:
     parser.add_argument("--batch", type=int, default=8)
     parser.add_argument("--skip-lerobot", action="store_true", help="skip the LeRobot comparison")
     parser.add_argument("--json", action="store_true", help="end with one JSON line of every number")
-    parser.add_argument("--pi05-cpu", action="store_true", help="also time the full pi05 preset on the CPU in bfloat16 (minutes)")
+    parser.add_argument(
+        "--pi05-cpu", action="store_true", help="also time the full pi05 preset on the CPU in bfloat16 (minutes)"
+    )
     parser.add_argument("--pi05-batch", type=int, default=1, help="batch of --pi05-cpu (default: 1, one robot)")
     parser.add_argument("--pi05-reps", type=int, default=3, help="timed repetitions per case of --pi05-cpu")
     args = parser.parse_args()
@@ -378,15 +399,23 @@ def main() -> int:
     print_table(title, overhead_rows(cpu))
     counted = {preset: flop_ratios(preset, args.batch) for preset in (args.preset, "pi05")}
     results |= counted[args.preset] | {f"pi05_{k}": v for k, v in counted["pi05"].items()}
-    print_table("floating-point operations, kt_mix_film / vanilla (counted on the meta device)", [
-        (measurement, preset, "x", counted[preset][key])
-        for measurement, key in (("training step (fwd+bwd)", "flop_train_ratio"), ("sample_actions (10 steps)", "flop_inference_ratio"))
-        for preset in (args.preset, "pi05")
-    ])  # fmt: skip
+    print_table(
+        "floating-point operations, kt_mix_film / vanilla (counted on the meta device)",
+        [
+            (measurement, preset, "x", counted[preset][key])
+            for measurement, key in (
+                ("training step (fwd+bwd)", "flop_train_ratio"),
+                ("sample_actions (10 steps)", "flop_inference_ratio"),
+            )
+            for preset in (args.preset, "pi05")
+        ],
+    )
     if torch.cuda.is_available():
         full = morphology_overhead("pi05", args.batch, args.reps, "cuda", torch.bfloat16, progress=True)
         results |= {f"pi05_{k}": v for k, v in full.items()}
-        print_table(f"pi05 preset, CUDA bfloat16: vanilla vs KT + Mix + FiLM (panda J=8, H={HORIZON}, G=1)", overhead_rows(full))
+        print_table(
+            f"pi05 preset, CUDA bfloat16: vanilla vs KT + Mix + FiLM (panda J=8, H={HORIZON}, G=1)", overhead_rows(full)
+        )
     if args.pi05_cpu:
         full = morphology_overhead("pi05", args.pi05_batch, args.pi05_reps, "cpu", torch.bfloat16, progress=True)
         results |= {f"pi05_cpu_{k}": v for k, v in full.items()}
@@ -396,14 +425,17 @@ def main() -> int:
     if not args.skip_lerobot:
         versus = versus_lerobot(batch=2, reps=args.reps)
         results |= versus
-        print_table("lerobot_parity preset, CPU float32: our vanilla Pi05Policy vs LeRobot 0.6.1 PI05Pytorch", [
-            ("training step (fwd+bwd+AdamW)", "ours", "s", versus["ours_train"]),
-            ("", "lerobot", "s", versus["lerobot_train"]),
-            ("", "ratio", "x", versus["vs_lerobot_train_ratio"]),
-            ("sample_actions (10 steps)", "ours", "s", versus["ours_sample"]),
-            ("", "lerobot", "s", versus["lerobot_sample"]),
-            ("", "ratio", "x", versus["vs_lerobot_inference_ratio"]),
-        ])  # fmt: skip
+        print_table(
+            "lerobot_parity preset, CPU float32: our vanilla Pi05Policy vs LeRobot 0.6.1 PI05Pytorch",
+            [
+                ("training step (fwd+bwd+AdamW)", "ours", "s", versus["ours_train"]),
+                ("", "lerobot", "s", versus["lerobot_train"]),
+                ("", "ratio", "x", versus["vs_lerobot_train_ratio"]),
+                ("sample_actions (10 steps)", "ours", "s", versus["ours_sample"]),
+                ("", "lerobot", "s", versus["lerobot_sample"]),
+                ("", "ratio", "x", versus["vs_lerobot_inference_ratio"]),
+            ],
+        )
     print_targets(results)
     if args.json:
         print(json.dumps(results))

@@ -42,10 +42,20 @@ def one_step_checkpoint(preset: str, root: Path) -> Path:
     from morphformer.train.trainer import train
 
     size = PRESETS[preset].vision.image_size
-    write_random_dataset(root / "data", load_embodiment("panda").joint_names, episodes=2, frames=8, image_size=size, tasks=(TASK,))
-    config = TrainConfig(model=get_config(preset, "kt_mix_film"), steps=1, batch_size=2, warmup_steps=0, save_interval=1,
-                         log_interval=1, num_workers=0, output_dir=str(root / "run"),
-                         datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),))  # fmt: skip
+    write_random_dataset(
+        root / "data", load_embodiment("panda").joint_names, episodes=2, frames=8, image_size=size, tasks=(TASK,)
+    )
+    config = TrainConfig(
+        model=get_config(preset, "kt_mix_film"),
+        steps=1,
+        batch_size=2,
+        warmup_steps=0,
+        save_interval=1,
+        log_interval=1,
+        num_workers=0,
+        output_dir=str(root / "run"),
+        datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),),
+    )
     return train(config, show_progress=False)
 
 
@@ -67,7 +77,11 @@ def measure(checkpoint: str, repeats: int) -> dict:
     images = {cam: rng.integers(0, 256, (size, size, 3), dtype=np.uint8) for cam in served_embodiment.spec.cameras}
     state = rng.normal(size=served_embodiment.spec.state_dim).astype(np.float32)
     obs = {"state": state, "images": images, "task": TASK}
-    request = {"observation/state": state, "prompt": TASK, **{f"observation/images/{c}": im for c, im in images.items()}}
+    request = {
+        "observation/state": state,
+        "prompt": TASK,
+        **{f"observation/images/{c}": im for c, im in images.items()},
+    }
     in_process, served, transport = [], [], []
     with server.running() as address:
         client = WebsocketClientPolicy(*address)
@@ -80,18 +94,26 @@ def measure(checkpoint: str, repeats: int) -> dict:
         client._ws.close()
     in_process, served, transport = (statistics.median(x) for x in (in_process, served, transport))
     return {
-        "checkpoint": checkpoint, "action_shape": list(served_embodiment.action_shape), "image_size": size, "repeats": repeats,
-        "in_process_ms": round(in_process, 2), "served_round_trip_ms": round(served, 2),
-        "overhead_ms": round(served - in_process, 2), "transport_ms": round(transport, 2),
-        "target_overhead_ms": TARGET_OVERHEAD_MS, "load_average_1min": round(os.getloadavg()[0], 2),
+        "checkpoint": checkpoint,
+        "action_shape": list(served_embodiment.action_shape),
+        "image_size": size,
+        "repeats": repeats,
+        "in_process_ms": round(in_process, 2),
+        "served_round_trip_ms": round(served, 2),
+        "overhead_ms": round(served - in_process, 2),
+        "transport_ms": round(transport, 2),
+        "target_overhead_ms": TARGET_OVERHEAD_MS,
+        "load_average_1min": round(os.getloadavg()[0], 2),
         "cpus": os.cpu_count(),
-    }  # fmt: skip
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--preset", default="small", choices=("tiny", "small"))
-    parser.add_argument("--checkpoint", default=None, help="a checkpoint folder (default: a fresh 1-step one of --preset)")
+    parser.add_argument(
+        "--checkpoint", default=None, help="a checkpoint folder (default: a fresh 1-step one of --preset)"
+    )
     parser.add_argument("--requests", type=int, default=30)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
@@ -101,7 +123,9 @@ def main() -> None:
     if args.json:
         print(json.dumps(result))
         return
-    print(f"checkpoint {result['checkpoint']} (actions {result['action_shape']}, {result['image_size']}px images, CPU; load average {result['load_average_1min']} on {result['cpus']} CPUs)")
+    print(
+        f"checkpoint {result['checkpoint']} (actions {result['action_shape']}, {result['image_size']}px images, CPU; load average {result['load_average_1min']} on {result['cpus']} CPUs)"
+    )
     print(f"in-process infer      {result['in_process_ms']:8.2f} ms (median of {args.requests}, interleaved)")
     print(f"served round trip     {result['served_round_trip_ms']:8.2f} ms (openpi client, loopback)")
     print(f"  of which transport    {result['transport_ms']:8.2f} ms (round trip minus the server's own infer_ms)")

@@ -44,8 +44,16 @@ def _datasets(config, root: Path, image_size: int):
         if not (path / "meta" / "info.json").is_file():
             joints = load_embodiment(spec.embodiment).joint_names
             cameras = ("scene", "wrist") if config.image_slots else ()
-            write_random_dataset(path, joints, episodes=4, frames=40, image_size=image_size, tasks=("put the cube in the bowl",),
-                                 cameras=cameras, env_state_dims=14 if spec.env_state_key else 0)  # fmt: skip
+            write_random_dataset(
+                path,
+                joints,
+                episodes=4,
+                frames=40,
+                image_size=image_size,
+                tasks=("put the cube in the bowl",),
+                cameras=cameras,
+                env_state_dims=14 if spec.env_state_key else 0,
+            )
         specs.append(replace(spec, root=str(path)))
     return config.replace(datasets=tuple(specs))
 
@@ -68,7 +76,9 @@ def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int |
     embodiments = ckpt.load_embodiments(config)
     datasets = open_datasets(config, embodiments, model_config.horizon)
     tokenizer = make_tokenizer(config.tokenizer, [t for d in datasets for t in d.tasks], model_config.state_bins)
-    transform = ckpt.make_transform(config, model_config, tokenizer, compute_norm_stats(datasets, 10_000, 0), embodiments)
+    transform = ckpt.make_transform(
+        config, model_config, tokenizer, compute_norm_stats(datasets, 10_000, 0), embodiments
+    )
     mixture = MixtureDataset(datasets, transform)
     sampler = make_sampler(datasets, config.batch_size, config.seed)
 
@@ -146,8 +156,10 @@ def compare_step_modes(model, policy, optimizer, config, batches, rounds: int) -
     medians = {mode: statistics.median(t) for mode, t in times.items()}
     return {
         "compile_seconds": round(compile_s, 1),
-        **{mode: {"samples_per_s": round(config.batch_size / t, 1), "speedup_vs_eager": round(medians["eager"] / t, 3)}
-           for mode, t in medians.items()},  # fmt: skip
+        **{
+            mode: {"samples_per_s": round(config.batch_size / t, 1), "speedup_vs_eager": round(medians["eager"] / t, 3)}
+            for mode, t in medians.items()
+        },
     }
 
 
@@ -164,20 +176,36 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1, help="loader worker processes (the sim presets use 1)")
     parser.add_argument("--batch-size", type=int, default=None)
     parser.add_argument("--root", type=Path, default=None, help="folder for (or with) the random datasets")
-    parser.add_argument("--compare-step-modes", type=int, default=0, metavar="ROUNDS",
-                        help="also time the step eager / bf16 autocast / torch.compile side by side over ROUNDS interleaved rounds")
-    parser.add_argument("--batch-sizes", type=lambda text: [int(size) for size in text.split(",")], default=None,
-                        metavar="B1,B2,...", help="also time the step at each of these batch sizes")
+    parser.add_argument(
+        "--compare-step-modes",
+        type=int,
+        default=0,
+        metavar="ROUNDS",
+        help="also time the step eager / bf16 autocast / torch.compile side by side over ROUNDS interleaved rounds",
+    )
+    parser.add_argument(
+        "--batch-sizes",
+        type=lambda text: [int(size) for size in text.split(",")],
+        default=None,
+        metavar="B1,B2,...",
+        help="also time the step at each of these batch sizes",
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        result = measure(args.preset, args.steps, args.workers, args.root or Path(tmp), args.batch_size, args.compare_step_modes)
+        result = measure(
+            args.preset, args.steps, args.workers, args.root or Path(tmp), args.batch_size, args.compare_step_modes
+        )
         if args.batch_sizes:
-            result["batch_sizes"] = compare_batch_sizes(args.preset, args.batch_sizes, args.steps, args.root or Path(tmp))
+            result["batch_sizes"] = compare_batch_sizes(
+                args.preset, args.batch_sizes, args.steps, args.root or Path(tmp)
+            )
     if args.json:
         print(json.dumps(result))
         return
-    print(f"{result['preset']} ({result['model']} model, batch {result['batch_size']}, {result['threads']} torch thread(s))")
+    print(
+        f"{result['preset']} ({result['model']} model, batch {result['batch_size']}, {result['threads']} torch thread(s))"
+    )
     print(f"  train step : {result['train_samples_per_s']:8.1f} samples/s")
     print(f"  loader     : {result['loader_samples_per_s']:8.1f} samples/s ({result['loader_workers']} worker(s))")
     verdict = "meets" if result["ratio"] >= TARGET_RATIO else "misses"

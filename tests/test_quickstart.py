@@ -16,14 +16,19 @@ def test_smoke_quickstart_writes_the_report_and_a_json_last_line(tmp_path, capsy
     assert "about" in stdout[0] and "min in total" in stdout[0]  # the estimate comes first
     result = json.loads(stdout[-1])
     assert result["report"] == str(out)
-    assert set(result["macro_sr"]) == {"baseline", "kt_mix_film"} and all(0 <= m <= 1 for m in result["macro_sr"].values())
+    assert set(result["macro_sr"]) == {"baseline", "kt_mix_film"} and all(
+        0 <= m <= 1 for m in result["macro_sr"].values()
+    )
     assert set(result["variants"]) == {"baseline", "kt_mix_film"}
     for tasks in result["variants"].values():
         assert set(tasks) == {"panda/cube_in_bowl", "panda/can_in_mug", "panda/banana_in_bin", "so101/orange_on_plate"}
         for stats in tasks.values():
             assert stats["trials"] == 2 and 0 <= stats["ci_low"] <= stats["sr"] <= stats["ci_high"] <= 1
             progress = stats["progress"]
-            assert progress["lifted"]["trials"] == 2 and 0 <= progress["median_closest_approach_m"] <= progress["median_start_distance_m"]
+            assert (
+                progress["lifted"]["trials"] == 2
+                and 0 <= progress["median_closest_approach_m"] <= progress["median_start_distance_m"]
+            )
     sr_table, progress = (out / "table.md").read_text().split("\n\n", 1)
     sr_table = sr_table.splitlines()
     assert sr_table[0].startswith("| Variant | Avg | Macro | panda/cube_in_bowl")

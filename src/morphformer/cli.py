@@ -23,7 +23,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "collect": ("morphformer.sim.collect", "record scripted-expert demonstrations as a LeRobotDataset"),
     "train": ("morphformer.train.commands", "train a policy from a preset or config file"),
     "eval": ("morphformer.evaluate.commands", "evaluate a checkpoint in simulation (success rate, Wilson CI)"),
-    "report": ("morphformer.evaluate.report_command", "one paper-style table (SR ± Δ, progress) from several eval folders"),
+    "report": (
+        "morphformer.evaluate.report_command",
+        "one paper-style table (SR ± Δ, progress) from several eval folders",
+    ),
     "quickstart": ("morphformer.quickstart", "collect, train, evaluate baseline vs morphology on CPU"),
     "study": ("morphformer.study.commands", "rerun a paper table (list, run, report): resumable, with verdicts"),
     "serve": ("morphformer.serve.commands", "serve a checkpoint over the openpi websocket protocol"),

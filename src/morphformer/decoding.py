@@ -55,8 +55,12 @@ def _reason(err: ParsingError) -> str:
 def _fields_holding(cls: type, kinds: tuple[Any, ...]) -> frozenset[str]:
     """Fields whose type is one of `kinds` (a type or a generic origin such as tuple), alone or in a union."""
     hints = typing.get_type_hints(cls)
-    return frozenset(name for name, kind in hints.items()
-                     if {kind, typing.get_origin(kind), *typing.get_args(kind), *map(typing.get_origin, typing.get_args(kind))} & set(kinds))  # fmt: skip
+    return frozenset(
+        name
+        for name, kind in hints.items()
+        if {kind, typing.get_origin(kind), *typing.get_args(kind), *map(typing.get_origin, typing.get_args(kind))}
+        & set(kinds)
+    )
 
 
 def _mapping_for(cls: type, raw: Any, path: Sequence[str], example: str, text_ok: frozenset[str] = frozenset()) -> dict:
@@ -82,9 +86,12 @@ def register_strict(cls: type, example: str) -> None:
     draccus.decode.register(cls, decode_strictly)
 
 
-for _cls, _example in ((Pi05Config, "Pi05Config fields: horizon, morphology, ..."),
-                       (MorphologyConfig, "MorphologyConfig fields: chunks, topology, ..."),
-                       (SiglipConfig, "SiglipConfig fields"), (GemmaConfig, "GemmaConfig fields")):  # fmt: skip
+for _cls, _example in (
+    (Pi05Config, "Pi05Config fields: horizon, morphology, ..."),
+    (MorphologyConfig, "MorphologyConfig fields: chunks, topology, ..."),
+    (SiglipConfig, "SiglipConfig fields"),
+    (GemmaConfig, "GemmaConfig fields"),
+):
     register_strict(_cls, _example)
 
 

@@ -92,23 +92,54 @@ class QuickstartPlan:
 
 
 FULL = QuickstartPlan(
-    name="full", episodes=100, train_steps=6000, batch_size=32, trials=50, curve_points=3, curve_trials=20,
-    replan_steps=8, num_envs=10, workers=2, train_processes=2, max_steps=None,
+    name="full",
+    episodes=100,
+    train_steps=6000,
+    batch_size=32,
+    trials=50,
+    curve_points=3,
+    curve_trials=20,
+    replan_steps=8,
+    num_envs=10,
+    workers=2,
+    train_processes=2,
+    max_steps=None,
     costs=StageCosts(per_episode=0.35, per_train_step=0.165, per_trial=0.5, overhead=60),  # 2026-12-16, idle machine
-)  # fmt: skip
+)
 SMOKE = QuickstartPlan(
-    name="smoke", episodes=2, train_steps=6, batch_size=4, trials=2, curve_points=1, curve_trials=1,
-    replan_steps=8, num_envs=2, workers=1, train_processes=1, max_steps=24,
+    name="smoke",
+    episodes=2,
+    train_steps=6,
+    batch_size=4,
+    trials=2,
+    curve_points=1,
+    curve_trials=1,
+    replan_steps=8,
+    num_envs=2,
+    workers=1,
+    train_processes=1,
+    max_steps=24,
     costs=StageCosts(per_episode=1.2, per_train_step=0.5, per_trial=1.0, overhead=40),
-)  # fmt: skip
+)
 DEFAULT_OUT = {"full": Path("runs/quickstart"), "smoke": Path("runs/quickstart_smoke")}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--smoke", action="store_true", help="tiny everything: the same pipeline in <= 3 min (CI)")
-    parser.add_argument("--out", type=Path, default=None, help="report folder (default runs/quickstart; runs/quickstart_smoke with --smoke)")
-    parser.add_argument("--overwrite", action="store_true", help="replace a finished report in --out (its checkpoints, trials and summary)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object (per-variant, per-task SR and CI) as the last line")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="report folder (default runs/quickstart; runs/quickstart_smoke with --smoke)",
+    )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a finished report in --out (its checkpoints, trials and summary)",
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object (per-variant, per-task SR and CI) as the last line"
+    )
 
 
 class _Log:
@@ -142,15 +173,29 @@ def _collect(plan: QuickstartPlan, out: Path, log: _Log) -> dict[tuple[str, str]
         sidecar = root / collect.SIDECAR
         made = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
         seeds = made.get("seeds", ())
-        if (len(seeds) >= plan.episodes and min(seeds) >= collect.DEMO_SEED and made.get("obs_mode") == "state"
-                and made.get("action_mode") == mode):  # fmt: skip
+        if (
+            len(seeds) >= plan.episodes
+            and min(seeds) >= collect.DEMO_SEED
+            and made.get("obs_mode") == "state"
+            and made.get("action_mode") == mode
+        ):
             log(f"collect {embodiment}/{task}: reusing {root}")
             continue
-        config = collect.CollectConfig(embodiment, task, plan.episodes, root, workers=plan.workers, obs_mode="state",
-                                       action_mode=mode, overwrite=True)  # fmt: skip
+        config = collect.CollectConfig(
+            embodiment,
+            task,
+            plan.episodes,
+            root,
+            workers=plan.workers,
+            obs_mode="state",
+            action_mode=mode,
+            overwrite=True,
+        )
         start = time.perf_counter()
         if collect.collect(config).short:
-            raise ConfigError(f"collect {embodiment}/{task}: the expert fell short of {plan.episodes} episodes; see the warning above")
+            raise ConfigError(
+                f"collect {embodiment}/{task}: the expert fell short of {plan.episodes} episodes; see the warning above"
+            )
         log(f"collect {embodiment}/{task}: {plan.episodes} episodes in {time.perf_counter() - start:.0f} s")
     return roots
 
@@ -238,20 +283,34 @@ def _evaluate(plan: QuickstartPlan, variant: str, run_dir: Path, out: Path, log:
 
     checkpoints = list_checkpoints(run_dir)
     curve = []
-    for checkpoint in checkpoints[:-1][-plan.curve_points:] if plan.curve_points else []:
-        config = RolloutConfig(trials=plan.curve_trials, replan_steps=plan.replan_steps, num_envs=plan.num_envs,
-                               workers=plan.workers, max_steps=plan.max_steps)  # fmt: skip
+    for checkpoint in checkpoints[:-1][-plan.curve_points :] if plan.curve_points else []:
+        config = RolloutConfig(
+            trials=plan.curve_trials,
+            replan_steps=plan.replan_steps,
+            num_envs=plan.num_envs,
+            workers=plan.workers,
+            max_steps=plan.max_steps,
+        )
         results = evaluate_checkpoint(checkpoint, conditions(), config)
         curve.append((_step_of(checkpoint), results))
         log(f"evaluate {variant} @ step {curve[-1][0]}: {_sr_line(results)}")
     start = time.perf_counter()
-    config = RolloutConfig(trials=plan.trials, replan_steps=plan.replan_steps, num_envs=plan.num_envs, workers=plan.workers,
-                           max_steps=plan.max_steps, videos=1, video_dir=out / "videos" / variant)  # fmt: skip
+    config = RolloutConfig(
+        trials=plan.trials,
+        replan_steps=plan.replan_steps,
+        num_envs=plan.num_envs,
+        workers=plan.workers,
+        max_steps=plan.max_steps,
+        videos=1,
+        video_dir=out / "videos" / variant,
+    )
     results = evaluate_checkpoint(checkpoints[-1], conditions(), config)
     for result in results.values():
         result.save(out / "trials" / variant)
     curve.append((_step_of(checkpoints[-1]), results))
-    log(f"evaluate {variant} @ step {curve[-1][0]} ({plan.trials} trials/task, {time.perf_counter() - start:.0f} s): {_sr_line(results)}")
+    log(
+        f"evaluate {variant} @ step {curve[-1][0]} ({plan.trials} trials/task, {time.perf_counter() - start:.0f} s): {_sr_line(results)}"
+    )
     return results, curve
 
 
@@ -265,7 +324,10 @@ def _sr_line(results) -> str:
 
 def _curves(curves, metric: str) -> dict:
     """Per variant [(step, {condition: SuccessRate})] of `metric`: "rate" (SR) or "lift_rate" (lifted)."""
-    return {variant: [(step, {c: getattr(r, metric) for c, r in rows.items()}) for step, rows in curve] for variant, curve in curves.items()}
+    return {
+        variant: [(step, {c: getattr(r, metric) for c, r in rows.items()}) for step, rows in curve]
+        for variant, curve in curves.items()
+    }
 
 
 def _check_output(out: Path, overwrite: bool) -> None:
@@ -274,7 +336,9 @@ def _check_output(out: Path, overwrite: bool) -> None:
     if not (out / "summary.json").is_file():
         return
     if not overwrite:
-        raise ConfigError(f"{out} holds a finished quickstart report (summary.json); pass --overwrite to replace it or choose another --out")
+        raise ConfigError(
+            f"{out} holds a finished quickstart report (summary.json); pass --overwrite to replace it or choose another --out"
+        )
     for name in ("checkpoints", "trials", "videos", "summary.json"):
         path = out / name
         shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
@@ -325,16 +389,24 @@ def run(args: argparse.Namespace) -> int:
         },
         "macro_sr": {variant: results_summary(rows)["macro_sr"] for variant, rows in results.items()},
         "learning_curves": {  # per point: SR, and the share of trials that lifted the object
-            variant: [{"step": step, **{f"{e}/{t}": r.rate.sr for (e, t), r in rows.items()},
-                       "lifted": {f"{e}/{t}": r.lift_rate.sr for (e, t), r in rows.items()}} for step, rows in curve]  # fmt: skip
+            variant: [
+                {
+                    "step": step,
+                    **{f"{e}/{t}": r.rate.sr for (e, t), r in rows.items()},
+                    "lifted": {f"{e}/{t}": r.lift_rate.sr for (e, t), r in rows.items()},
+                }
+                for step, rows in curve
+            ]
             for variant, curve in curves.items()
         },
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     print()
     print(markdown)
-    log(f"done in {total / 60:.1f} min (collect {stage_seconds['collect']:.0f} s, train {stage_seconds['train']:.0f} s, "
-        f"evaluate {stage_seconds['evaluate']:.0f} s); report in {out}")  # fmt: skip
+    log(
+        f"done in {total / 60:.1f} min (collect {stage_seconds['collect']:.0f} s, train {stage_seconds['train']:.0f} s, "
+        f"evaluate {stage_seconds['evaluate']:.0f} s); report in {out}"
+    )
     if args.json:
         print(json.dumps({key: summary[key] for key in ("report", "seconds", "variants", "macro_sr")}))
     sys.stdout.flush()

@@ -25,7 +25,9 @@ def so101_dataset(tmp_path_factory, so101):
 
 @pytest.fixture(scope="session")
 def panda_dataset(tmp_path_factory, panda):
-    return write_random_dataset(tmp_path_factory.mktemp("data") / "panda", panda.joint_names, episodes=2, frames=10, seed=1)
+    return write_random_dataset(
+        tmp_path_factory.mktemp("data") / "panda", panda.joint_names, episodes=2, frames=10, seed=1
+    )
 
 
 @pytest.fixture(scope="session")
@@ -36,7 +38,14 @@ def sentencepiece_model(tmp_path_factory):
     root = tmp_path_factory.mktemp("paligemma_spm")
     corpus = root / "corpus.txt"
     corpus.write_text("\n".join(f"Task: put the cube in the bowl, State: {i} {255 - i};\nAction: " for i in range(256)))
-    sentencepiece.SentencePieceTrainer.train(input=str(corpus), model_prefix=str(root / "tokenizer"),
-                                             vocab_size=96, pad_id=0, eos_id=1, bos_id=2, unk_id=3,
-                                             minloglevel=2)  # fmt: skip
+    sentencepiece.SentencePieceTrainer.train(
+        input=str(corpus),
+        model_prefix=str(root / "tokenizer"),
+        vocab_size=96,
+        pad_id=0,
+        eos_id=1,
+        bos_id=2,
+        unk_id=3,
+        minloglevel=2,
+    )
     return root / SENTENCEPIECE_FILE

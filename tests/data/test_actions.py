@@ -28,8 +28,26 @@ def demos(tmp_path_factory) -> dict[str, object]:
         root = tmp_path_factory.mktemp("actions") / mode
         parser = argparse.ArgumentParser()
         collect.add_arguments(parser)
-        args = parser.parse_args(["--embodiment", "panda", "--task", "cube_in_bowl", "--episodes", "1", "--out", str(root),
-                                  "--obs-mode", "state", "--action-mode", mode, "--action-noise", "0", "--seed", str(SEED)])  # fmt: skip
+        args = parser.parse_args(
+            [
+                "--embodiment",
+                "panda",
+                "--task",
+                "cube_in_bowl",
+                "--episodes",
+                "1",
+                "--out",
+                str(root),
+                "--obs-mode",
+                "state",
+                "--action-mode",
+                mode,
+                "--action-noise",
+                "0",
+                "--seed",
+                str(SEED),
+            ]
+        )
         assert collect.run(args) == 0
         roots[mode] = root
     return roots
@@ -38,12 +56,24 @@ def demos(tmp_path_factory) -> dict[str, object]:
 @pytest.mark.parametrize("kind", ["absolute", "velocity", "delta"])
 def test_a_demo_round_trips_through_the_normalised_batch_and_replays_to_success(demos, kind):
     panda = load_embodiment("panda")
-    spec = DatasetSpec("local/panda", "panda", root=str(demos[COMMAND_MODE[kind]]), action_space=kind,
-                       env_state_key="observation.environment_state")  # fmt: skip
+    spec = DatasetSpec(
+        "local/panda",
+        "panda",
+        root=str(demos[COMMAND_MODE[kind]]),
+        action_space=kind,
+        env_state_key="observation.environment_state",
+    )
     dataset = EmbodimentDataset(spec, panda, horizon=HORIZON)
     stats = compute_norm_stats([dataset], 100_000, 0)
-    transform = PolicyTransform(WordTokenizer.from_tasks(dataset.tasks), stats, 16, (), 64, env_state_dim=14,
-                                action_spaces={"panda": dataset.action_space})  # fmt: skip
+    transform = PolicyTransform(
+        WordTokenizer.from_tasks(dataset.tasks),
+        stats,
+        16,
+        (),
+        64,
+        env_state_dim=14,
+        action_spaces={"panda": dataset.action_space},
+    )
     recorded = dataset.action_chunks(np.arange(len(dataset)))  # [N, H, J] the dataset's own column
 
     env = make_env("panda", "cube_in_bowl", obs_mode="state", action_mode=COMMAND_MODE[kind], render_mode=None)

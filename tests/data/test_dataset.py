@@ -24,8 +24,12 @@ def test_chunks_equal_lerobots_delta_timestamps(so101_dataset, so101):
     horizon = 6
     dataset = EmbodimentDataset(DatasetSpec("local/so101", "so101", root=str(so101_dataset)), so101, horizon=horizon)
     fps = dataset.lerobot.fps
-    reference = LeRobotDataset("local/so101", root=so101_dataset, delta_timestamps={"action": [i / fps for i in range(horizon)]},
-                               video_backend="pyav")  # fmt: skip
+    reference = LeRobotDataset(
+        "local/so101",
+        root=so101_dataset,
+        delta_timestamps={"action": [i / fps for i in range(horizon)]},
+        video_backend="pyav",
+    )
     for index in range(len(dataset)):  # every frame, across the episode boundary and the dataset's end
         np.testing.assert_array_equal(dataset[index]["actions"], reference[index]["action"].numpy())
 
@@ -37,7 +41,9 @@ def test_delta_actions_are_relative_to_the_chunks_first_state_except_the_gripper
     sample, reference = delta[3], absolute[3]
     relative = np.array([name != "gripper" for name in so101.joint_names])
     np.testing.assert_allclose(sample["actions"], reference["actions"] - reference["state"] * relative, rtol=1e-6)
-    np.testing.assert_allclose(delta.action_space.to_robot(sample["actions"], sample["state"]), reference["actions"], rtol=1e-6)
+    np.testing.assert_allclose(
+        delta.action_space.to_robot(sample["actions"], sample["state"]), reference["actions"], rtol=1e-6
+    )
     stats = delta.statistics_arrays()["action"]  # every chunk entry, as the model predicts it
     assert stats.shape == (len(delta) * 4, 6)
     np.testing.assert_allclose(stats[3 * 4 : 4 * 4], sample["actions"], rtol=1e-6)
@@ -45,7 +51,9 @@ def test_delta_actions_are_relative_to_the_chunks_first_state_except_the_gripper
 
 def test_unknown_action_space_is_a_config_error(so101_dataset, so101):
     with pytest.raises(ConfigError, match="choose from absolute, velocity, delta"):
-        EmbodimentDataset(DatasetSpec("local/so101", "so101", root=str(so101_dataset), action_space="joint"), so101, horizon=4)
+        EmbodimentDataset(
+            DatasetSpec("local/so101", "so101", root=str(so101_dataset), action_space="joint"), so101, horizon=4
+        )
 
 
 def test_chunk_past_episode_end_repeats_the_last_action(so101_dataset, so101):

@@ -9,8 +9,14 @@ from morphformer.data.transforms import PolicyTransform
 
 
 def _sampler(**changes):
-    base = dict(groups=((0,), (1, 2)), group_weights=(8.0, 2.0), dataset_weights=(8.0, 1.0, 1.0),
-                dataset_sizes=(100, 50, 50), batch_size=4, seed=0)  # fmt: skip
+    base = dict(
+        groups=((0,), (1, 2)),
+        group_weights=(8.0, 2.0),
+        dataset_weights=(8.0, 1.0, 1.0),
+        dataset_sizes=(100, 50, 50),
+        batch_size=4,
+        seed=0,
+    )
     return MixtureSampler(**{**base, **changes})
 
 
@@ -53,7 +59,7 @@ def test_loader_batches_have_one_embodiment_and_its_real_dims(mixture):
     for batch in make_loader(dataset, sampler, 0, 8, num_workers=1):
         (name,) = set(batch.emb.names)
         assert batch.action_dim_mask.sum(1).tolist() == [dims[name]] * 3
-        assert batch.actions.shape == (3, 4, 32) and not batch.actions[:, :, dims[name]:].any()
+        assert batch.actions.shape == (3, 4, 32) and not batch.actions[:, :, dims[name] :].any()
 
 
 def test_loader_started_at_step_k_gives_the_batches_of_step_k(mixture):

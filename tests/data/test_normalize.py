@@ -39,7 +39,9 @@ def test_large_datasets_are_subsampled_with_a_seed():
 
 def test_stats_round_trip_through_json(tmp_path):
     rng = np.random.default_rng(4)
-    with_env = EmbodimentStats.from_arrays({key: rng.normal(size=(50, dims)) for key, dims in (("state", 6), ("action", 6), ("env_state", 14))})
+    with_env = EmbodimentStats.from_arrays(
+        {key: rng.normal(size=(50, dims)) for key, dims in (("state", 6), ("action", 6), ("env_state", 14))}
+    )
     without_env = EmbodimentStats.from_arrays({"state": rng.normal(size=(50, 8)), "action": rng.normal(size=(40, 8))})
     stats = {"so101": with_env, "panda": without_env}
     save_norm_stats(stats, tmp_path)
@@ -50,7 +52,9 @@ def test_stats_round_trip_through_json(tmp_path):
             want, got = getattr(saved, key), getattr(loaded[name], key)
             assert (got is None) == (want is None), f"{name} {key}"
             if want is not None:
-                np.testing.assert_array_equal(np.stack([got.q01, got.q99]), np.stack([want.q01, want.q99]), err_msg=f"{name} {key}")
+                np.testing.assert_array_equal(
+                    np.stack([got.q01, got.q99]), np.stack([want.q01, want.q99]), err_msg=f"{name} {key}"
+                )
 
 
 def test_corrupt_stats_file_is_a_checkpoint_error(tmp_path):

@@ -28,7 +28,9 @@ def test_hub_id_resolves_offline_from_the_local_cache(sentencepiece_model, tmp_p
     monkeypatch.setattr(huggingface_hub.constants, "HF_HUB_CACHE", str(tmp_path))
     tokenizer = SentencePieceTokenizer.from_name(PALIGEMMA)
     reference = sentencepiece.SentencePieceProcessor(model_file=str(sentencepiece_model))
-    assert tokenizer.encode(f"Task: {TASK}, State: 3 4;\nAction: ") == [2] + reference.encode(f"Task: {TASK}, State: 3 4;\nAction: ")
+    assert tokenizer.encode(f"Task: {TASK}, State: 3 4;\nAction: ") == [2] + reference.encode(
+        f"Task: {TASK}, State: 3 4;\nAction: "
+    )
     with pytest.raises(ConfigError, match="hub download failed"):
         SentencePieceTokenizer.from_name("google/not-cached")
 
@@ -44,14 +46,25 @@ def test_training_run_with_the_sentencepiece_tokenizer_serves_its_prompts(senten
 
     joints = load_embodiment("so101").joint_names
     write_random_dataset(tmp_path / "data", joints, episodes=1, frames=8, image_size=32, tasks=(TASK,))
-    config = TrainConfig(model=get_config("tiny", max_token_len=128), tokenizer=str(sentencepiece_model), steps=1, batch_size=2, warmup_steps=0, save_interval=1,
-                         log_interval=1, num_workers=0, output_dir=str(tmp_path / "run"),
-                         datasets=(DatasetSpec("local/so101", "so101", root=str(tmp_path / "data")),))  # fmt: skip
+    config = TrainConfig(
+        model=get_config("tiny", max_token_len=128),
+        tokenizer=str(sentencepiece_model),
+        steps=1,
+        batch_size=2,
+        warmup_steps=0,
+        save_interval=1,
+        log_interval=1,
+        num_workers=0,
+        output_dir=str(tmp_path / "run"),
+        datasets=(DatasetSpec("local/so101", "so101", root=str(tmp_path / "data")),),
+    )
     checkpoint = train(config, show_progress=False)
     assert (checkpoint / SENTENCEPIECE_FILE).read_bytes() == sentencepiece_model.read_bytes()
     saved = load_tokenizer(checkpoint)
     assert isinstance(saved, SentencePieceTokenizer) and saved.vocab_size == 96
     policy = load_policy(checkpoint)
     image = np.zeros((32, 32, 3), np.uint8)
-    actions = policy.infer({"state": np.zeros(len(joints), np.float32), "images": {"scene": image, "wrist": image}, "task": TASK})
+    actions = policy.infer(
+        {"state": np.zeros(len(joints), np.float32), "images": {"scene": image, "wrist": image}, "task": TASK}
+    )
     assert actions.shape == (16, len(joints)) and np.isfinite(actions).all()

@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 from morphformer.data.dataset import EmbodimentDataset, select_episodes
-from morphformer.data.presets import DATASET_PRESETS, DROID_SUBSET_FRACTION, PI05_SLOTS, droid_so101_mixture, paper_dataset
+from morphformer.data.presets import (
+    DATASET_PRESETS,
+    DROID_SUBSET_FRACTION,
+    PI05_SLOTS,
+    droid_so101_mixture,
+    paper_dataset,
+)
 from morphformer.embodiment import load_embodiment
 from morphformer.errors import ConfigError
 from morphformer.testing.random_dataset import write_random_dataset
@@ -20,9 +26,18 @@ TASK = "put the marker in the cup"
 
 def write_preset_dataset(root, name: str, episodes: int = 2, frames: int = 10):
     preset = DATASET_PRESETS[name]
-    return write_random_dataset(root / name, list(preset.state_names), episodes=episodes, frames=frames, image_size=16,
-                                cameras=tuple(preset.cameras), tasks=(TASK,), fps=preset.fps, robot_type=preset.robot_type,
-                                action_splits=preset.action_splits)  # fmt: skip
+    return write_random_dataset(
+        root / name,
+        list(preset.state_names),
+        episodes=episodes,
+        frames=frames,
+        image_size=16,
+        cameras=tuple(preset.cameras),
+        tasks=(TASK,),
+        fps=preset.fps,
+        robot_type=preset.robot_type,
+        action_splits=preset.action_splits,
+    )
 
 
 @pytest.mark.parametrize("name", DATASET_PRESETS)
@@ -43,7 +58,9 @@ def test_preset_schema_matches_its_embodiment(name, tmp_path):
 
 def test_droid_trains_on_joint_velocities_and_the_gripper_position_as_openpi_pi05_droid(tmp_path):
     root = write_preset_dataset(tmp_path, "droid", episodes=1, frames=6)
-    dataset = EmbodimentDataset(paper_dataset("droid", root=str(root), episode_fraction=1.0), load_embodiment("panda"), horizon=2)
+    dataset = EmbodimentDataset(
+        paper_dataset("droid", root=str(root), episode_fraction=1.0), load_embodiment("panda"), horizon=2
+    )
     assert dataset.action_space.kind == "velocity"
     info = json.loads((root / "meta" / "info.json").read_text())["features"]
     assert info["action.joint_velocity"]["shape"] == [7] and info["action.gripper_position"]["shape"] == [1]
@@ -74,8 +91,17 @@ def _train(datasets, tmp_path):
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 
-    config = TrainConfig(image_slots=PI05_SLOTS, steps=2, batch_size=2, warmup_steps=0, save_interval=2,
-                         log_interval=1, num_workers=0, output_dir=str(tmp_path / "run"), datasets=datasets)  # fmt: skip
+    config = TrainConfig(
+        image_slots=PI05_SLOTS,
+        steps=2,
+        batch_size=2,
+        warmup_steps=0,
+        save_interval=2,
+        log_interval=1,
+        num_workers=0,
+        output_dir=str(tmp_path / "run"),
+        datasets=datasets,
+    )
     return load_policy(train(config, show_progress=False))
 
 
@@ -92,8 +118,9 @@ def test_g1_dex1_preset_trains_and_infers(tmp_path):
 
 
 def test_droid_so101_mixture_trains_both_embodiments_8_to_2(tmp_path):
-    droid, so101 = droid_so101_mixture(str(write_preset_dataset(tmp_path, "droid", episodes=8)),
-                                       str(write_preset_dataset(tmp_path, "so101_orange")))  # fmt: skip
+    droid, so101 = droid_so101_mixture(
+        str(write_preset_dataset(tmp_path, "droid", episodes=8)), str(write_preset_dataset(tmp_path, "so101_orange"))
+    )
     assert (droid.weight, so101.weight, droid.episode_fraction) == (8.0, 2.0, 0.125)
     policy = _train((droid, so101), tmp_path)
     assert policy.infer(_obs("droid"), embodiment="panda").shape == (16, 8)

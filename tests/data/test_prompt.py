@@ -38,13 +38,28 @@ def test_images_are_resized_with_padding_to_minus_one_one():
 
 
 def _transform(num_joints=6, max_token_len=48):
-    stats = {"arm": EmbodimentStats(QuantileStats(-np.ones(num_joints), np.ones(num_joints)),
-                                    QuantileStats(-2 * np.ones(num_joints), 2 * np.ones(num_joints)))}  # fmt: skip
-    return PolicyTransform(WordTokenizer.from_tasks(["stack"]), stats, image_size=16, image_slots=("scene", "wrist"), max_token_len=max_token_len)
+    stats = {
+        "arm": EmbodimentStats(
+            QuantileStats(-np.ones(num_joints), np.ones(num_joints)),
+            QuantileStats(-2 * np.ones(num_joints), 2 * np.ones(num_joints)),
+        )
+    }
+    return PolicyTransform(
+        WordTokenizer.from_tasks(["stack"]),
+        stats,
+        image_size=16,
+        image_slots=("scene", "wrist"),
+        max_token_len=max_token_len,
+    )
 
 
 def test_sample_is_padded_to_32_dims_with_a_mask(so101):
-    sample = {"state": np.zeros(6), "actions": np.ones((4, 6)), "images": {"scene": np.zeros((8, 8, 3), np.uint8)}, "task": "stack"}
+    sample = {
+        "state": np.zeros(6),
+        "actions": np.ones((4, 6)),
+        "images": {"scene": np.zeros((8, 8, 3), np.uint8)},
+        "task": "stack",
+    }
     item = _transform()(sample, "arm")
     assert item["actions"].shape == (4, 32)
     assert torch.all(item["actions"][:, :6] == 0.5) and torch.all(item["actions"][:, 6:] == 0)
@@ -83,14 +98,19 @@ def test_prompt_equals_lerobots_pi05_processor():
 
     state = np.array([[-1.0, -0.3, 0.0, 0.5, 0.999, 1.0]], np.float32)
     task = " pick_up the\ncube "
-    transition = {TransitionKey.OBSERVATION: {OBS_STATE: torch.from_numpy(state)}, TransitionKey.COMPLEMENTARY_DATA: {"task": [task]}}
+    transition = {
+        TransitionKey.OBSERVATION: {OBS_STATE: torch.from_numpy(state)},
+        TransitionKey.COMPLEMENTARY_DATA: {"task": [task]},
+    }
     expected = Pi05PrepareStateTokenizerProcessorStep()(transition)[TransitionKey.COMPLEMENTARY_DATA]["task"][0]
     assert build_prompt(task, state[0]) == expected
 
 
 def test_camera_mapping_routes_dataset_cameras_to_image_slots():
     base = _transform()
-    mapped = PolicyTransform(base.tokenizer, base.norm_stats, 16, ("scene", "wrist"), 48, cameras={"arm": {"front": "wrist"}})
+    mapped = PolicyTransform(
+        base.tokenizer, base.norm_stats, 16, ("scene", "wrist"), 48, cameras={"arm": {"front": "wrist"}}
+    )
     image = np.full((8, 8, 3), 255, np.uint8)
     sample = {"state": np.zeros(6), "images": {"observation.images.front": image, "scene": image}, "task": "stack"}
     item = mapped(sample, "arm")

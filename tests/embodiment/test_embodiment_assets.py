@@ -73,7 +73,9 @@ def _so101_jaw_tip_opening(q: float) -> float:
     half_length, half_thickness = model.geom_size[jaw_geom][:2]
     data.qpos[model.joint("gripper").qposadr] = q
     mujoco.mj_forward(model, data)
-    tip = data.geom_xpos[jaw_geom] + data.geom_xmat[jaw_geom].reshape(3, 3) @ np.array([half_length, -half_thickness, 0.0])
+    tip = data.geom_xpos[jaw_geom] + data.geom_xmat[jaw_geom].reshape(3, 3) @ np.array(
+        [half_length, -half_thickness, 0.0]
+    )
     fixed = model.body("gripper").id
     return float((data.xmat[fixed].reshape(3, 3).T @ (tip - data.xpos[fixed]))[1])
 

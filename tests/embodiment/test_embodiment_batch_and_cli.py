@@ -40,12 +40,27 @@ def test_cli_show_json_has_the_contract_keys(capsys):
     out = json.loads(capsys.readouterr().out)
     assert {"name", "joints", "adjacency", "spd", "descriptors"} <= out.keys()
     assert out["name"] == "panda" and len(out["joints"]) == 8
-    np.testing.assert_allclose(out["descriptors"][0], [0, 1, 0, 0, 1, -2.9671, 2.9671, 6.90776, 1, 1, 0.1, 10.30895], atol=1e-4)
+    np.testing.assert_allclose(
+        out["descriptors"][0], [0, 1, 0, 0, 1, -2.9671, 2.9671, 6.90776, 1, 1, 0.1, 10.30895], atol=1e-4
+    )
 
 
 def test_cli_show_prints_table_and_matrices_and_plots(tmp_path, capsys):
     out_png = tmp_path / "g1.png"
-    assert main(["embodiment", "show", "g1_dex1", "--action-joints", "left_elbow_joint,right_elbow_joint", "--plot", str(out_png)]) == 0
+    assert (
+        main(
+            [
+                "embodiment",
+                "show",
+                "g1_dex1",
+                "--action-joints",
+                "left_elbow_joint,right_elbow_joint",
+                "--plot",
+                str(out_png),
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "left_elbow_joint" in text and "adjacency" in text and "shortest-path" in text
     assert out_png.stat().st_size > 10_000

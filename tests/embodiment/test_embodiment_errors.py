@@ -7,13 +7,20 @@ import pytest
 from morphformer.cli import main
 from morphformer.embodiment import load_embodiment
 from morphformer.embodiment.errors import (
-    DescriptionNotFoundError, JointLimitError, KinematicCycleError, NoMovableJointError, UnknownEmbodimentError,
-    UnknownJointError, UnsafeXMLError,
-)  # fmt: skip
+    DescriptionNotFoundError,
+    JointLimitError,
+    KinematicCycleError,
+    NoMovableJointError,
+    UnknownEmbodimentError,
+    UnknownJointError,
+    UnsafeXMLError,
+)
 
-BOMB_DOCTYPE = "<!DOCTYPE r [<!ENTITY a \"aaaaaaaaaa\">" + "".join(
-    f"<!ENTITY {chr(98 + i)} \"{('&' + chr(97 + i) + ';') * 10}\">" for i in range(9)
-) + "]>"  # fmt: skip
+BOMB_DOCTYPE = (
+    '<!DOCTYPE r [<!ENTITY a "aaaaaaaaaa">'
+    + "".join(f'<!ENTITY {chr(98 + i)} "{("&" + chr(97 + i) + ";") * 10}">' for i in range(9))
+    + "]>"
+)
 
 
 def bad_inputs(make_urdf, tmp_path):
@@ -35,8 +42,16 @@ def bad_inputs(make_urdf, tmp_path):
     }
 
 
-CASES = ["missing file", "unknown built-in", "xml bomb", "cycle", "unknown action joint", "mimic as action joint",
-         "non-finite limit", "no movable joint"]  # fmt: skip
+CASES = [
+    "missing file",
+    "unknown built-in",
+    "xml bomb",
+    "cycle",
+    "unknown action joint",
+    "mimic as action joint",
+    "non-finite limit",
+    "no movable joint",
+]
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -58,7 +73,9 @@ def test_bad_input_gives_one_line_and_exit_2_from_the_cli(case, make_urdf, tmp_p
 
 def test_xml_bomb_is_refused_fast(make_urdf):
     bomb = make_urdf([("a", "revolute", "base", "l1")], name="bomb", doctype=BOMB_DOCTYPE)
-    bomb.write_text(bomb.read_text().replace('<link name="base">', '<link name="base">&j;'))  # in text, not an attribute
+    bomb.write_text(
+        bomb.read_text().replace('<link name="base">', '<link name="base">&j;')
+    )  # in text, not an attribute
     start = time.perf_counter()
     with pytest.raises(UnsafeXMLError):
         load_embodiment(bomb)

@@ -14,36 +14,46 @@ from urdf_helpers import urdf_text
 
 
 def test_fixed_mimic_and_passive_joints_are_contracted(make_urdf):
-    path = make_urdf([
-        ("a", "revolute", "base", "l1"),
-        ("weld", "fixed", "l1", "l2"),
-        ("passive", "revolute", "l2", "l3"),
-        ("b", "revolute", "l3", "l4"),
-        ("b_mimic", "revolute", "l4", "l5", '<axis xyz="0 0 1"/><limit lower="-1" upper="1"/><mimic joint="b"/>'),
-        ("c", "revolute", "l5", "l6"),
-    ])  # fmt: skip
+    path = make_urdf(
+        [
+            ("a", "revolute", "base", "l1"),
+            ("weld", "fixed", "l1", "l2"),
+            ("passive", "revolute", "l2", "l3"),
+            ("b", "revolute", "l3", "l4"),
+            ("b_mimic", "revolute", "l4", "l5", '<axis xyz="0 0 1"/><limit lower="-1" upper="1"/><mimic joint="b"/>'),
+            ("c", "revolute", "l5", "l6"),
+        ]
+    )
     emb = load_embodiment(path, ["a", "b", "c"])
     np.testing.assert_array_equal(emb.spd, [[0, 1, 2], [1, 0, 1], [2, 1, 0]])
 
 
 def test_edge_joins_each_joint_to_its_nearest_action_joint_ancestor_in_a_branching_tree(make_urdf):
     # a -> (b -> d, c): a hand with two fingers on one wrist
-    path = make_urdf([
-        ("a", "revolute", "base", "l1"), ("b", "revolute", "l1", "l2"), ("c", "revolute", "l1", "l3"),
-        ("d", "revolute", "l2", "l4"),
-    ])  # fmt: skip
+    path = make_urdf(
+        [
+            ("a", "revolute", "base", "l1"),
+            ("b", "revolute", "l1", "l2"),
+            ("c", "revolute", "l1", "l3"),
+            ("d", "revolute", "l2", "l4"),
+        ]
+    )
     emb = load_embodiment(path)
     assert emb.adjacency.astype(int).tolist() == [[1, 1, 1, 0], [1, 1, 0, 1], [1, 0, 1, 0], [0, 1, 0, 1]]
     assert emb.spd[2, 3] == 3  # c - a - b - d
 
 
 def test_sibling_chains_without_action_ancestor_are_two_hops_apart_via_virtual_root(make_urdf):
-    path = make_urdf([
-        ("torso_weld", "fixed", "pelvis", "torso"),
-        ("left1", "revolute", "torso", "l1"), ("left2", "revolute", "l1", "l2"),
-        ("right1", "revolute", "torso", "r1"), ("right2", "revolute", "r1", "r2"),
-        ("head", "revolute", "pelvis", "h"),
-    ])  # fmt: skip
+    path = make_urdf(
+        [
+            ("torso_weld", "fixed", "pelvis", "torso"),
+            ("left1", "revolute", "torso", "l1"),
+            ("left2", "revolute", "l1", "l2"),
+            ("right1", "revolute", "torso", "r1"),
+            ("right2", "revolute", "r1", "r2"),
+            ("head", "revolute", "pelvis", "h"),
+        ]
+    )
     emb = load_embodiment(path)
     i = {n: k for k, n in enumerate(emb.joint_names)}
     assert not emb.adjacency[i["left1"], i["right1"]]
@@ -55,8 +65,10 @@ def test_cycle_in_the_urdf_is_an_error(make_urdf):
     loop = make_urdf([("a", "revolute", "l1", "l2"), ("b", "revolute", "l2", "l1")], name="loop")
     with pytest.raises(KinematicCycleError, match="cycle"):
         load_embodiment(loop)
-    two_parents = make_urdf([("a", "revolute", "base", "l1"), ("b", "revolute", "l1", "l2"), ("c", "revolute", "base", "l2")],
-                            name="closed_chain")  # fmt: skip
+    two_parents = make_urdf(
+        [("a", "revolute", "base", "l1"), ("b", "revolute", "l1", "l2"), ("c", "revolute", "base", "l2")],
+        name="closed_chain",
+    )
     with pytest.raises(KinematicCycleError, match="child of two joints"):
         load_embodiment(two_parents)
 

@@ -45,13 +45,21 @@ def test_g1_dex1_default_order_is_left_arm_right_arm_left_gripper_right_gripper(
 
 
 def test_urdf_default_action_joints_are_movable_non_mimics_in_file_order(make_urdf):
-    path = make_urdf([
-        ("j_b", "revolute", "base", "l1"),
-        ("fixed", "fixed", "l1", "l2"),
-        ("j_a", "prismatic", "l2", "l3"),
-        ("j_a_mimic", "prismatic", "l2", "l4", '<axis xyz="0 1 0"/><limit lower="0" upper="1"/><mimic joint="j_a"/>'),
-        ("j_c", "continuous", "l3", "l5"),
-    ])  # fmt: skip
+    path = make_urdf(
+        [
+            ("j_b", "revolute", "base", "l1"),
+            ("fixed", "fixed", "l1", "l2"),
+            ("j_a", "prismatic", "l2", "l3"),
+            (
+                "j_a_mimic",
+                "prismatic",
+                "l2",
+                "l4",
+                '<axis xyz="0 1 0"/><limit lower="0" upper="1"/><mimic joint="j_a"/>',
+            ),
+            ("j_c", "continuous", "l3", "l5"),
+        ]
+    )
     assert load_embodiment(path).joint_names == ["j_b", "j_a", "j_c"]
 
 
@@ -85,14 +93,27 @@ def test_contact_comes_from_child_link_else_first_contact_else_defaults(make_urd
 
 
 def test_descriptor_columns_follow_table_1(make_urdf):
-    path = make_urdf([("p", "prismatic", "base", "finger", '<axis xyz="0 2 0"/><limit lower="-0.5" upper="0.25"/>')],
-                     contacts={"finger": CONTACT["finger"]})  # fmt: skip
+    path = make_urdf(
+        [("p", "prismatic", "base", "finger", '<axis xyz="0 2 0"/><limit lower="-0.5" upper="0.25"/>')],
+        contacts={"finger": CONTACT["finger"]},
+    )
     row = dict(zip(DESCRIPTOR_FEATURES, load_embodiment(path).descriptors[0]))
-    assert row == pytest.approx({
-        "type_pris": 1, "type_rev": 0, "ax": 0, "ay": 1, "az": 0, "hard_lower": -0.5, "hard_upper": 0.25,
-        "damping_log": math.log(50), "friction_anchor": 1, "lateral_friction": 0.7, "spinning_friction": 0.2,
-        "stiffness_log": math.log(500),
-    })  # fmt: skip
+    assert row == pytest.approx(
+        {
+            "type_pris": 1,
+            "type_rev": 0,
+            "ax": 0,
+            "ay": 1,
+            "az": 0,
+            "hard_lower": -0.5,
+            "hard_upper": 0.25,
+            "damping_log": math.log(50),
+            "friction_anchor": 1,
+            "lateral_friction": 0.7,
+            "spinning_friction": 0.2,
+            "stiffness_log": math.log(500),
+        }
+    )
 
 
 SCENE_MJCF = """
@@ -141,7 +162,11 @@ def test_mjcf_action_joints_are_actuated_joints_in_actuator_order(tmp_path):
     assert (shoulder.contact.stiffness, shoulder.contact.damping) == (5000, 80)
     assert elbow.contact.stiffness == pytest.approx(1 / (0.95 * 0.01 * 0.5) ** 2)
     assert elbow.contact.damping == pytest.approx(2 / (0.95 * 0.01))
-    assert (elbow.contact.lateral_friction, elbow.contact.spinning_friction, elbow.contact.rolling_friction) == pytest.approx((0.9, 0.02, 0.001))
+    assert (
+        elbow.contact.lateral_friction,
+        elbow.contact.spinning_friction,
+        elbow.contact.rolling_friction,
+    ) == pytest.approx((0.9, 0.02, 0.001))
     np.testing.assert_array_equal(emb.spd, [[0, 2, 1], [2, 0, 1], [1, 1, 0]])
 
 
@@ -154,11 +179,13 @@ def test_mjcf_door_hinge_joins_the_arm_only_through_the_world(tmp_path):
 
 def test_mjcf_joints_on_a_free_floating_body_are_unreachable_from_the_arm(tmp_path):
     path = tmp_path / "scene.xml"
-    path.write_text(SCENE_MJCF.replace(
-        '<geom type="box" size="0.02 0.02 0.02"/></body>',
-        '<geom type="box" size="0.02 0.02 0.02"/><body name="lid"><joint name="lid_hinge" range="0 1"/>'
-        '<geom type="box" size="0.02 0.02 0.002"/></body></body>',
-    ))  # fmt: skip
+    path.write_text(
+        SCENE_MJCF.replace(
+            '<geom type="box" size="0.02 0.02 0.02"/></body>',
+            '<geom type="box" size="0.02 0.02 0.02"/><body name="lid"><joint name="lid_hinge" range="0 1"/>'
+            '<geom type="box" size="0.02 0.02 0.002"/></body></body>',
+        )
+    )
     emb = load_embodiment(path, ["shoulder", "lid_hinge"])
     assert emb.spd[0, 1] == SPD_UNREACHABLE
 

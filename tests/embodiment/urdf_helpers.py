@@ -19,8 +19,10 @@ def urdf_text(joints, contacts=None, name="test_robot", doctype=""):
                 links.append(link)
     out = ['<?xml version="1.0"?>', doctype, f'<robot name="{name}">']
     for link in links:
-        out.append(f'<link name="{link}">{contacts.get(link, "")}'
-                   '<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>')
+        out.append(
+            f'<link name="{link}">{contacts.get(link, "")}'
+            '<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+        )
     for j in joints:
         jname, jtype, parent, child = j[:4]
         if len(j) > 4:
@@ -29,7 +31,9 @@ def urdf_text(joints, contacts=None, name="test_robot", doctype=""):
             extra = '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
         else:
             extra = '<axis xyz="0 0 1"/>' if jtype == "continuous" else ""
-        out.append(f'<joint name="{jname}" type="{jtype}"><parent link="{parent}"/><child link="{child}"/>'
-                   f'<origin xyz="0 0 0.1"/>{extra}</joint>')
+        out.append(
+            f'<joint name="{jname}" type="{jtype}"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="0 0 0.1"/>{extra}</joint>'
+        )
     out.append("</robot>")
     return "\n".join(out)

@@ -20,17 +20,43 @@ def checkpoint(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("ckpt")
     joints = [j.name for j in load_embodiment("panda").joints]
-    write_random_dataset(root / "data", joints, episodes=2, frames=20, image_size=32, tasks=("put the cube in the bowl",))
-    config = TrainConfig(model=get_config("tiny", "kt_mix_film"), steps=2, batch_size=2, warmup_steps=0, save_interval=2,
-                         log_interval=1, num_workers=0, output_dir=str(root / "run"),
-                         datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),))  # fmt: skip
+    write_random_dataset(
+        root / "data", joints, episodes=2, frames=20, image_size=32, tasks=("put the cube in the bowl",)
+    )
+    config = TrainConfig(
+        model=get_config("tiny", "kt_mix_film"),
+        steps=2,
+        batch_size=2,
+        warmup_steps=0,
+        save_interval=2,
+        log_interval=1,
+        num_workers=0,
+        output_dir=str(root / "run"),
+        datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),),
+    )
     return train(config, show_progress=False)
 
 
 def test_eval_reports_sr_with_wilson_ci_and_writes_per_trial_files(checkpoint, tmp_path, capsys):
     out = tmp_path / "eval"
-    argv = ["eval", "--checkpoint", str(checkpoint.parent.parent), "--task", "cube_in_bowl", "--trials", "3",
-            "--num-envs", "3", "--max-steps", "8", "--videos", "1", "--out", str(out), "--json"]  # fmt: skip
+    argv = [
+        "eval",
+        "--checkpoint",
+        str(checkpoint.parent.parent),
+        "--task",
+        "cube_in_bowl",
+        "--trials",
+        "3",
+        "--num-envs",
+        "3",
+        "--max-steps",
+        "8",
+        "--videos",
+        "1",
+        "--out",
+        str(out),
+        "--json",
+    ]
     assert main(argv) == 0
     stdout = capsys.readouterr().out.strip().splitlines()
     assert stdout[0].startswith("panda/cube_in_bowl: SR ") and "Wilson 95% CI" in stdout[0]
@@ -50,7 +76,9 @@ def test_eval_reports_sr_with_wilson_ci_and_writes_per_trial_files(checkpoint, t
 
 def test_eval_hook_appends_a_learning_curve_point_per_call(checkpoint, tmp_path):
     curve_path = tmp_path / "curve.jsonl"
-    hook = eval_hook([("panda", "cube_in_bowl")], RolloutConfig(trials=2, num_envs=2, max_steps=8, image_size=32), curve_path)
+    hook = eval_hook(
+        [("panda", "cube_in_bowl")], RolloutConfig(trials=2, num_envs=2, max_steps=8, image_size=32), curve_path
+    )
     hook(20, checkpoint)
     hook(10, checkpoint)
     curve = read_curve(curve_path)

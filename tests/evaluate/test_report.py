@@ -1,6 +1,13 @@
 """Paper-style tables and plots."""
 
-from morphformer.evaluate.report import bar_chart, latex_table, learning_curves, markdown_table, progress_table, variant_label
+from morphformer.evaluate.report import (
+    bar_chart,
+    latex_table,
+    learning_curves,
+    markdown_table,
+    progress_table,
+    variant_label,
+)
 from morphformer.evaluate.rollout import TaskResult, TrialResult
 from morphformer.evaluate.stats import success_rate
 
@@ -55,7 +62,10 @@ def test_latex_table_marks_best_bold_and_second_underlined():
 def test_plots_are_written(tmp_path):
     bars = bar_chart(RESULTS, tmp_path / "sr.png")
     curves = {
-        name: [(step, {c: rate(min(300, k * step // 100)) for c, k in [(("panda", "pick"), 20), (("so101", "pick"), 40)]}) for step in (100, 200, 300)]
+        name: [
+            (step, {c: rate(min(300, k * step // 100)) for c, k in [(("panda", "pick"), 20), (("so101", "pick"), 40)]})
+            for step in (100, 200, 300)
+        ]
         for name in RESULTS
     }
     curve = learning_curves(curves, tmp_path / "curve.png")
@@ -66,7 +76,9 @@ def test_plots_are_written(tmp_path):
 
 def test_progress_table_gives_lifted_share_and_closest_approach_per_task():
     def result(task, lifts, distances):
-        trials = tuple(TrialResult(i, False, None, 10, lift, d, 0.25) for i, (lift, d) in enumerate(zip(lifts, distances)))
+        trials = tuple(
+            TrialResult(i, False, None, 10, lift, d, 0.25) for i, (lift, d) in enumerate(zip(lifts, distances))
+        )
         return TaskResult("panda", task, trials, replan_steps=8)
 
     results = {

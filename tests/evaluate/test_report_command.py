@@ -15,7 +15,10 @@ def _eval_dir(path, successes: int, variant: str | None):
     quickstart's trials/<variant>/ (trial files only) when variant is None."""
     results = []
     for embodiment, task in TASKS:
-        trials = tuple(TrialResult(i, i < successes, 1.0 if i < successes else None, 50, 0.05 * (i % 2), 0.1, 0.2) for i in range(10))
+        trials = tuple(
+            TrialResult(i, i < successes, 1.0 if i < successes else None, 50, 0.05 * (i % 2), 0.1, 0.2)
+            for i in range(10)
+        )
         results.append(TaskResult(embodiment, task, trials, replan_steps=8))
         results[-1].save(path)
     if variant is not None:
@@ -32,7 +35,9 @@ def test_rows_come_from_the_folders_labelled_by_variant(tmp_path, capsys):
     assert table[0] == "| Variant | Avg | Macro | panda/cube_in_bowl | so101/orange_on_plate |"
     assert table[2].startswith("| pi0.5 | 20.0 ± ") and table[3].startswith("| KT + Mix-Mask + FiLM | **50.0** ± ")
     assert "50 ± " in table[-1]  # progress: 5 of 10 trials lifted 5 cm
-    assert (tmp_path / "out" / "sr_bar.png").stat().st_size > 0 and r"\pm" in (tmp_path / "out" / "table.tex").read_text()
+    assert (tmp_path / "out" / "sr_bar.png").stat().st_size > 0 and r"\pm" in (
+        tmp_path / "out" / "table.tex"
+    ).read_text()
     rows = json.loads(stdout[-1])
     assert rows["kt_mix_film"]["panda/cube_in_bowl"]["successes"] == 5
 
@@ -42,7 +47,9 @@ def test_labels_override_and_must_match_the_folders(tmp_path, capsys):
     assert main(["report", str(a), str(b), "--out", str(tmp_path / "out")]) == 2
     assert "--label" in capsys.readouterr().err  # two rows called baseline
     assert main(["report", str(a), str(b), "--label", "seed 0", "--out", str(tmp_path / "out")]) == 2
-    assert main(["report", str(a), str(b), "--label", "seed 0", "--label", "seed 1", "--out", str(tmp_path / "out")]) == 0
+    assert (
+        main(["report", str(a), str(b), "--label", "seed 0", "--label", "seed 1", "--out", str(tmp_path / "out")]) == 0
+    )
     assert "| seed 1 |" in (tmp_path / "out" / "table.md").read_text()
 
 

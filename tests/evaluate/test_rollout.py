@@ -24,13 +24,24 @@ class ReachEnv(gymnasium.Env):
         return self._obs(), {}
 
     def _obs(self):
-        return {"state": np.zeros(2, np.float32), "goal": self.goal, "t": self.t, "images": {"scene": np.zeros((4, 4, 3), np.uint8)}}
+        return {
+            "state": np.zeros(2, np.float32),
+            "goal": self.goal,
+            "t": self.t,
+            "images": {"scene": np.zeros((4, 4, 3), np.uint8)},
+        }
 
     def step(self, action):
         self.t += 1
         self.log.append(("step", self.t, float(action[0])))
         ok = bool(np.allclose(action, self.goal))
-        return self._obs(), float(ok), ok, self.t >= self.limit, {"success": ok, "time_to_success": 0.1 * self.t if ok else None}
+        return (
+            self._obs(),
+            float(ok),
+            ok,
+            self.t >= self.limit,
+            {"success": ok, "time_to_success": 0.1 * self.t if ok else None},
+        )
 
 
 class ChunkPolicy:

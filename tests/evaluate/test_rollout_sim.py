@@ -20,7 +20,9 @@ class HoldStill:
         self.batches = []
 
     def infer_batch(self, observations):
-        self.batches.append([(obs["task"], np.array(obs["state"]), obs["images"]["scene"].copy()) for obs in observations])
+        self.batches.append(
+            [(obs["task"], np.array(obs["state"]), obs["images"]["scene"].copy()) for obs in observations]
+        )
         return np.stack([np.repeat(np.asarray(obs["state"])[None], self.horizon, 0) for obs in observations])
 
 
@@ -51,7 +53,10 @@ def test_trials_on_the_sim_env_are_seeded_and_batched(tmp_path):
     np.testing.assert_array_equal(first_scenes(again)[0], scenes[1])  # same seed, same scene
 
     csv_path, json_path = result.save(tmp_path)
-    assert csv_path.read_text().splitlines()[0] == "seed,success,time_to_success,steps,max_lift,min_target_distance,start_target_distance"
+    assert (
+        csv_path.read_text().splitlines()[0]
+        == "seed,success,time_to_success,steps,max_lift,min_target_distance,start_target_distance"
+    )
     assert len(csv_path.read_text().splitlines()) == 4 and json_path.is_file()
 
 
@@ -96,7 +101,9 @@ def test_successes_and_time_to_success_are_counted_on_the_sim_env():
     for r in results:
         if r.success:  # the env ends the episode at success, well before the 150-step limit
             assert r.steps < 150 and 0 < r.time_to_success <= r.steps / 10 + 1e-6
-            assert r.max_lift >= LIFT_HEIGHT and r.min_target_distance == 0.0 < r.start_target_distance  # picked up, put in
+            assert (
+                r.max_lift >= LIFT_HEIGHT and r.min_target_distance == 0.0 < r.start_target_distance
+            )  # picked up, put in
         else:
             assert r.time_to_success is None
 

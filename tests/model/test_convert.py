@@ -105,9 +105,10 @@ def test_a_meta_model_takes_the_checkpoint_tensors_without_copying():
     with torch.device("meta"):
         target = Pi05Policy(get_config("tiny"))
     load_pretrained(target, state)
-    assert target.vlm.embed_tokens.weight.data_ptr() == state[
-        "model.paligemma_with_expert.paligemma.model.language_model.embed_tokens.weight"
-    ].data_ptr()
+    assert (
+        target.vlm.embed_tokens.weight.data_ptr()
+        == state["model.paligemma_with_expert.paligemma.model.language_model.embed_tokens.weight"].data_ptr()
+    )
     with torch.device("meta"):
         with_morphology = Pi05Policy(get_config("tiny", "kt"))
     with pytest.raises(CheckpointError, match="meta device"):

@@ -99,7 +99,9 @@ def test_hard_masks_zero_non_neighbour_kt_attention(topology):
             assert torch.equal(block[far], torch.zeros_like(block[far])), f"layer {layer}"
         else:
             assert (block[far] > 0).any(), f"layer {layer} should attend globally"
-        neighbour_pairs = ~far & emb.joint_mask[:, None, :, None, None, None] & emb.joint_mask[:, None, None, None, :, None]
+        neighbour_pairs = (
+            ~far & emb.joint_mask[:, None, :, None, None, None] & emb.joint_mask[:, None, None, None, :, None]
+        )
         assert (block[neighbour_pairs] > 0).all()
 
 

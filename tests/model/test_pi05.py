@@ -66,7 +66,14 @@ def test_loss_is_per_sample_finite_and_backpropagates_to_every_parameter():
     no_grad = [n for n, p in policy.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
     # only the suffix output is read: of the VLM's last layer only K/V matter, its norm is unused
     last = f"vlm.layers.{policy.config.vlm.depth - 1}."
-    unused = ["self_attn.q_proj", "self_attn.o_proj", "post_attention_layernorm", "mlp.gate_proj", "mlp.up_proj", "mlp.down_proj"]
+    unused = [
+        "self_attn.q_proj",
+        "self_attn.o_proj",
+        "post_attention_layernorm",
+        "mlp.gate_proj",
+        "mlp.up_proj",
+        "mlp.down_proj",
+    ]
     assert sorted(no_grad) == sorted([last + u + ".weight" for u in unused] + ["vlm.norm.weight"])
 
 
@@ -125,7 +132,9 @@ def panda_policy_and_inputs(variant: str):
     return policy, emb, (make_obs(policy), torch.randn(B, policy.config.horizon, 32), torch.tensor([0.2, 0.7]))
 
 
-def joint_velocity(policy: Pi05Policy, obs: Observation, x_t: torch.Tensor, time: torch.Tensor, emb=None) -> torch.Tensor:
+def joint_velocity(
+    policy: Pi05Policy, obs: Observation, x_t: torch.Tensor, time: torch.Tensor, emb=None
+) -> torch.Tensor:
     """Reference: one attention per layer over the whole sequence [prefix | suffix] with its
     `queries="all"` mask, every row of every layer computed (openpi's and LeRobot's training forward)."""
     c = policy.config
@@ -143,7 +152,9 @@ def joint_velocity(policy: Pi05Policy, obs: Observation, x_t: torch.Tensor, time
     for layers, mask in zip(zip(policy.vlm.layers, policy.expert.layers), masks, strict=True):
         qkv = [layer.qkv(x, cond) for layer, x, cond in zip(layers, xs, conds)]
         q, k, v = (torch.cat([t[i] for t in qkv], dim=2) for i in range(3))
-        out = F.scaled_dot_product_attention(apply_rope(q, *rope), apply_rope(k, *rope), v, attn_mask=mask, enable_gqa=True)
+        out = F.scaled_dot_product_attention(
+            apply_rope(q, *rope), apply_rope(k, *rope), v, attn_mask=mask, enable_gqa=True
+        )
         outs = out.transpose(1, 2).flatten(2).split([x.shape[1] for x in xs], dim=1)
         xs = [layer.finish(x, o, t[3], cond) for layer, x, o, t, cond in zip(layers, xs, outs, qkv, conds)]
     return policy.action_out_proj(policy.expert.norm(xs[1], conds[1])[0][:, : c.horizon]).float()
@@ -257,11 +268,26 @@ def test_a_bfloat16_model_computes_what_the_float32_model_does_to_bfloat16_preci
 def test_vanilla_model_has_no_morphology_parameters():
     policy = make_policy()
     assert policy.morphology is None
-    assert not [n for n, _ in policy.named_parameters() if not n.startswith(
-        ("vision.", "projector.", "vlm.", "expert.", "action_in_proj.", "action_out_proj.", "time_mlp_in.", "time_mlp_out.")
-    )]  # fmt: skip
+    assert not [
+        n
+        for n, _ in policy.named_parameters()
+        if not n.startswith(
+            (
+                "vision.",
+                "projector.",
+                "vlm.",
+                "expert.",
+                "action_in_proj.",
+                "action_out_proj.",
+                "time_mlp_in.",
+                "time_mlp_out.",
+            )
+        )
+    ]
     with_kt = Pi05Policy(get_config("tiny", "kt_mix_film"))
-    assert {n.split(".")[0] for n, _ in with_kt.named_parameters()} - {n.split(".")[0] for n, _ in policy.named_parameters()} == {"morphology"}
+    assert {n.split(".")[0] for n, _ in with_kt.named_parameters()} - {
+        n.split(".")[0] for n, _ in policy.named_parameters()
+    } == {"morphology"}
 
 
 @pytest.mark.parametrize("variant", ["baseline", "kt_mix_film_akt"])
@@ -333,7 +359,14 @@ def test_a_state_track_model_calls_no_vision_tower_and_reads_its_continuous_stat
     monkeypatch.setattr(policy.vision, "forward", lambda images: pytest.fail("the vision tower ran without cameras"))
     g = torch.Generator().manual_seed(3)
     base = make_obs(policy)
-    obs = Observation({}, {}, base.tokens, base.token_mask, state=torch.randn(B, 32, generator=g), env_state=torch.randn(B, 14, generator=g))
+    obs = Observation(
+        {},
+        {},
+        base.tokens,
+        base.token_mask,
+        state=torch.randn(B, 32, generator=g),
+        env_state=torch.randn(B, 14, generator=g),
+    )
     x_t, time = torch.randn(B, policy.config.horizon, 32, generator=g), torch.tensor([0.4, 0.9])
     with torch.no_grad():
         v = policy.forward_velocity(obs, x_t, time)

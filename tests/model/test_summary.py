@@ -36,22 +36,30 @@ def test_unknown_preset_is_a_one_line_error(capsys):
 
 def test_mask_command_writes_the_picture(tmp_path):
     out = tmp_path / "mask.png"
-    assert main(["model", "mask", "--preset", "tiny", "--embodiment", "panda", "--mask", "mix", "--plot", str(out)]) == 0
+    assert (
+        main(["model", "mask", "--preset", "tiny", "--embodiment", "panda", "--mask", "mix", "--plot", str(out)]) == 0
+    )
     assert out.read_bytes()[:4] == b"\x89PNG"
 
 
 def test_plot_attention_mask_draws_each_distinct_layer_mask_and_its_joint_block(tmp_path, monkeypatch):
     figures = []  # the figures the plots save, kept to read what they show
     save = Figure.savefig
-    monkeypatch.setattr(Figure, "savefig", lambda fig, *args, **kwargs: (figures.append(fig), save(fig, *args, **kwargs))[1])
+    monkeypatch.setattr(
+        Figure, "savefig", lambda fig, *args, **kwargs: (figures.append(fig), save(fig, *args, **kwargs))[1]
+    )
     contact = ContactParams(1.0, 0.1, 0.0, 3e4, 1e3, True, "default")
-    joints = tuple(Joint(f"j{i}", "revolute", (0.0, 0.0, 1.0), -1.0, 1.0, f"l{i}", f"l{i + 1}", contact) for i in range(3))
+    joints = tuple(
+        Joint(f"j{i}", "revolute", (0.0, 0.0, 1.0), -1.0, 1.0, f"l{i}", f"l{i + 1}", contact) for i in range(3)
+    )
     spd = np.abs(np.arange(3)[:, None] - np.arange(3)[None, :])
     chain = Embodiment("chain3", joints, spd <= 1, spd, np.zeros((3, 12)))  # j0 - j1 - j2
     plot_attention_mask(get_config("tiny", "kt_mix_film_akt"), chain, tmp_path / "mask.png")
     plot_attention_mask(get_config("tiny"), chain, tmp_path / "vanilla.png")  # no kinematic tokens: base mask only
     assert (tmp_path / "mask.png").read_bytes()[:4] == (tmp_path / "vanilla.png").read_bytes()[:4] == b"\x89PNG"
-    mix, vanilla = ([(ax.get_title(), np.asarray(ax.images[0].get_array())) for ax in fig.axes if ax.images] for fig in figures)
+    mix, vanilla = (
+        [(ax.get_title(), np.asarray(ax.images[0].get_array())) for ax in fig.axes if ax.images] for fig in figures
+    )
 
     prefix, actions = 16 + 64, 16  # tiny: one 4x4-patch image and a 64-token prompt; horizon 16
     whole, joint_blocks = mix[:2], [image for _, image in mix[2:]]

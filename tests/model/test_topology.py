@@ -16,14 +16,16 @@ LAYERS, HEADS = 4, 2
 
 def two_arm_tree() -> EmbodimentBatch:
     """Joints 0-1-2 (left arm) and 3-4 (right arm) on a virtual root (0 and 3 two hops apart), joint 5 detached."""
-    spd = torch.tensor([
-        [0, 1, 2, 2, 3, -1],
-        [1, 0, 1, 3, 4, -1],
-        [2, 1, 0, 4, 5, -1],
-        [2, 3, 4, 0, 1, -1],
-        [3, 4, 5, 1, 0, -1],
-        [-1, -1, -1, -1, -1, 0],
-    ])[None]  # fmt: skip
+    spd = torch.tensor(
+        [
+            [0, 1, 2, 2, 3, -1],
+            [1, 0, 1, 3, 4, -1],
+            [2, 1, 0, 4, 5, -1],
+            [2, 3, 4, 0, 1, -1],
+            [3, 4, 5, 1, 0, -1],
+            [-1, -1, -1, -1, -1, 0],
+        ]
+    )[None]
     return EmbodimentBatch(("tree",), torch.ones(1, 6, dtype=torch.bool), spd == 1, spd, torch.zeros(1, 6, 12))
 
 

@@ -45,11 +45,16 @@ def snapshot(root: Path) -> dict[str, tuple[int, int]]:
         for name in dirnames + filenames:
             path = Path(dirpath) / name
             stat = path.stat()
-            out[str(path.relative_to(root))] = (stat.st_size if path.is_file() else -1, stat.st_mtime_ns if path.is_file() else 0)
+            out[str(path.relative_to(root))] = (
+                stat.st_size if path.is_file() else -1,
+                stat.st_mtime_ns if path.is_file() else 0,
+            )
     return out
 
 
-def write_urdf(path: Path, joints: str, links: tuple[str, ...] = ("base", "l1"), name: str = "r", link_xml: dict | None = None) -> Path:
+def write_urdf(
+    path: Path, joints: str, links: tuple[str, ...] = ("base", "l1"), name: str = "r", link_xml: dict | None = None
+) -> Path:
     """A URDF with the given links (optional inner xml per link) and joint xml."""
     link_xml = link_xml or {}
     body = "\n".join(f'<link name="{link}">{link_xml.get(link, "")}</link>' for link in links)
@@ -58,5 +63,7 @@ def write_urdf(path: Path, joints: str, links: tuple[str, ...] = ("base", "l1"),
 
 
 def revolute(name: str = "j1", parent: str = "base", child: str = "l1", axis: str = "0 0 1", rpy: str = "0 0 0") -> str:
-    return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="0 0 0.1" rpy="{rpy}"/><axis xyz="{axis}"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')  # fmt: skip
+    return (
+        f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="0 0 0.1" rpy="{rpy}"/><axis xyz="{axis}"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+    )

@@ -42,12 +42,24 @@ def run(tmp_path_factory):
     robot = root / "robots" / "my_panda.urdf"
     robot.parent.mkdir()
     shutil.copy(BUILTIN_EMBODIMENTS["panda"], robot)
-    data = write_random_dataset(root / "data", load_embodiment("panda").joint_names, episodes=1, frames=8, tasks=(TASK,))
+    data = write_random_dataset(
+        root / "data", load_embodiment("panda").joint_names, episodes=1, frames=8, tasks=(TASK,)
+    )
     config = root / "c.yaml"
-    config.write_text(json.dumps({
-        "preset": "sim_tiny", "steps": 2, "save_interval": 1, "warmup_steps": 0, "num_workers": 0, "batch_size": 2,
-        "keep_checkpoints": 0, "datasets": [{"repo_id": "local/p", "embodiment": str(robot), "root": str(data)}],
-    }))  # fmt: skip
+    config.write_text(
+        json.dumps(
+            {
+                "preset": "sim_tiny",
+                "steps": 2,
+                "save_interval": 1,
+                "warmup_steps": 0,
+                "num_workers": 0,
+                "batch_size": 2,
+                "keep_checkpoints": 0,
+                "datasets": [{"repo_id": "local/p", "embodiment": str(robot), "root": str(data)}],
+            }
+        )
+    )
     import morphformer.cli
 
     assert morphformer.cli.main(["train", "--config", str(config), "--output", str(root / "run"), "--no-progress"]) == 0
@@ -60,7 +72,18 @@ def copy_run(run: Path, tmp_path: Path) -> Path:
 
 
 def resume(capsys, run_root: Path, folder: Path, *extra):
-    return run_cli(capsys, "train", "--config", run_root / "c.yaml", "--output", folder, "--resume", "steps=4", "--no-progress", *extra)
+    return run_cli(
+        capsys,
+        "train",
+        "--config",
+        run_root / "c.yaml",
+        "--output",
+        folder,
+        "--resume",
+        "steps=4",
+        "--no-progress",
+        *extra,
+    )
 
 
 def test_a_checkpoint_holds_no_pickle(run):
@@ -76,7 +99,12 @@ def test_planted_pickle_in_the_training_state_is_refused_and_never_runs(target, 
     marker = tmp_path / "payload_ran"
     plant(ckpt.list_checkpoints(folder)[-1] / target, marker)
     before = snapshot(folder)
-    assert_bad_input(resume(capsys, run, folder), target, "unreadable training state", "the checkpoint is corrupt, use an earlier one")
+    assert_bad_input(
+        resume(capsys, run, folder),
+        target,
+        "unreadable training state",
+        "the checkpoint is corrupt, use an earlier one",
+    )
     assert not marker.exists()  # the payload did not run
     assert snapshot(folder) == before  # nothing written or changed
 
@@ -92,8 +120,12 @@ def test_legacy_pickled_training_state_is_never_unpickled(run, tmp_path, capsys)
     meta = json.loads((step / "config.json").read_text())
     (step / "config.json").write_text(json.dumps({**meta, "format": 1}))
     before = snapshot(folder)
-    assert_bad_input(resume(capsys, run, folder), "checkpoint format 1 predates self-describing checkpoints",
-                     "training_state.pt is a pickle, which is never loaded", "retrain with this version")  # fmt: skip
+    assert_bad_input(
+        resume(capsys, run, folder),
+        "checkpoint format 1 predates self-describing checkpoints",
+        "training_state.pt is a pickle, which is never loaded",
+        "retrain with this version",
+    )
     with pytest.raises(CheckpointError, match="format 1 predates"):
         ckpt.load_policy(step)
     assert not marker.exists() and snapshot(folder) == before
@@ -105,24 +137,43 @@ def test_format_2_checkpoint_is_refused_with_the_reason(run, tmp_path, capsys):
     step = ckpt.list_checkpoints(folder)[-1]
     meta = json.loads((step / "config.json").read_text())
     (step / "config.json").write_text(json.dumps({**meta, "format": 2}))
-    assert_bad_input(run_cli(capsys, "eval", "--checkpoint", step, "--task", "cube_in_bowl", "--trials", "1"), "format 2 predates self-describing checkpoints",
-                     "names a model preset")  # fmt: skip
+    assert_bad_input(
+        run_cli(capsys, "eval", "--checkpoint", step, "--task", "cube_in_bowl", "--trials", "1"),
+        "format 2 predates self-describing checkpoints",
+        "names a model preset",
+    )
 
 
 def test_no_module_unpickles():
     """No source file calls torch.load or pickle's loaders (what made planted payloads run)."""
-    offenders = [str(p.relative_to(SRC)) for p in SRC.rglob("*.py")
-                 if any(s in p.read_text() for s in ("torch.load(", "pickle.load", "pickle.Unpickler", "weights_only=False"))]  # fmt: skip
+    offenders = [
+        str(p.relative_to(SRC))
+        for p in SRC.rglob("*.py")
+        if any(s in p.read_text() for s in ("torch.load(", "pickle.load", "pickle.Unpickler", "weights_only=False"))
+    ]
     assert offenders == []
 
 
 def test_state_round_trips_exactly(tmp_path):
-    tree = {"state": {0: {"step": torch.tensor(3.0), "exp_avg": torch.randn(4, 2)}}, "groups": [{"betas": (0.9, 0.95), "lr": 1 / 3}],
-            "none": None, "flag": True, "__tensor__": "not a marker", "rng": torch.get_rng_state()}  # fmt: skip
+    tree = {
+        "state": {0: {"step": torch.tensor(3.0), "exp_avg": torch.randn(4, 2)}},
+        "groups": [{"betas": (0.9, 0.95), "lr": 1 / 3}],
+        "none": None,
+        "flag": True,
+        "__tensor__": "not a marker",
+        "rng": torch.get_rng_state(),
+    }
     save_state(tree, tmp_path / "s.safetensors")
     back = load_state(tmp_path / "s.safetensors")
-    assert back["groups"] == tree["groups"] and back["none"] is None and back["flag"] is True and back["__tensor__"] == "not a marker"
-    assert torch.equal(back["state"][0]["exp_avg"], tree["state"][0]["exp_avg"]) and torch.equal(back["rng"], tree["rng"])
+    assert (
+        back["groups"] == tree["groups"]
+        and back["none"] is None
+        and back["flag"] is True
+        and back["__tensor__"] == "not a marker"
+    )
+    assert torch.equal(back["state"][0]["exp_avg"], tree["state"][0]["exp_avg"]) and torch.equal(
+        back["rng"], tree["rng"]
+    )
     assert back["state"][0]["step"].dtype == torch.float32 and list(back["state"]) == [0]
 
 
@@ -158,7 +209,9 @@ def test_a_kill_during_pruning_never_leaves_a_half_deleted_step_folder(tmp_path,
     steps = ckpt.list_checkpoints(run)
     assert [p.name for p in steps] == ["step_00000002", "step_00000003"]  # the half-deleted one is not a step folder
     assert all(len(list(p.iterdir())) == 3 for p in steps)
-    assert [p.name for p in (run / "checkpoints").iterdir() if p.name.startswith(".pruned-")] == [".pruned-step_00000001"]
+    assert [p.name for p in (run / "checkpoints").iterdir() if p.name.startswith(".pruned-")] == [
+        ".pruned-step_00000001"
+    ]
     assert ckpt.resolve_checkpoint(run).name == "step_00000003"
     ckpt.prune_checkpoints(run, keep=2)  # the next prune cleans the leftover
     assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["step_00000002", "step_00000003"]
@@ -177,8 +230,11 @@ def test_checkpoint_loads_after_its_robot_description_is_deleted(run, tmp_path):
         assert emb.joint_names == load_embodiment("panda").joint_names
         np.testing.assert_array_equal(emb.descriptors, load_embodiment(moved).descriptors)
         assert saved[str(robot)].source == robot  # the path it came from, for messages only
-        obs = {"state": np.zeros(8, np.float32), "task": TASK,
-               "images": {c: np.zeros((16, 16, 3), np.uint8) for c in ("scene", "wrist")}}  # fmt: skip
+        obs = {
+            "state": np.zeros(8, np.float32),
+            "task": TASK,
+            "images": {c: np.zeros((16, 16, 3), np.uint8) for c in ("scene", "wrist")},
+        }
         assert policy.infer(obs).shape == (16, 8)
     finally:
         shutil.move(moved, robot)
@@ -192,7 +248,9 @@ def test_resuming_after_the_description_changed_is_refused(run, tmp_path, capsys
     try:
         assert robot.read_text() != original
         before = snapshot(folder)
-        assert_bad_input(resume(capsys, run, folder), "is not the robot this checkpoint was trained with", "restore its description")
+        assert_bad_input(
+            resume(capsys, run, folder), "is not the robot this checkpoint was trained with", "restore its description"
+        )
         assert snapshot(folder) == before
     finally:
         robot.write_text(original)

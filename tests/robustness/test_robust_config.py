@@ -39,7 +39,10 @@ CASES = [
     ("--model.horizon=0", "model: horizon must be an integer >= 1, got 0"),
     ("--model.vision=1", "model.vision: expected a mapping (SiglipConfig fields), got '1'"),
     ("--model.no_such=1", "model: The fields `no_such` are not valid for Pi05Config"),
-    ("--model.morphology.topology=ring", "model.morphology.topology: Cannot convert 'ring' into one of: none, full, mix"),
+    (
+        "--model.morphology.topology=ring",
+        "model.morphology.topology: Cannot convert 'ring' into one of: none, full, mix",
+    ),
     ("--model.morphology.chunks=3", "model.morphology: chunks must be one of 1, 2, 4, 8, 16, got 3"),
     ("--model.morphology.aux_tokens=-1", "model.morphology: aux_tokens must be an integer >= 0, got -1"),
     ("--model.time_max_period=nan", "model: time_max_period must be a finite number > 0, got nan"),
@@ -79,14 +82,24 @@ def test_bad_value_in_a_yaml_file_names_the_file(capsys, workdir):
 
 
 def test_text_fields_keep_the_text_as_written():
-    config = load_config("sim_tiny", ["--name=2024", "--output_dir=1e3", "--datasets.0.root=007", "--datasets.1.root=null"])
-    assert (config.name, config.output_dir, config.datasets[0].root, config.datasets[1].root) == ("2024", "1e3", "007", None)
+    config = load_config(
+        "sim_tiny", ["--name=2024", "--output_dir=1e3", "--datasets.0.root=007", "--datasets.1.root=null"]
+    )
+    assert (config.name, config.output_dir, config.datasets[0].root, config.datasets[1].root) == (
+        "2024",
+        "1e3",
+        "007",
+        None,
+    )
 
 
 def test_a_bad_value_in_a_nested_file_mapping_names_its_path(capsys, workdir):
     path = workdir / "c.yaml"
     path.write_text("preset: sim_tiny\nmodel:\n  morphology: {chunks: 3}\n")
-    assert_bad_input(run_cli(capsys, "train", "--config", path), f"{path}: model.morphology: chunks must be one of 1, 2, 4, 8, 16, got 3")
+    assert_bad_input(
+        run_cli(capsys, "train", "--config", path),
+        f"{path}: model.morphology: chunks must be one of 1, 2, 4, 8, 16, got 3",
+    )
 
 
 def test_direct_construction_is_checked_too():

@@ -43,7 +43,9 @@ def test_non_utf8_bytes_are_one_error(capsys, tmp_path):
 
 def test_joint_whose_parent_link_is_not_declared_is_refused(capsys, tmp_path):
     path = write_urdf(tmp_path / "r.urdf", revolute(parent="basse"), links=("base", "l1"))
-    assert_bad_input(show(capsys, path), "joint 'j1' has parent link 'basse'", "no <link name=...> declares", '<link name="basse"/>')
+    assert_bad_input(
+        show(capsys, path), "joint 'j1' has parent link 'basse'", "no <link name=...> declares", '<link name="basse"/>'
+    )
 
 
 def test_joint_whose_child_link_is_not_declared_is_refused(capsys, tmp_path):
@@ -75,7 +77,9 @@ def test_valid_description_still_prints_json(capsys, tmp_path):
     code, out, err = show(capsys, path)
     assert code == 0 and err == ""
     summary = json.loads(out)
-    assert summary["joint_details"][0]["axis"] == [0.0, 1.0, 0.0] and all(math.isfinite(v) for v in np.ravel(summary["descriptors"]))
+    assert summary["joint_details"][0]["axis"] == [0.0, 1.0, 0.0] and all(
+        math.isfinite(v) for v in np.ravel(summary["descriptors"])
+    )
 
 
 def test_errors_are_invalid_description_errors(tmp_path):

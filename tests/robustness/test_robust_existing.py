@@ -11,15 +11,24 @@ CASES = [
     (["embodiment", "show", "panda", "--plot", "{w}/no_dir/x.png"], "does not exist; create it"),
     (["embodiment", "show", "panda", "--action-joints", "panda_joint1,panda_joint1"], "action joints listed twice"),
     (["sim", "show", "--embodiment", "panda", "--task", "cube_in_bowl", "--out", "{w}/x.jpg"], "give a .png file name"),
-    (["sim", "show", "--embodiment", "panda", "--task", "juggle", "--out", "{w}/x.png"], "unknown embodiment/task panda/juggle"),
-    (["sim", "expert", "--embodiment", "panda", "--task", "cube_in_bowl", "--episodes", "0"], "--episodes 0: give at least 1"),
+    (
+        ["sim", "show", "--embodiment", "panda", "--task", "juggle", "--out", "{w}/x.png"],
+        "unknown embodiment/task panda/juggle",
+    ),
+    (
+        ["sim", "expert", "--embodiment", "panda", "--task", "cube_in_bowl", "--episodes", "0"],
+        "--episodes 0: give at least 1",
+    ),
     (["eval", "--checkpoint", "{w}", "--task", "cube_in_bowl", "--workers", "0"], "--workers must be >= 1"),
     (["eval", "--checkpoint", "{w}", "--task", "cube_in_bowl", "--replan-steps", "0"], "--replan-steps must be >= 1"),
     (["train", "--config", "sim_tiny", "--episode-fraction", "2"], "episode_fraction must be in (0, 1]"),
     (["train"], "--config is required"),
     (["train", "--config", "{w}/nosuch.yaml"], "not a preset name or a file"),
     (["model", "summary", "--preset", "nope"], "unknown model preset 'nope'"),
-    (["collect", "--embodiment", "panda", "--task", "cube_in_bowl", "--episodes", "0", "--out", "{w}/d"], "--episodes must be at least 1"),
+    (
+        ["collect", "--embodiment", "panda", "--task", "cube_in_bowl", "--episodes", "0", "--out", "{w}/d"],
+        "--episodes must be at least 1",
+    ),
     (["serve", "--checkpoint", "{w}/nope"], "no checkpoint"),
 ]
 

@@ -34,8 +34,12 @@ def serve(capsys, checkpoint, *flags):
 def test_port_in_use_fails_before_the_model_loads(capsys, checkpoint_dir, no_model_load):
     with socket.create_server(("127.0.0.1", 0)) as busy:
         port = busy.getsockname()[1]
-        assert_bad_input(serve(capsys, checkpoint_dir, "--port", str(port)), f"cannot listen on 127.0.0.1:{port}",
-                         "Address already in use", "pick another --port")  # fmt: skip
+        assert_bad_input(
+            serve(capsys, checkpoint_dir, "--port", str(port)),
+            f"cannot listen on 127.0.0.1:{port}",
+            "Address already in use",
+            "pick another --port",
+        )
 
 
 @pytest.mark.parametrize("port", ["-1", "65536", "99999"])
@@ -45,11 +49,16 @@ def test_port_out_of_range_fails_before_the_model_loads(port, capsys, checkpoint
 
 @pytest.mark.parametrize("size", ["0", "-1", "nan"])
 def test_non_positive_message_limit_is_refused(size, capsys, checkpoint_dir, no_model_load):
-    assert_bad_input(serve(capsys, checkpoint_dir, "--max-message-mb", size), f"--max-message-mb {size}: give a size > 0 in MiB")
+    assert_bad_input(
+        serve(capsys, checkpoint_dir, "--max-message-mb", size), f"--max-message-mb {size}: give a size > 0 in MiB"
+    )
 
 
 def test_unknown_host_fails_before_the_model_loads(capsys, checkpoint_dir, no_model_load):
-    assert_bad_input(serve(capsys, checkpoint_dir, "--host", "no-such-host.invalid", "--port", "0"), "cannot listen on no-such-host.invalid:0")
+    assert_bad_input(
+        serve(capsys, checkpoint_dir, "--host", "no-such-host.invalid", "--port", "0"),
+        "cannot listen on no-such-host.invalid:0",
+    )
 
 
 def test_missing_checkpoint_fails_before_the_port_is_taken(capsys, tmp_path, no_model_load):
@@ -74,8 +83,13 @@ def two_robots():
 
 
 def good_request(**changes):
-    return {"observation/image": np.zeros((8, 8, 3), np.uint8), "observation/state": np.zeros(2, np.float32),
-            "prompt": "pick", "embodiment": "a", **changes}  # fmt: skip
+    return {
+        "observation/image": np.zeros((8, 8, 3), np.uint8),
+        "observation/state": np.zeros(2, np.float32),
+        "prompt": "pick",
+        "embodiment": "a",
+        **changes,
+    }
 
 
 @pytest.mark.parametrize("shape", [(0, 0, 3), (0, 8, 3), (3, 8, 0)])

@@ -22,13 +22,15 @@ def chain_urdf(path: Path, joints: int) -> Path:
         f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/><origin xyz="0 0 0.05"/>'
         f'<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
         for i in range(joints)
-    )  # fmt: skip
+    )
     path.write_text(f'<robot name="chain{joints}">{links}{body}</robot>')
     return path
 
 
 def config_file(path: Path, datasets: list[dict], **fields) -> Path:
-    path.write_text(json.dumps({"preset": "sim_tiny", "num_workers": 0, "warmup_steps": 0, "datasets": datasets, **fields}))
+    path.write_text(
+        json.dumps({"preset": "sim_tiny", "num_workers": 0, "warmup_steps": 0, "datasets": datasets, **fields})
+    )
     return path
 
 
@@ -38,11 +40,15 @@ def train(capsys, config: Path, out: Path, *extra):
 
 def test_robot_with_more_joints_than_action_dims_is_refused_at_binding(capsys, workdir):
     robot = chain_urdf(workdir / "chain33.urdf", 33)
-    config = config_file(workdir / "c.json", [{"repo_id": "local/x", "embodiment": str(robot), "root": str(workdir / "no_data")}])
+    config = config_file(
+        workdir / "c.json", [{"repo_id": "local/x", "embodiment": str(robot), "root": str(workdir / "no_data")}]
+    )
     before = snapshot(workdir)
-    assert_bad_input(train(capsys, config, workdir / "run"),
-                     "embodiment 'chain33' has 33 action joints, more than the 32 action dims of model 'tiny'",
-                     "use a model with more action dims (--model.max_action_dim=33)")  # fmt: skip
+    assert_bad_input(
+        train(capsys, config, workdir / "run"),
+        "embodiment 'chain33' has 33 action joints, more than the 32 action dims of model 'tiny'",
+        "use a model with more action dims (--model.max_action_dim=33)",
+    )
     assert snapshot(workdir) == before  # no run folder
     assert run_cli(capsys, "embodiment", "show", robot, "--json")[0] == 0  # the robot itself is fine
 
@@ -58,12 +64,21 @@ def test_one_joint_robot_trains_and_infers(capsys, workdir):
     robot = chain_urdf(workdir / "one.urdf", 1)
     data = write_random_dataset(workdir / "one_data", ["j0"], episodes=1, frames=6, tasks=(TASK,))
     assert json.loads((data / "meta" / "info.json").read_text())["features"]["observation.state"]["shape"] == [1]
-    config = config_file(workdir / "c.json", [{"repo_id": "local/one", "embodiment": str(robot), "root": str(data)}],
-                         steps=1, batch_size=2, save_interval=1)  # fmt: skip
+    config = config_file(
+        workdir / "c.json",
+        [{"repo_id": "local/one", "embodiment": str(robot), "root": str(data)}],
+        steps=1,
+        batch_size=2,
+        save_interval=1,
+    )
     code, _, err = train(capsys, config, workdir / "run")
     assert code == 0, err
     policy = load_policy(workdir / "run")
-    obs = {"state": np.zeros(1, np.float32), "task": TASK, "images": {c: np.zeros((16, 16, 3), np.uint8) for c in ("scene", "wrist")}}
+    obs = {
+        "state": np.zeros(1, np.float32),
+        "task": TASK,
+        "images": {c: np.zeros((16, 16, 3), np.uint8) for c in ("scene", "wrist")},
+    }
     actions = policy.infer(obs)
     assert actions.shape == (16, 1) and np.isfinite(actions).all()
 
@@ -72,10 +87,15 @@ def test_nan_in_the_state_column_is_refused_when_the_dataset_opens(capsys, workd
     joints = load_embodiment("so101").joint_names
     data = write_random_dataset(workdir / "nan_state", joints, episodes=1, frames=6, tasks=(TASK,))
     _poke_parquet(data, "observation.state", frame=3, value=np.nan)
-    config = config_file(workdir / "c.json", [{"repo_id": "local/s", "embodiment": "so101", "root": str(data)}], steps=1, batch_size=2)
+    config = config_file(
+        workdir / "c.json", [{"repo_id": "local/s", "embodiment": "so101", "root": str(data)}], steps=1, batch_size=2
+    )
     before = snapshot(workdir)
-    assert_bad_input(train(capsys, config, workdir / "run"),
-                     f"dataset {data}: non-finite 'observation.state' values in 1 frame(s), the first is frame 3", "fix or drop those frames")  # fmt: skip
+    assert_bad_input(
+        train(capsys, config, workdir / "run"),
+        f"dataset {data}: non-finite 'observation.state' values in 1 frame(s), the first is frame 3",
+        "fix or drop those frames",
+    )
     assert snapshot(workdir) == before
 
 
@@ -85,16 +105,24 @@ def test_broken_parquet_file_is_one_line(damage, capsys, workdir):
     data = write_random_dataset(workdir / "broken", joints, episodes=1, frames=4, tasks=(TASK,))
     (parquet,) = sorted((data / "data").rglob("*.parquet"))
     raw = parquet.read_bytes()
-    parquet.write_bytes(raw[: len(raw) // 2] if damage == "truncated" else raw[:4] + bytes(b ^ 0x5A for b in raw[4:-8]) + raw[-8:])
-    config = config_file(workdir / "c.json", [{"repo_id": "local/b", "embodiment": "so101", "root": str(data)}], steps=1, batch_size=2)
+    parquet.write_bytes(
+        raw[: len(raw) // 2] if damage == "truncated" else raw[:4] + bytes(b ^ 0x5A for b in raw[4:-8]) + raw[-8:]
+    )
+    config = config_file(
+        workdir / "c.json", [{"repo_id": "local/b", "embodiment": "so101", "root": str(data)}], steps=1, batch_size=2
+    )
     for cache in data.rglob("cache*"):  # nothing cached from writing may stand in for the damaged file
         shutil.rmtree(cache) if cache.is_dir() else cache.unlink()
     before = snapshot(workdir)
-    line = assert_bad_input(train(capsys, config, workdir / "run"), f"dataset {data}: cannot read its data files",
-                            "truncated or corrupt: record or download the dataset again")  # fmt: skip
+    line = assert_bad_input(
+        train(capsys, config, workdir / "run"),
+        f"dataset {data}: cannot read its data files",
+        "truncated or corrupt: record or download the dataset again",
+    )
     assert "DatasetGenerationError" not in line or line.count("\n") == 0
     assert not (workdir / "run").exists() and {k for k in snapshot(workdir) if not k.startswith("broken")} == {
-        k for k in before if not k.startswith("broken")}  # fmt: skip
+        k for k in before if not k.startswith("broken")
+    }
 
 
 def _poke_parquet(root: Path, column: str, frame: int, value: float) -> None:
@@ -111,14 +139,18 @@ def _poke_parquet(root: Path, column: str, frame: int, value: float) -> None:
     pq.write_table(table, path)
 
 
-
 @pytest.mark.parametrize("target", ["meta/info.json", "meta/episodes"])
 def test_broken_meta_file_is_one_line(target, capsys, workdir):
     joints = load_embodiment("so101").joint_names
     data = write_random_dataset(workdir / "broken", joints, episodes=1, frames=4, tasks=(TASK,))
     path = data / target if target.endswith(".json") else sorted((data / target).rglob("*.parquet"))[0]
     path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
-    config = config_file(workdir / "c.json", [{"repo_id": "local/b", "embodiment": "so101", "root": str(data)}], steps=1, batch_size=2)
-    assert_bad_input(train(capsys, config, workdir / "run"), f"dataset {data}: cannot read its meta/ files",
-                     "truncated or corrupt: record or download the dataset again")  # fmt: skip
+    config = config_file(
+        workdir / "c.json", [{"repo_id": "local/b", "embodiment": "so101", "root": str(data)}], steps=1, batch_size=2
+    )
+    assert_bad_input(
+        train(capsys, config, workdir / "run"),
+        f"dataset {data}: cannot read its meta/ files",
+        "truncated or corrupt: record or download the dataset again",
+    )
     assert not (workdir / "run").exists()

@@ -26,10 +26,20 @@ def checkpoint(tmp_path_factory):
     from morphformer.train.trainer import train
 
     root = tmp_path_factory.mktemp("serve_ckpt")
-    write_random_dataset(root / "data", load_embodiment("panda").joint_names, episodes=2, frames=12, image_size=32, tasks=(TASK,))
-    config = TrainConfig(model=get_config("tiny", "kt_mix_film"), steps=1, batch_size=2, warmup_steps=0, save_interval=1,
-                         log_interval=1, num_workers=0, output_dir=str(root / "run"),
-                         datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),))  # fmt: skip
+    write_random_dataset(
+        root / "data", load_embodiment("panda").joint_names, episodes=2, frames=12, image_size=32, tasks=(TASK,)
+    )
+    config = TrainConfig(
+        model=get_config("tiny", "kt_mix_film"),
+        steps=1,
+        batch_size=2,
+        warmup_steps=0,
+        save_interval=1,
+        log_interval=1,
+        num_workers=0,
+        output_dir=str(root / "run"),
+        datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),),
+    )
     return train(config, show_progress=False)
 
 
@@ -55,15 +65,31 @@ def test_served_chunk_equals_in_process_inference(checkpoint):
         client._ws.close()
     obs = request()
     torch.manual_seed(7)
-    local = server.policy.infer({"state": obs["observation/state"], "task": TASK,
-                                 "images": {"scene": obs["observation/image"], "wrist": obs["observation/wrist_image"]}})  # fmt: skip
+    local = server.policy.infer(
+        {
+            "state": obs["observation/state"],
+            "task": TASK,
+            "images": {"scene": obs["observation/image"], "wrist": obs["observation/wrist_image"]},
+        }
+    )
     assert served.shape == (16, 8)
     np.testing.assert_allclose(served, local, rtol=1e-5, atol=1e-6)
 
 
 def test_serve_command_answers_openpi_client(checkpoint):
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
-    argv = [sys.executable, "-m", "morphformer.cli", "serve", "--checkpoint", str(checkpoint.parent.parent), "--port", "0", "--device", "cpu"]
+    argv = [
+        sys.executable,
+        "-m",
+        "morphformer.cli",
+        "serve",
+        "--checkpoint",
+        str(checkpoint.parent.parent),
+        "--port",
+        "0",
+        "--device",
+        "cpu",
+    ]
     process = subprocess.Popen(argv, env=env, text=True, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
     try:
         line = process.stdout.readline()  # "serving <dir> on ws://127.0.0.1:<port> (...)"
@@ -94,12 +120,28 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
     from morphformer.train.trainer import train
 
     preset = DATASET_PRESETS["droid"]
-    data = write_random_dataset(tmp_path / "droid", list(preset.state_names), episodes=2, frames=8, image_size=16,
-                                cameras=tuple(preset.cameras), tasks=(TASK,), fps=preset.fps,
-                                action_splits=preset.action_splits)  # fmt: skip
-    config = TrainConfig(image_slots=PI05_SLOTS, steps=1, batch_size=2, warmup_steps=0, save_interval=1,
-                         log_interval=1, num_workers=0, output_dir=str(tmp_path / "run"),
-                         datasets=(paper_dataset("droid", root=str(data), episode_fraction=1.0),))  # fmt: skip
+    data = write_random_dataset(
+        tmp_path / "droid",
+        list(preset.state_names),
+        episodes=2,
+        frames=8,
+        image_size=16,
+        cameras=tuple(preset.cameras),
+        tasks=(TASK,),
+        fps=preset.fps,
+        action_splits=preset.action_splits,
+    )
+    config = TrainConfig(
+        image_slots=PI05_SLOTS,
+        steps=1,
+        batch_size=2,
+        warmup_steps=0,
+        save_interval=1,
+        log_interval=1,
+        num_workers=0,
+        output_dir=str(tmp_path / "run"),
+        datasets=(paper_dataset("droid", root=str(data), episode_fraction=1.0),),
+    )
     server = policy_server_for(str(train(config, show_progress=False)), device="cpu")
     assert server.embodiments["panda"].spec.cameras == ("exterior_1_left", "wrist_left")
     rng = np.random.default_rng(0)
@@ -127,10 +169,20 @@ def test_a_checkpoint_of_two_robots_is_served_by_one_server(tmp_path):
 
     datasets = []
     for name in ("panda", "so101"):
-        write_random_dataset(tmp_path / name, load_embodiment(name).joint_names, episodes=2, frames=8, image_size=16, tasks=(TASK,))
+        write_random_dataset(
+            tmp_path / name, load_embodiment(name).joint_names, episodes=2, frames=8, image_size=16, tasks=(TASK,)
+        )
         datasets.append(DatasetSpec(f"local/{name}", name, root=str(tmp_path / name)))
-    config = TrainConfig(steps=1, batch_size=2, warmup_steps=0, save_interval=1, log_interval=1, num_workers=0,
-                         output_dir=str(tmp_path / "run"), datasets=tuple(datasets))  # fmt: skip
+    config = TrainConfig(
+        steps=1,
+        batch_size=2,
+        warmup_steps=0,
+        save_interval=1,
+        log_interval=1,
+        num_workers=0,
+        output_dir=str(tmp_path / "run"),
+        datasets=tuple(datasets),
+    )
     server = policy_server_for(str(train(config, show_progress=False)), device="cpu")
     assert set(server.embodiments) == {"panda", "so101"}
     so101 = {**request(), "observation/state": np.zeros(6, np.float32), "embodiment": "so101"}
@@ -141,9 +193,14 @@ def test_a_checkpoint_of_two_robots_is_served_by_one_server(tmp_path):
         served = client.infer(so101)["actions"]
         client._ws.close()
     torch.manual_seed(3)
-    local = server.policy.infer({"state": so101["observation/state"], "task": TASK,
-                                 "images": {"scene": so101["observation/image"], "wrist": so101["observation/wrist_image"]}},
-                                embodiment="so101")  # fmt: skip
+    local = server.policy.infer(
+        {
+            "state": so101["observation/state"],
+            "task": TASK,
+            "images": {"scene": so101["observation/image"], "wrist": so101["observation/wrist_image"]},
+        },
+        embodiment="so101",
+    )
     assert served.shape == (16, 6)
     np.testing.assert_allclose(served, local, rtol=1e-5, atol=1e-6)
     only = policy_server_for(str(tmp_path / "run"), device="cpu", embodiment="so101")  # --embodiment: one robot

@@ -75,7 +75,9 @@ def test_droid_request_maps_to_state_images_and_task(client, policy):
     state = np.concatenate([request["observation/joint_position"], request["observation/gripper_position"]])
     assert reply["actions"].shape == (HORIZON, JOINTS) and reply["actions"].dtype == np.float32
     np.testing.assert_allclose(reply["actions"][2], 3 * state, rtol=1e-6)
-    np.testing.assert_array_equal(policy.last_obs["images"]["exterior_1_left"], request["observation/exterior_image_1_left"])
+    np.testing.assert_array_equal(
+        policy.last_obs["images"]["exterior_1_left"], request["observation/exterior_image_1_left"]
+    )
     np.testing.assert_array_equal(policy.last_obs["images"]["wrist_left"], request["observation/wrist_image_left"])
     assert policy.last_obs["task"] == request["prompt"]
     assert reply["server_timing"]["infer_ms"] >= 0
@@ -215,14 +217,21 @@ def test_one_server_drives_several_embodiments_named_by_each_request():
         assert set(meta["embodiments"]) == {"panda", "so101"} and meta["embodiments"]["so101"]["state_dim"] == 6
         assert client.infer({**droid_request(), "embodiment": "panda"})["actions"].shape == (HORIZON, JOINTS)
         assert policy.last_embodiment == "panda"
-        so101_request = {"observation/state": np.ones(6, np.float32), "observation/images/front": droid_request()["observation/wrist_image_left"],
-                         "prompt": "pick the orange", "embodiment": "so101"}  # fmt: skip
+        so101_request = {
+            "observation/state": np.ones(6, np.float32),
+            "observation/images/front": droid_request()["observation/wrist_image_left"],
+            "prompt": "pick the orange",
+            "embodiment": "so101",
+        }
         assert client.infer(so101_request)["actions"].shape == (HORIZON, 6) and policy.last_embodiment == "so101"
         with pytest.raises(RuntimeError, match="add 'embodiment'"):
             client.infer(droid_request())  # unnamed: which robot?
         with pytest.raises(RuntimeError, match="'ur5e' is not served here"):
             client.infer({**droid_request(), "embodiment": "ur5e"})
-        assert client.infer({**droid_request(), "embodiment": "panda"})["actions"].shape == (HORIZON, JOINTS)  # still serving
+        assert client.infer({**droid_request(), "embodiment": "panda"})["actions"].shape == (
+            HORIZON,
+            JOINTS,
+        )  # still serving
         client._ws.close()
 
 

@@ -48,9 +48,17 @@ _JOINTS = (
     ("yaw", "revolute", (0, 0, 1), -2.8, 2.8, "base", "l1", _DEFAULT),
     ("shoulder", "revolute", (0, 1, 0), -1.5, 1.5, "l1", "l2", _DEFAULT),
     ("elbow", "revolute", (0, 1, 0), -2.5, 2.5, "l2", "l3", _DEFAULT),
-    ("finger", "prismatic", (0, 1, 0), 0.0, 0.04, "hand", "left_finger",
-     ContactParams(1.2, 0.01, 0.0, 30000.0, 1000.0, False, "link")),
-)  # fmt: skip
+    (
+        "finger",
+        "prismatic",
+        (0, 1, 0),
+        0.0,
+        0.04,
+        "hand",
+        "left_finger",
+        ContactParams(1.2, 0.01, 0.0, 30000.0, 1000.0, False, "link"),
+    ),
+)
 
 TOY_RIG = robots.RobotRig(
     base_pos=(0.0, 0.0, 0.0),
@@ -60,10 +68,16 @@ TOY_RIG = robots.RobotRig(
     wrist_camera=((0.0, 0.0, 0.02), (0.0, 0.0, 0.3)),
 )
 TOY_TASK = tasks.Task(
-    "toy_arm", "cube_in_bowl", "put the cube in the bowl", tasks.CUBE, tasks.BOWL,
-    workspace=((0.2, 0.6), (-0.3, 0.3)), distractor_objects=(tasks.BALL, tasks.CAN),
-    distractor_containers=(tasks.BIN,), time_limit=4.0,
-)  # fmt: skip
+    "toy_arm",
+    "cube_in_bowl",
+    "put the cube in the bowl",
+    tasks.CUBE,
+    tasks.BOWL,
+    workspace=((0.2, 0.6), (-0.3, 0.3)),
+    distractor_objects=(tasks.BALL, tasks.CAN),
+    distractor_containers=(tasks.BIN,),
+    time_limit=4.0,
+)
 
 
 @pytest.fixture

@@ -29,9 +29,19 @@ CHUNK = 16
 
 def _collect(out: Path, *extra: str, episodes: int = 2, embodiment: str = EMBODIMENT, task: str = TASK) -> list[str]:
     return [
-        "collect", "--embodiment", embodiment, "--task", task, "--episodes", str(episodes),
-        "--image-size", str(IMAGE_SIZE), "--out", str(out), *extra,
-    ]  # fmt: skip
+        "collect",
+        "--embodiment",
+        embodiment,
+        "--task",
+        task,
+        "--episodes",
+        str(episodes),
+        "--image-size",
+        str(IMAGE_SIZE),
+        "--out",
+        str(out),
+        *extra,
+    ]
 
 
 def _load(root: Path, **kwargs):
@@ -85,7 +95,11 @@ def test_dataset_holds_the_expert_rollouts_of_the_recorded_seeds(collected):
     assert sidecar["embodiment"] == EMBODIMENT and sidecar["task"] == TASK
     rig = get_rig(EMBODIMENT)
     assert (sidecar["action_mode"], sidecar["control_hz"], sidecar["fps"]) == ("absolute", 15.0, 15)
-    assert (sidecar["obs_mode"], sidecar["image_size"], sidecar["action_noise"]) == ("rgb", IMAGE_SIZE, rig.action_noise)
+    assert (sidecar["obs_mode"], sidecar["image_size"], sidecar["action_noise"]) == (
+        "rgb",
+        IMAGE_SIZE,
+        rig.action_noise,
+    )
     dataset = _load(out)
     assert dataset.fps == 15
     from morphformer.sim import make_env
@@ -120,7 +134,9 @@ def test_failed_episodes_are_dropped_and_new_seeds_tried(tmp_path, monkeypatch, 
 def test_falling_short_within_max_attempts_writes_what_succeeded_and_exits_1(tmp_path, monkeypatch, capsys):
     real_rollout = collect.rollout
     monkeypatch.setattr(
-        collect, "rollout", lambda env, seed, *n: dataclasses.replace(real_rollout(env, seed, *n), success=seed == collect.DEMO_SEED)
+        collect,
+        "rollout",
+        lambda env, seed, *n: dataclasses.replace(real_rollout(env, seed, *n), success=seed == collect.DEMO_SEED),
     )
     out = tmp_path / "ds"
     assert main(_collect(out, "--max-attempts", "2", "--json")) == 1
@@ -132,7 +148,9 @@ def test_falling_short_within_max_attempts_writes_what_succeeded_and_exits_1(tmp
 
 def test_no_success_within_max_attempts_is_an_error_and_writes_nothing(tmp_path, monkeypatch, capsys):
     real_rollout = collect.rollout
-    monkeypatch.setattr(collect, "rollout", lambda env, seed, *n: dataclasses.replace(real_rollout(env, seed, *n), success=False))
+    monkeypatch.setattr(
+        collect, "rollout", lambda env, seed, *n: dataclasses.replace(real_rollout(env, seed, *n), success=False)
+    )
     out = tmp_path / "ds"
     assert main(_collect(out, "--max-attempts", "2")) == 2
     assert "none of 2 attempts" in capsys.readouterr().err
@@ -151,7 +169,9 @@ def test_workers_do_not_change_the_dataset(collected, tmp_path):
 def test_collect_with_a_config_writes_what_the_command_writes(tmp_path):
     cli_out = tmp_path / "cli" / "ds"
     assert main(_collect(cli_out, "--obs-mode", "state", episodes=1, embodiment="so101", task="orange_on_plate")) == 0
-    config = collect.CollectConfig("so101", "orange_on_plate", 1, tmp_path / "api" / "ds", image_size=IMAGE_SIZE, obs_mode="state")
+    config = collect.CollectConfig(
+        "so101", "orange_on_plate", 1, tmp_path / "api" / "ds", image_size=IMAGE_SIZE, obs_mode="state"
+    )
     result = collect.collect(config)
     assert not result.short and result.out == config.out and result.summary()["episodes"] == 1
     cli, api = _load(cli_out).hf_dataset, _load(config.out).hf_dataset
@@ -163,10 +183,15 @@ def test_collect_with_a_config_writes_what_the_command_writes(tmp_path):
 @pytest.mark.parametrize(
     "case",
     [
-        "unknown embodiment", "unknown task", "embodiment without an expert", "unwritable output",
-        "non-empty output", "overwrite a non-dataset", "negative action noise",
+        "unknown embodiment",
+        "unknown task",
+        "embodiment without an expert",
+        "unwritable output",
+        "non-empty output",
+        "overwrite a non-dataset",
+        "negative action noise",
     ],
-)  # fmt: skip
+)
 def test_bad_input_is_a_one_line_error_with_status_2(case, tmp_path, capsys):
     out = tmp_path / "ds"
     argv = _collect(out)
@@ -243,11 +268,24 @@ def test_killed_collect_leaves_no_loadable_dataset(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["ds"]
 
 
-@pytest.mark.parametrize(("embodiment", "task", "mode"), [("panda", "cube_in_bowl", "velocity"), ("so101", "orange_on_plate", "absolute")])
+@pytest.mark.parametrize(
+    ("embodiment", "task", "mode"), [("panda", "cube_in_bowl", "velocity"), ("so101", "orange_on_plate", "absolute")]
+)
 def test_a_recorded_demo_replayed_in_its_action_mode_succeeds(embodiment, task, mode, tmp_path):
     """State mode, no DART noise: the action column alone drives the env through the demo again."""
     out = tmp_path / "ds"
-    argv = _collect(out, "--obs-mode", "state", "--action-noise", "0", "--action-mode", mode, episodes=1, embodiment=embodiment, task=task)
+    argv = _collect(
+        out,
+        "--obs-mode",
+        "state",
+        "--action-noise",
+        "0",
+        "--action-mode",
+        mode,
+        episodes=1,
+        embodiment=embodiment,
+        task=task,
+    )
     assert main(argv) == 0
     sidecar = json.loads((out / collect.SIDECAR).read_text())
     assert (sidecar["action_mode"], sidecar["obs_mode"], sidecar["image_size"]) == (mode, "state", None)
@@ -261,7 +299,9 @@ def test_a_recorded_demo_replayed_in_its_action_mode_succeeds(embodiment, task, 
     assert terminated and info["success"]
 
 
-@pytest.mark.parametrize(("mode", "per_step"), [("absolute", 1.0), ("velocity", 15.0)])  # velocity: rad of target x 15 Hz
+@pytest.mark.parametrize(
+    ("mode", "per_step"), [("absolute", 1.0), ("velocity", 15.0)]
+)  # velocity: rad of target x 15 Hz
 def test_dart_noise_perturbs_the_executed_actions_not_the_labels(mode, per_step):
     env = make_env(EMBODIMENT, TASK, obs_mode="state", action_mode=mode)
     sigma = 0.02

@@ -50,5 +50,7 @@ def test_wilson_upper_bound():
 def test_random_policy_succeeds_on_under_2_percent(embodiment, task):
     half = EPISODES // 2
     modes = ("absolute", get_rig(embodiment).action_mode)  # absolute rigs run absolute twice, other seeds
-    successes = sum(random_successes(embodiment, task, mode, range(i * half, (i + 1) * half)) for i, mode in enumerate(modes))
+    successes = sum(
+        random_successes(embodiment, task, mode, range(i * half, (i + 1) * half)) for i, mode in enumerate(modes)
+    )
     assert successes / EPISODES < 0.02 and wilson_upper(successes, EPISODES) < 0.05, successes

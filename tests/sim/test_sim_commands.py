@@ -18,7 +18,10 @@ def test_sim_show_writes_the_cameras_side_by_side(tmp_path, capsys):
     from PIL import Image
 
     out = tmp_path / "scene.png"
-    assert main(["sim", "show", "--embodiment", "so101", "--task", "orange_on_plate", "--size", "32", "--out", str(out)]) == 0
+    assert (
+        main(["sim", "show", "--embodiment", "so101", "--task", "orange_on_plate", "--size", "32", "--out", str(out)])
+        == 0
+    )
     image = np.asarray(Image.open(out))
     assert image.shape == (32, 64, 3) and image.std() > 5
 
@@ -30,7 +33,9 @@ def test_sim_expert_json(capsys):
 
 
 def test_unknown_pair_is_one_line_and_exit_2(tmp_path, capsys):
-    assert main(["sim", "show", "--embodiment", "panda", "--task", "fold_laundry", "--out", str(tmp_path / "x.png")]) == 2
+    assert (
+        main(["sim", "show", "--embodiment", "panda", "--task", "fold_laundry", "--out", str(tmp_path / "x.png")]) == 2
+    )
     err = capsys.readouterr().err
     assert err.startswith("error: unknown embodiment/task panda/fold_laundry") and err.count("\n") == 1
 

@@ -107,9 +107,14 @@ def test_unknown_task_is_a_sim_error(toy_arm):
         make_env(toy_arm, "stack_the_cups")
 
 
-@pytest.mark.parametrize(("embodiment", "task", "num_joints"), [
-    ("panda", "cube_in_bowl", 8), ("so101", "orange_on_plate", 6), ("g1_dex1", "red_block_in_yellow_box", 16),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("embodiment", "task", "num_joints"),
+    [
+        ("panda", "cube_in_bowl", 8),
+        ("so101", "orange_on_plate", 6),
+        ("g1_dex1", "red_block_in_yellow_box", 16),
+    ],
+)
 def test_builtin_observation_and_action_shapes(embodiment, task, num_joints):
     env = make_env(embodiment, task, obs_mode="rgb", image_size=32)
     obs, _ = env.reset(seed=0)

@@ -31,7 +31,9 @@ def test_one_position_actuator_per_action_joint_and_mimic_fingers_follow():
     right = model.joint("panda_finger_joint2")
     left = model.joint("panda_finger_joint1")
     assert env.data.qpos[model.jnt_qposadr[left.id]] < 0.005
-    assert env.data.qpos[model.jnt_qposadr[right.id]] == pytest.approx(env.data.qpos[model.jnt_qposadr[left.id]], abs=2e-3)
+    assert env.data.qpos[model.jnt_qposadr[right.id]] == pytest.approx(
+        env.data.qpos[model.jnt_qposadr[left.id]], abs=2e-3
+    )
 
 
 def _contact_and_geoms(embodiment: str, task: str, contact_link: str, geom_body: str):
@@ -40,7 +42,9 @@ def _contact_and_geoms(embodiment: str, task: str, contact_link: str, geom_body:
     env.reset(seed=0)
     model = env.model
     contact = {j.child_link: j.contact for j in env.embodiment.joints}[contact_link]
-    frictions = [model.geom_friction[g] for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name == geom_body]
+    frictions = [
+        model.geom_friction[g] for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name == geom_body
+    ]
     return contact, frictions
 
 
@@ -63,9 +67,15 @@ def test_no_shadows_and_no_msaa():
     assert env.model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
 
 
-@pytest.mark.parametrize(("embodiment", "task"), [
-    ("panda", "cube_in_bowl"), ("panda", "banana_in_bin"), ("so101", "orange_on_plate"), ("g1_dex1", "red_block_in_yellow_box"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("embodiment", "task"),
+    [
+        ("panda", "cube_in_bowl"),
+        ("panda", "banana_in_bin"),
+        ("so101", "orange_on_plate"),
+        ("g1_dex1", "red_block_in_yellow_box"),
+    ],
+)
 def test_layouts_keep_the_task_object_yaw_range_reach_and_separation(embodiment, task):
     from morphformer.sim.tasks import get_task, sample_layout
 
@@ -89,7 +99,10 @@ def test_object_and_container_start_in_their_placement_regions_and_cover_them(em
     spec = get_task(embodiment, task)
     rng = np.random.default_rng(0)
     layouts = [sample_layout(spec, rng) for _ in range(200)]
-    for region, placed in ((spec.obj_region, [lay.obj for lay in layouts]), (spec.container_region, [lay.container for lay in layouts])):
+    for region, placed in (
+        (spec.obj_region, [lay.obj for lay in layouts]),
+        (spec.container_region, [lay.container for lay in layouts]),
+    ):
         xy = np.array([p.xy for p in placed])  # [200, 2]
         (x_lo, x_hi), (y_lo, y_hi) = region
         assert xy[:, 0].min() >= x_lo and xy[:, 0].max() <= x_hi and xy[:, 1].min() >= y_lo and xy[:, 1].max() <= y_hi

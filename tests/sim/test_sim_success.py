@@ -85,7 +85,9 @@ def test_distance_to_box_is_zero_inside_and_euclidean_outside():
 def test_progress_reports_the_highest_lift_and_the_closest_approach_so_far(env):
     start = env.object_centre()
     _, _, _, _, info = env.step(env.home_position())
-    assert abs(info["max_lift"]) < 0.01 and info["min_target_distance"] > 0.02  # resting at its start, away from the target
+    assert (
+        abs(info["max_lift"]) < 0.01 and info["min_target_distance"] > 0.02
+    )  # resting at its start, away from the target
     start_distance = info["start_target_distance"]
     env.set_object_state(start + np.array([0.0, 0.0, 0.10]))  # held up 10 cm (it falls back afterwards)
     env.step(env.home_position())

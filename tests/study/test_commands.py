@@ -14,7 +14,10 @@ def test_list_shows_every_study_with_its_conditions_and_estimated_hours(capsys):
     rows = {line.split()[0]: line.split() for line in lines[1 : 1 + len(STUDIES)]}
     assert list(rows) == list(STUDIES)
     for name, cells in rows.items():
-        assert int(cells[1]) == len(STUDIES[name].conditions) and int(cells[3]) == len(STUDIES[name].conditions) * STUDIES[name].seeds
+        assert (
+            int(cells[1]) == len(STUDIES[name].conditions)
+            and int(cells[3]) == len(STUDIES[name].conditions) * STUDIES[name].seeds
+        )
         assert cells[4] == "uncalibrated" and float(cells[5]) > 0
 
 
@@ -22,7 +25,10 @@ def test_an_uncalibrated_study_is_refused_unless_allowed(tmp_path, capsys):
     out = tmp_path / "results"
     assert main(["study", "run", "droid_variants", "--out", str(out), "--work", str(tmp_path / "work")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: study droid_variants: its budget is not calibrated yet") and "--allow-uncalibrated" in err
+    assert (
+        err.startswith("error: study droid_variants: its budget is not calibrated yet")
+        and "--allow-uncalibrated" in err
+    )
     assert len(err.strip().splitlines()) == 1 and not out.exists() and not (tmp_path / "work").exists()
 
 

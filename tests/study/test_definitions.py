@@ -10,8 +10,15 @@ from morphformer.study.definitions import STUDIES, Budget, Claim, Condition, Stu
 from morphformer.study.runner import RunOptions, data_needs, plan
 
 HEADLINE_TABLES_FIRST = [
-    "droid_variants", "multi_embodiment", "g1_variants", "chunks", "akt", "bias_init", "encoders", "film_axis_frame",
-]  # fmt: skip
+    "droid_variants",
+    "multi_embodiment",
+    "g1_variants",
+    "chunks",
+    "akt",
+    "bias_init",
+    "encoders",
+    "film_axis_frame",
+]
 
 
 def _jobs(study):
@@ -28,12 +35,17 @@ def test_every_condition_is_a_valid_config_and_no_two_train_the_same_model(name)
     configs = [(job.config.model, [(d.embodiment, d.root) for d in job.config.datasets]) for job in jobs]
     assert len({repr(c) for c in configs}) == len(jobs)
     for job in jobs:  # one budget for every row
-        assert job.config.steps == STUDIES[name].budget.train_steps and job.points[-1] == (job.config.steps, STUDIES[name].budget.trials)
+        assert job.config.steps == STUDIES[name].budget.train_steps and job.points[-1] == (
+            job.config.steps,
+            STUDIES[name].budget.trials,
+        )
 
 
 def test_the_headline_studies_train_two_seeds_and_none_is_calibrated_yet():
     assert STUDIES["droid_variants"].seeds >= 2 and STUDIES["multi_embodiment"].seeds >= 2
-    assert not any(study.budget.calibrated for study in STUDIES.values())  # the regime is not frozen (docs/design/learning.md)
+    assert not any(
+        study.budget.calibrated for study in STUDIES.values()
+    )  # the regime is not frozen (docs/design/learning.md)
 
 
 def test_the_ablations_change_only_the_field_they_ablate():
@@ -41,16 +53,21 @@ def test_the_ablations_change_only_the_field_they_ablate():
     assert {name: m.chunks for name, m in chunks.items()} == {"g1": 1, "g2": 2, "g4": 4, "g8": 8, "g16": 16}
     assert len({(m.topology, m.film) for m in chunks.values()}) == 1
     inits = {job.condition.name: job.config.model.morphology for job in _jobs(STUDIES["bias_init"])}
-    assert [inits[f"soft_{i}"].topology_init for i in ("zero", "hard", "mix", "linear")] == ["zero", "hard", "mix", "linear"]
+    assert [inits[f"soft_{i}"].topology_init for i in ("zero", "hard", "mix", "linear")] == [
+        "zero",
+        "hard",
+        "mix",
+        "linear",
+    ]
     frames = [job.config.model.morphology.axis_frame for job in _jobs(STUDIES["film_axis_frame"])]
     assert frames == ["joint", "base"]
 
 
 def test_multi_embodiment_trains_each_robot_alone_on_the_mixtures_budget():
     jobs = {job.condition.name: job for job in _jobs(STUDIES["multi_embodiment"])}
-    assert [t for t in jobs["mix_baseline"].tasks] == [("panda", t) for t in ("cube_in_bowl", "can_in_mug", "banana_in_bin")] + [
-        ("so101", "orange_on_plate")
-    ]
+    assert [t for t in jobs["mix_baseline"].tasks] == [
+        ("panda", t) for t in ("cube_in_bowl", "can_in_mug", "banana_in_bin")
+    ] + [("so101", "orange_on_plate")]
     assert jobs["so101_baseline"].tasks == (("so101", "orange_on_plate"),)
     assert {e for e, _ in jobs["panda_kt_mix_film"].tasks} == {"panda"}
     assert len({(job.config.steps, job.points) for job in jobs.values()}) == 1

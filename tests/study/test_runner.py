@@ -74,7 +74,9 @@ def test_a_run_writes_a_summary_and_every_trial_of_each_condition(uninterrupted)
         assert [step for step, _ in results.read_curve(summary)] == [2, 4]
         assert summary["results"]["panda/cube_in_bowl"]["trials"] == 4
         trials = results.read_trials(folder / results.TRIALS_FILE)
-        assert sorted(trials) == [(2, "panda", "cube_in_bowl", s) for s in (0, 1)] + [(4, "panda", "cube_in_bowl", s) for s in range(4)]
+        assert sorted(trials) == [(2, "panda", "cube_in_bowl", s) for s in (0, 1)] + [
+            (4, "panda", "cube_in_bowl", s) for s in range(4)
+        ]
         assert not list(options.out.rglob("*.safetensors")), "checkpoints stay out of results/"
         assert checkpoint.list_checkpoints(options.work / condition.name / "seed_0")
 
@@ -113,7 +115,10 @@ def test_a_stopped_study_resumes_without_recomputing_and_matches_an_uninterrupte
     assert len(blocks) == 2 * BLOCKS_PER_JOB - 1
     assert _files(options) == _files(whole)
     for condition in SMOKE.conditions:  # the resumed training ended on the same weights
-        resumed, straight = (checkpoint.load_weights(checkpoint.step_dir(o.work / condition.name / "seed_0", 4)) for o in (options, whole))
+        resumed, straight = (
+            checkpoint.load_weights(checkpoint.step_dir(o.work / condition.name / "seed_0", 4))
+            for o in (options, whole)
+        )
         assert resumed.keys() == straight.keys() and all(torch.equal(resumed[k], straight[k]) for k in resumed)
 
     # 4. once more: everything is skipped
@@ -140,7 +145,9 @@ def test_results_made_with_another_configuration_are_refused_before_any_work(uni
     changed = Study(**{**SMOKE.__dict__, "overrides": ("batch_size=2",)})
     collects = []
     monkeypatch.setattr(runner, "collect_datasets", lambda *a: collects.append(a))
-    with pytest.raises(StudyError, match=r"another configuration \(first difference: train.batch_size: 4 then, 2 now\)"):
+    with pytest.raises(
+        StudyError, match=r"another configuration \(first difference: train.batch_size: 4 then, 2 now\)"
+    ):
         runner.run_study(changed, options, log=lambda message: None)
     assert not collects
 
@@ -170,12 +177,19 @@ def test_trials_do_not_depend_on_the_number_of_worker_processes(uninterrupted):
     recorded = results.read_trials(job.results_dir / results.TRIALS_FILE)
     blocks = runner.blocks_to_run(job, {})
     again = {}
-    runner.evaluate_blocks(job, blocks, 2, lambda block, trials: again.update({(block[0], *block[1], t.seed): t for t in trials}))
+    runner.evaluate_blocks(
+        job, blocks, 2, lambda block, trials: again.update({(block[0], *block[1], t.seed): t for t in trials})
+    )
     assert again == recorded
 
 
 def test_a_run_can_be_limited_to_some_conditions_such_as_the_baseline_for_calibration():
-    options = runner.RunOptions(out=results.Path("r"), work=results.Path("w"), seeds=2, trials=4, conditions=("baseline",))
+    options = runner.RunOptions(
+        out=results.Path("r"), work=results.Path("w"), seeds=2, trials=4, conditions=("baseline",)
+    )
     assert [job.label for job in runner.plan(SMOKE, options)] == ["baseline seed 0", "baseline seed 1"]
     with pytest.raises(StudyError, match="has no condition kt_mix; its conditions: baseline, kt"):
-        runner.plan(SMOKE, runner.RunOptions(out=results.Path("r"), work=results.Path("w"), seeds=1, trials=4, conditions=("kt_mix",)))
+        runner.plan(
+            SMOKE,
+            runner.RunOptions(out=results.Path("r"), work=results.Path("w"), seeds=1, trials=4, conditions=("kt_mix",)),
+        )

@@ -9,7 +9,9 @@ ESTIMATE = {"train": 1.0, "trial": 2.0}  # s per step, per trial
 
 
 def test_before_anything_ran_the_etas_are_the_estimates_of_what_is_left():
-    progress = StudyProgress("s", ["a seed 0", "b seed 0"], [{"train": 100, "trial": 10}, {"train": 50, "trial": 0}], ESTIMATE)
+    progress = StudyProgress(
+        "s", ["a seed 0", "b seed 0"], [{"train": 100, "trial": 10}, {"train": 50, "trial": 0}], ESTIMATE
+    )
     with progress.stage(0, "train", lambda: 0):
         assert progress.eta() == (120.0, 170.0)
     progress.finish(0)
@@ -28,7 +30,9 @@ def test_measured_rates_replace_the_estimate_for_their_kind():
 
 def test_off_a_terminal_it_writes_one_plain_line_per_interval():
     stream = io.StringIO()
-    with StudyProgress("droid_variants", ["kt seed 1"], [{"train": 3000, "trial": 900}], ESTIMATE, stream=stream, interval=0.05) as progress:
+    with StudyProgress(
+        "droid_variants", ["kt seed 1"], [{"train": 3000, "trial": 900}], ESTIMATE, stream=stream, interval=0.05
+    ) as progress:
         with progress.stage(0, "train", lambda: 1200):
             time.sleep(0.2)
     lines = stream.getvalue().splitlines()

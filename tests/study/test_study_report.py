@@ -35,7 +35,9 @@ def test_a_cell_pools_the_seeds_and_shows_their_range():
     header, cells = table_cells({"kt": {0: {CUBE: rate(2), CAN: rate(6)}, 1: {CUBE: rate(4), CAN: rate(8)}}})
     assert header == ["Avg", "panda/cube_in_bowl", "panda/can_in_mug"]
     avg, cube, _ = cells["kt"]
-    assert avg.sr == pytest.approx(50.0) and avg.spread == pytest.approx((40.0, 60.0))  # 20/40 pooled; seeds 8/20, 12/20
+    assert avg.sr == pytest.approx(50.0) and avg.spread == pytest.approx(
+        (40.0, 60.0)
+    )  # 20/40 pooled; seeds 8/20, 12/20
     assert cube.sr == pytest.approx(30.0) and cube.delta == pytest.approx(100 * rate(6, 20).half_width)
     assert cube.spread == pytest.approx((20.0, 40.0))
 
@@ -51,7 +53,11 @@ def test_markdown_and_latex_mark_the_best_bold_and_the_second_underlined():
     rows = {"baseline": {0: {CUBE: rate(2)}}, "kt": {0: {CUBE: rate(6)}, 1: {CUBE: rate(8)}}, "kt_mix": {}}
     markdown = markdown_table(STUDY, rows).splitlines()
     assert markdown[0] == "| Condition | Avg | panda/cube_in_bowl | Paper Avg |"
-    assert markdown[3].startswith("| KT | **70.0** ± ") and "[60.0–80.0]" in markdown[3] and markdown[3].endswith("| 36.0 |")
+    assert (
+        markdown[3].startswith("| KT | **70.0** ± ")
+        and "[60.0–80.0]" in markdown[3]
+        and markdown[3].endswith("| 36.0 |")
+    )
     assert markdown[2].startswith("| pi0.5 | <ins>20.0</ins> ± ")
     assert markdown[4] == "| KT + Mix-Mask | – | – | – |"  # not run yet
     latex = latex_table(STUDY, rows)
@@ -63,7 +69,14 @@ def test_markdown_and_latex_mark_the_best_bold_and_the_second_underlined():
 def _write_seed(out, condition, seed, successes, trials=10):
     outcomes = tuple(TrialResult(s, s < successes, 1.0 if s < successes else None, 5) for s in range(trials))
     result = TaskResult(*CUBE, outcomes, 8)
-    header = {"study": STUDY.name, "condition": condition, "seed": seed, "trials": trials, "curve_trials": None, "budget_calibrated": True}
+    header = {
+        "study": STUDY.name,
+        "condition": condition,
+        "seed": seed,
+        "trials": trials,
+        "curve_trials": None,
+        "budget_calibrated": True,
+    }
     results.write_summary(results.seed_dir(out, condition, seed) / results.SUMMARY_FILE, header, [(10, {CUBE: result})])
 
 
@@ -83,7 +96,9 @@ def test_a_corrupt_summary_is_one_error_naming_the_file_and_the_fix(tmp_path):
     path = results.seed_dir(tmp_path, "kt", 0) / results.SUMMARY_FILE
     path.parent.mkdir(parents=True)
     path.write_text(json.dumps({"curve": [{"step": 10, "results": {"panda/cube_in_bowl": {"successes": 3}}}]}))
-    with pytest.raises(StudyError, match=r"summary.json: not a study summary \(KeyError: 'trials'\); delete it and rerun"):
+    with pytest.raises(
+        StudyError, match=r"summary.json: not a study summary \(KeyError: 'trials'\); delete it and rerun"
+    ):
         write_report(STUDY, tmp_path)
     path.write_text("{not json")
     with pytest.raises(StudyError, match="not a study summary"):

@@ -63,6 +63,9 @@ def test_the_sentence_states_the_verdict_and_its_numbers():
     assert text.startswith('KT > pi0.5 (paper: "KT > baseline"): **reproduced**.')
     assert "36.0 % [" in text and "(108/300)" in text and "(59/300)" in text
     flips = sentence(judge(KT_OVER_BASELINE, {0: rate(200), 1: rate(50)}, {0: rate(40), 1: rate(60)}), labels)
-    assert "**not reproduced**, the ordering flips between training seeds" in flips and "per seed 66.7 vs 13.3, 16.7 vs 20.0" in flips
+    assert (
+        "**not reproduced**, the ordering flips between training seeds" in flips
+        and "per seed 66.7 vs 13.3, 16.7 vs 20.0" in flips
+    )
     assert "the 95 % intervals overlap" in sentence(judge(KT_OVER_BASELINE, {0: rate(111)}, {0: rate(108)}), labels)
     assert "(KT not run yet)" in sentence(judge(KT_OVER_BASELINE, {}, {0: rate(59)}), labels)

@@ -11,6 +11,8 @@ from morphformer.testing.random_dataset import write_random_dataset
 def datasets(tmp_path_factory):
     root = tmp_path_factory.mktemp("train_data")
     return {
-        name: write_random_dataset(root / name, load_embodiment(name).joint_names, episodes=2, frames=12, tasks=(TASK,), seed=i)
+        name: write_random_dataset(
+            root / name, load_embodiment(name).joint_names, episodes=2, frames=12, tasks=(TASK,), seed=i
+        )
         for i, name in enumerate(("panda", "so101"))
     }

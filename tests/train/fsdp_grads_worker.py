@@ -30,7 +30,10 @@ def gradients(sharded: bool, checkpointing: bool, frozen_prefix: bool) -> dict[s
     for name, param in policy.named_parameters():
         param.requires_grad_(not (frozen_prefix and name.startswith(("vision.", "projector.", "vlm."))))
     actions, dims = actions_and_dims(policy)
-    noise, time = torch.randn(B, policy.config.horizon, 32, generator=torch.Generator().manual_seed(5)), torch.tensor([0.3, 0.8])
+    noise, time = (
+        torch.randn(B, policy.config.horizon, 32, generator=torch.Generator().manual_seed(5)),
+        torch.tensor([0.3, 0.8]),
+    )
     root = SummedLoss(policy)
     if sharded:
         shard(root, policy, torch.device("cpu"))

@@ -22,12 +22,18 @@ def _error_line(lines):
 
 
 def test_dataset_whose_action_dim_differs_is_a_one_line_error(tmp_path, capsys):
-    bad = write_random_dataset(tmp_path / "bad", load_embodiment("so101").joint_names, episodes=1, frames=4, action_dims=7)
+    bad = write_random_dataset(
+        tmp_path / "bad", load_embodiment("so101").joint_names, episodes=1, frames=4, action_dims=7
+    )
     config = write_config(tmp_path / "c.yaml", {"so101": bad})
     code, lines = _train(capsys, "--config", str(config), "--output", str(tmp_path / "run"))
     assert code == 2
     line = _error_line(lines)
-    assert "DatasetMismatch" not in line and "'action' has 7 dims but embodiment 'so101' has 6" in line and str(bad) in line
+    assert (
+        "DatasetMismatch" not in line
+        and "'action' has 7 dims but embodiment 'so101' has 6" in line
+        and str(bad) in line
+    )
 
 
 def test_missing_dataset_is_a_one_line_error(tmp_path, capsys):
@@ -54,9 +60,22 @@ def trained(tmp_path_factory, datasets):
 
 def test_resuming_with_another_model_config_is_a_checkpoint_error(trained, capsys):
     config, run = trained
-    code, lines = _train(capsys, "--config", str(config), "--output", str(run), "--resume", "--model.morphology.kinematic_tokens=true", "--steps=6")
+    code, lines = _train(
+        capsys,
+        "--config",
+        str(config),
+        "--output",
+        str(run),
+        "--resume",
+        "--model.morphology.kinematic_tokens=true",
+        "--steps=6",
+    )
     line = _error_line(lines)
-    assert code == 2 and "written by another config" in line and "model.morphology.kinematic_tokens: checkpoint False vs config True" in line
+    assert (
+        code == 2
+        and "written by another config" in line
+        and "model.morphology.kinematic_tokens: checkpoint False vs config True" in line
+    )
     assert [p.name for p in list_checkpoints(run)] == ["step_00000002", "step_00000004"]
 
 
@@ -85,7 +104,9 @@ def test_nan_in_a_batch_stops_naming_step_and_sample_and_keeps_the_checkpoints(t
     config, run = trained
     shutil.copytree(run, tmp_path / "run")
     joints = load_embodiment("panda").joint_names
-    nan = write_random_dataset(tmp_path / "nan_panda", joints, episodes=1, frames=12, tasks=(TASK,), nan_action_at=(0, 11))
+    nan = write_random_dataset(
+        tmp_path / "nan_panda", joints, episodes=1, frames=12, tasks=(TASK,), nan_action_at=(0, 11)
+    )
     config = write_config(tmp_path / "c.yaml", {**datasets, "panda": nan}, steps=40, save_interval=2, warmup_steps=1)
     code, lines = _train(capsys, "--config", str(config), "--output", str(tmp_path / "run"), "--resume")
     line = _error_line(lines)
@@ -110,7 +131,12 @@ def test_non_finite_image_or_loss_names_the_sample():
 
     images = torch.zeros(3, 3, 8, 8)
     images[2, 0, 1, 1] = float("inf")
-    obs = Observation({"scene": images}, {"scene": torch.ones(3, dtype=torch.bool)}, torch.zeros(3, 4, dtype=torch.long), torch.ones(3, 4, dtype=torch.bool))
+    obs = Observation(
+        {"scene": images},
+        {"scene": torch.ones(3, dtype=torch.bool)},
+        torch.zeros(3, 4, dtype=torch.long),
+        torch.ones(3, 4, dtype=torch.bool),
+    )
     emb = EmbodimentBatch.from_embodiments([load_embodiment("so101")]).repeat(3)
     batch = PolicyBatch(obs, torch.zeros(3, 2, 32), torch.ones(3, 32, dtype=torch.bool), emb, ("d[0]", "d[1]", "d[2]"))
     assert batch_problem(batch, torch.zeros(3)) == "non-finite image scene values in sample d[2]"

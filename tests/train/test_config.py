@@ -13,7 +13,11 @@ from morphformer.train.trainer import lr_factor
 
 @pytest.mark.parametrize(
     "protocol, finetune, batch_size, horizon, steps",
-    [("droid_apft", "apft", 32, 16, 100_000), ("g1_dex1_fullft", "full", 8, 32, 60_000), ("droid_so101_apft", "apft", 32, 16, 125_000)],
+    [
+        ("droid_apft", "apft", 32, 16, 100_000),
+        ("g1_dex1_fullft", "full", 8, 32, 60_000),
+        ("droid_so101_apft", "apft", 32, 16, 125_000),
+    ],
 )
 def test_paper_protocols(protocol, finetune, batch_size, horizon, steps):
     for variant in MORPHOLOGY_VARIANTS:
@@ -23,7 +27,10 @@ def test_paper_protocols(protocol, finetune, batch_size, horizon, steps):
 
 
 def test_droid_so101_mixture_is_eight_to_two():
-    assert [(d.embodiment, d.weight) for d in PRESETS["droid_so101_apft/kt_mix_film"].datasets] == [("panda", 8.0), ("so101", 2.0)]
+    assert [(d.embodiment, d.weight) for d in PRESETS["droid_so101_apft/kt_mix_film"].datasets] == [
+        ("panda", 8.0),
+        ("so101", 2.0),
+    ]
 
 
 def test_every_preset_is_a_complete_config():
@@ -36,9 +43,13 @@ def test_every_preset_is_a_complete_config():
 
 
 def test_overrides_reach_nested_fields():
-    cfg = load_config("sim_panda_so101/kt_mix_film", ["--steps=10", "--lr=5e-4", "--model.horizon=32", "--datasets.1.root=/x"])
+    cfg = load_config(
+        "sim_panda_so101/kt_mix_film", ["--steps=10", "--lr=5e-4", "--model.horizon=32", "--datasets.1.root=/x"]
+    )
     assert (cfg.steps, cfg.lr, cfg.model.horizon, cfg.datasets[1].root) == (10, 5e-4, 32, "/x")
-    same = load_config("sim_panda_so101/kt_mix_film", ["--steps", "10", "lr=5e-4", "model.horizon=32", "--datasets.1.root", "/x"])
+    same = load_config(
+        "sim_panda_so101/kt_mix_film", ["--steps", "10", "lr=5e-4", "model.horizon=32", "--datasets.1.root", "/x"]
+    )
     assert same == cfg  # `--key value` and `key=value` are the same overrides
     with pytest.raises(ConfigError, match="`stepz` are not valid for TrainConfig"):
         load_config("sim_panda", ["--stepz=3"])
@@ -50,7 +61,10 @@ def test_morphology_ablations_are_overrides():
     cfg = load_config("droid_apft/kt_mix_film", ["--model.morphology.chunks=4", "--model.morphology.aux_tokens=2"])
     morphology = cfg.model.morphology
     assert (morphology.chunks, morphology.aux_tokens, morphology.topology, morphology.film) == (4, 2, "mix", True)
-    assert load_config("sim_panda_so101/kt_mix_film", ["--model.morphology.topology=soft"]).model.morphology.topology == "soft"
+    assert (
+        load_config("sim_panda_so101/kt_mix_film", ["--model.morphology.topology=soft"]).model.morphology.topology
+        == "soft"
+    )
     with pytest.raises(ConfigError, match="model.morphology: The fields `no_such` are not valid for MorphologyConfig"):
         load_config("droid_apft/kt", ["--model.morphology.no_such=1"])
     with pytest.raises(ConfigError, match="divisible"):
@@ -88,7 +102,9 @@ def test_written_config_file_is_complete_and_rereads_equal(tmp_path):
 
 def test_yaml_numbers_take_the_field_type(tmp_path):
     path = tmp_path / "c.yaml"
-    path.write_text("preset: sim_tiny\nlr: 3e-4\nsteps: 1000\nema_decay: 0.99\nmodel: {horizon: 8}\n")  # PyYAML reads 3e-4 as a string
+    path.write_text(
+        "preset: sim_tiny\nlr: 3e-4\nsteps: 1000\nema_decay: 0.99\nmodel: {horizon: 8}\n"
+    )  # PyYAML reads 3e-4 as a string
     cfg = load_config(str(path))
     assert (cfg.lr, cfg.steps, cfg.ema_decay, cfg.model.horizon) == (3e-4, 1000, 0.99, 8) and isinstance(cfg.steps, int)
     assert cfg.model.vision == PRESETS["sim_tiny"].model.vision  # a mapping in a file changes only the fields it names
@@ -120,7 +136,9 @@ def test_cli_overrides_may_surround_the_flags():
 
     parser = argparse.ArgumentParser()
     add_arguments(parser)
-    args = parse_args(parser, ["--config", "sim_tiny", "--steps=3", "--output", "out", "--resume", "lr=0.1", "--output_dir", "x"])
+    args = parse_args(
+        parser, ["--config", "sim_tiny", "--steps=3", "--output", "out", "--resume", "lr=0.1", "--output_dir", "x"]
+    )
     assert (args.overrides, args.output, args.resume) == (["--steps=3", "lr=0.1", "--output_dir", "x"], "out", True)
 
 

@@ -10,8 +10,20 @@ from morphformer.train.trainer import frozen_modules, train
 
 
 def test_apft_freezes_exactly_the_vlm(tmp_path, datasets):
-    config = load_config(str(write_config(tmp_path / "c.yaml", datasets, preset="sim_tiny/kt_mix_film", steps=2, save_interval=2,
-                                          warmup_steps=0, lr=1e-2)), ["--finetune=apft", f"--output_dir={tmp_path / 'run'}"])  # fmt: skip
+    config = load_config(
+        str(
+            write_config(
+                tmp_path / "c.yaml",
+                datasets,
+                preset="sim_tiny/kt_mix_film",
+                steps=2,
+                save_interval=2,
+                warmup_steps=0,
+                lr=1e-2,
+            )
+        ),
+        ["--finetune=apft", f"--output_dir={tmp_path / 'run'}"],
+    )
     final = train(config, show_progress=False)
     torch.manual_seed(config.seed)  # the trainer's initial weights
     initial = Pi05Policy(config.model).state_dict()
@@ -27,16 +39,25 @@ def test_full_finetune_freezes_nothing():
     policy = Pi05Policy(load_config("sim_tiny").model)
     assert frozen_modules(policy, "full") == []
     frozen = {id(p) for m in frozen_modules(policy, "apft") for p in m.parameters()}
-    vlm_share = sum(p.numel() for p in policy.parameters() if id(p) in frozen) / sum(p.numel() for p in policy.parameters())
+    vlm_share = sum(p.numel() for p in policy.parameters() if id(p) in frozen) / sum(
+        p.numel() for p in policy.parameters()
+    )
     assert 0.3 < vlm_share < 1.0
 
 
 def test_init_weights_start_a_fresh_run_from_pretrained_weights(tmp_path, datasets):
     """Weights in our own layout pass the key map too; the frozen VLM must come out exactly as loaded."""
-    base = train(load_config(str(write_config(tmp_path / "a.yaml", datasets, steps=1, save_interval=1, warmup_steps=0)),
-                             [f"--output_dir={tmp_path / 'base'}", "--seed=5"]), show_progress=False)  # fmt: skip
-    config = load_config(str(write_config(tmp_path / "b.yaml", datasets, steps=1, save_interval=1, warmup_steps=0)),
-                         ["--finetune=apft", f"--init_weights={base / 'model.safetensors'}", f"--output_dir={tmp_path / 'run'}"])  # fmt: skip
+    base = train(
+        load_config(
+            str(write_config(tmp_path / "a.yaml", datasets, steps=1, save_interval=1, warmup_steps=0)),
+            [f"--output_dir={tmp_path / 'base'}", "--seed=5"],
+        ),
+        show_progress=False,
+    )
+    config = load_config(
+        str(write_config(tmp_path / "b.yaml", datasets, steps=1, save_interval=1, warmup_steps=0)),
+        ["--finetune=apft", f"--init_weights={base / 'model.safetensors'}", f"--output_dir={tmp_path / 'run'}"],
+    )
     final = load_file(str(train(config, show_progress=False) / "model.safetensors"))
     pretrained = load_file(str(base / "model.safetensors"))
     assert all(torch.equal(final[k], pretrained[k]) for k in pretrained if k.startswith("vlm."))
@@ -46,8 +67,14 @@ def test_bf16_autocast_trains_and_saves_float32_weights(tmp_path, datasets):
     """The GPU precision path (bf16 autocast, fp32 master weights), exercised with CPU autocast."""
     import json
 
-    config = load_config(str(write_config(tmp_path / "c.yaml", datasets, preset="sim_tiny/kt_mix_film", steps=2, save_interval=2,
-                                          warmup_steps=0)), ["--mixed_precision=bf16", f"--output_dir={tmp_path / 'run'}"])  # fmt: skip
+    config = load_config(
+        str(
+            write_config(
+                tmp_path / "c.yaml", datasets, preset="sim_tiny/kt_mix_film", steps=2, save_interval=2, warmup_steps=0
+            )
+        ),
+        ["--mixed_precision=bf16", f"--output_dir={tmp_path / 'run'}"],
+    )
     final = train(config, show_progress=False)
     weights = load_file(str(final / "model.safetensors"))
     assert all(w.dtype == torch.float32 for w in weights.values())

@@ -21,9 +21,28 @@ STEPS = 4
 
 def _launch(config, out, *extra):
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
-    command = [sys.executable, "-m", "accelerate.commands.launch", "--multi_gpu", "--num_processes", "2", "--num_machines", "1",
-               "--mixed_precision", "no", "--dynamo_backend", "no", "-m", "morphformer.cli",
-               "train", "--config", str(config), "--output", str(out), *extra]  # fmt: skip
+    command = [
+        sys.executable,
+        "-m",
+        "accelerate.commands.launch",
+        "--multi_gpu",
+        "--num_processes",
+        "2",
+        "--num_machines",
+        "1",
+        "--mixed_precision",
+        "no",
+        "--dynamo_backend",
+        "no",
+        "-m",
+        "morphformer.cli",
+        "train",
+        "--config",
+        str(config),
+        "--output",
+        str(out),
+        *extra,
+    ]
     done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     assert ("(FSDP: sharded per layer)" in done.stderr) == ("fsdp=true" in extra)
@@ -33,8 +52,16 @@ def _launch(config, out, *extra):
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory, datasets):
     tmp = tmp_path_factory.mktemp("fsdp")
-    config = write_config(tmp / "c.yaml", datasets, steps=STEPS, save_interval=2, warmup_steps=1, batch_size=4,
-                          ema_decay=0.9, keep_checkpoints=0)  # fmt: skip
+    config = write_config(
+        tmp / "c.yaml",
+        datasets,
+        steps=STEPS,
+        save_interval=2,
+        warmup_steps=1,
+        batch_size=4,
+        ema_decay=0.9,
+        keep_checkpoints=0,
+    )
     _launch(config, tmp / "ddp")
     _launch(config, tmp / "fsdp", "fsdp=true")
     shutil.copytree(tmp / "fsdp", tmp / "resumed", ignore=shutil.ignore_patterns(f"step_{STEPS:08d}"))

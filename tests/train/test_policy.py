@@ -14,13 +14,18 @@ from morphformer.train.trainer import train
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory, datasets):
     root = tmp_path_factory.mktemp("policy")
-    config = load_config(str(write_config(root / "c.yaml", datasets, steps=2, save_interval=2, warmup_steps=1, ema_decay=0.9)))
+    config = load_config(
+        str(write_config(root / "c.yaml", datasets, steps=2, save_interval=2, warmup_steps=1, ema_decay=0.9))
+    )
     return train(config.replace(output_dir=str(root / "run")), show_progress=False)
 
 
 def _obs(num_joints):
     rng = np.random.default_rng(0)
-    images = {"scene": rng.integers(0, 256, (48, 64, 3), dtype=np.uint8), "wrist": rng.integers(0, 256, (32, 32, 3), dtype=np.uint8)}
+    images = {
+        "scene": rng.integers(0, 256, (48, 64, 3), dtype=np.uint8),
+        "wrist": rng.integers(0, 256, (32, 32, 3), dtype=np.uint8),
+    }
     return {"state": rng.normal(size=num_joints).astype(np.float32), "images": images, "task": TASK}
 
 
@@ -55,14 +60,22 @@ def test_mixture_checkpoint_needs_the_embodiment_named(checkpoint):
 
 def test_ema_weights_are_saved_and_used(checkpoint):
     assert (checkpoint / "ema.safetensors").is_file()
-    with_ema, without = load_policy(checkpoint, embodiment="so101"), load_policy(checkpoint, embodiment="so101", use_ema=False)
+    with_ema, without = (
+        load_policy(checkpoint, embodiment="so101"),
+        load_policy(checkpoint, embodiment="so101", use_ema=False),
+    )
     name = "action_out_proj.weight"
     assert not torch.equal(with_ema.model.state_dict()[name], without.model.state_dict()[name])
 
 
 def test_eval_hook_runs_on_the_saved_checkpoints(tmp_path, datasets):
     calls = []
-    config = load_config(str(write_config(tmp_path / "c.yaml", datasets, steps=4, save_interval=4, warmup_steps=0, eval_interval=2)))
-    train(config.replace(output_dir=str(tmp_path / "run")), on_eval=lambda step, path: calls.append((step, path.name, path.is_dir())),
-          show_progress=False)  # fmt: skip
+    config = load_config(
+        str(write_config(tmp_path / "c.yaml", datasets, steps=4, save_interval=4, warmup_steps=0, eval_interval=2))
+    )
+    train(
+        config.replace(output_dir=str(tmp_path / "run")),
+        on_eval=lambda step, path: calls.append((step, path.name, path.is_dir())),
+        show_progress=False,
+    )
     assert calls == [(2, "step_00000002", True), (4, "step_00000004", True)]

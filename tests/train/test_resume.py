@@ -17,7 +17,9 @@ def _losses(run):
 
 
 def test_kill_minus_nine_then_resume_gives_the_uninterrupted_weights(tmp_path, datasets):
-    config = write_config(tmp_path / "config.yaml", datasets, steps=STEPS, save_interval=SAVE, warmup_steps=3, ema_decay=0.9)
+    config = write_config(
+        tmp_path / "config.yaml", datasets, steps=STEPS, save_interval=SAVE, warmup_steps=3, ema_decay=0.9
+    )
     reference, interrupted = tmp_path / "reference", tmp_path / "interrupted"
     full = cli("train", "--config", str(config), "--output", str(reference), "--no-progress")
 

@@ -29,18 +29,39 @@ def run(tmp_path_factory, datasets):
     robot = root / "my_panda.urdf"
     shutil.copy(BUILTIN_EMBODIMENTS["panda"], robot)
     config = root / "c.yaml"
-    config.write_text(yaml.safe_dump({
-        "preset": PRESET, "steps": 2, "save_interval": 2, "warmup_steps": 0, "num_workers": 0, "batch_size": 2, "log_interval": 1,
-        "datasets": [{"repo_id": "local/p", "embodiment": str(robot), "root": str(datasets["panda"])}],
-    }))  # fmt: skip
-    argv = ["train", "--config", str(config), "--model.morphology.chunks=2", "--output", str(root / "run"), "--no-progress"]
+    config.write_text(
+        yaml.safe_dump(
+            {
+                "preset": PRESET,
+                "steps": 2,
+                "save_interval": 2,
+                "warmup_steps": 0,
+                "num_workers": 0,
+                "batch_size": 2,
+                "log_interval": 1,
+                "datasets": [{"repo_id": "local/p", "embodiment": str(robot), "root": str(datasets["panda"])}],
+            }
+        )
+    )
+    argv = [
+        "train",
+        "--config",
+        str(config),
+        "--model.morphology.chunks=2",
+        "--output",
+        str(root / "run"),
+        "--no-progress",
+    ]
     assert main(argv) == 0
     return root
 
 
 def _actions(policy) -> np.ndarray:
-    obs = {"state": np.linspace(-0.5, 0.5, 8).astype(np.float32), "task": TASK,
-           "images": {c: np.full((16, 16, 3), 100, np.uint8) for c in ("scene", "wrist")}}  # fmt: skip
+    obs = {
+        "state": np.linspace(-0.5, 0.5, 8).astype(np.float32),
+        "task": TASK,
+        "images": {c: np.full((16, 16, 3), 100, np.uint8) for c in ("scene", "wrist")},
+    }
     return policy.infer_batch([obs], noise=torch.randn(1, 16, 32, generator=torch.Generator().manual_seed(0)))
 
 
@@ -48,7 +69,9 @@ def test_checkpoint_holds_the_complete_config(run):
     step = list_checkpoints(run / "run")[-1]
     train = json.loads((step / "config.json").read_text())["train"]
     assert train["model"]["morphology"]["chunks"] == 2 and train["model"]["vision"]["image_size"] == 32
-    assert saved_config(step) == load_config(run / "c.yaml", ["--model.morphology.chunks=2", f"--output_dir={run / 'run'}"])
+    assert saved_config(step) == load_config(
+        run / "c.yaml", ["--model.morphology.chunks=2", f"--output_dir={run / 'run'}"]
+    )
 
 
 def test_checkpoint_loads_after_its_preset_changed_and_its_description_is_deleted(run, tmp_path, monkeypatch):
@@ -76,11 +99,15 @@ def test_the_runs_config_file_reruns_it(run, tmp_path):
     written = run / "run" / CONFIG_FILE
     assert written.read_text().startswith("# morphformer TrainConfig, complete")
     config = load_config(written)
-    assert config == saved_config(list_checkpoints(run / "run")[-1]) == load_config(run / "run")  # a run folder means its config.yaml
+    assert (
+        config == saved_config(list_checkpoints(run / "run")[-1]) == load_config(run / "run")
+    )  # a run folder means its config.yaml
     assert main(["train", "--config", str(written), "--output", str(tmp_path / "again"), "--no-progress"]) == 0
     assert load_config(tmp_path / "again" / CONFIG_FILE) == config.replace(output_dir=str(tmp_path / "again"))
-    losses = [[json.loads(line)["loss"] for line in (folder / "metrics.jsonl").read_text().splitlines()]
-              for folder in (run / "run", tmp_path / "again")]  # fmt: skip
+    losses = [
+        [json.loads(line)["loss"] for line in (folder / "metrics.jsonl").read_text().splitlines()]
+        for folder in (run / "run", tmp_path / "again")
+    ]
     assert losses[1] == pytest.approx(losses[0], rel=1e-5)
 
 

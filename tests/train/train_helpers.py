@@ -15,9 +15,14 @@ def write_config(path: Path, datasets: dict, **fields) -> Path:
     """A YAML config on the tiny preset: the panda:so101 = 8:2 mixture of `datasets` ({name: root})."""
     config = {
         "preset": "sim_tiny",
-        "datasets": [{"repo_id": f"local/{n}", "embodiment": n, "root": str(r), "weight": WEIGHTS[n]} for n, r in datasets.items()],
-        "num_workers": 0, "log_interval": 1, **fields,
-    }  # fmt: skip
+        "datasets": [
+            {"repo_id": f"local/{n}", "embodiment": n, "root": str(r), "weight": WEIGHTS[n]}
+            for n, r in datasets.items()
+        ],
+        "num_workers": 0,
+        "log_interval": 1,
+        **fields,
+    }
     path.write_text(yaml.safe_dump(config))
     return path
 
@@ -25,5 +30,10 @@ def write_config(path: Path, datasets: dict, **fields) -> Path:
 def cli(*args: str) -> subprocess.Popen:
     """`morphformer ...` in a fresh process with one CPU thread (bitwise-reproducible float sums)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
-    return subprocess.Popen([sys.executable, "-m", "morphformer.cli", *args], env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    return subprocess.Popen(
+        [sys.executable, "-m", "morphformer.cli", *args],
+        env=env,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )

@@ -37,15 +37,30 @@ def test_every_morphology_option_is_a_policy_flag():
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     root = tmp_path_factory.mktemp("plugin")
-    data = write_random_dataset(root / "data", load_embodiment("panda").joint_names, episodes=2, frames=12,
-                                image_size=32, tasks=(TASK,))  # fmt: skip
+    data = write_random_dataset(
+        root / "data", load_embodiment("panda").joint_names, episodes=2, frames=12, image_size=32, tasks=(TASK,)
+    )
     argv = [
-        str(Path(sys.executable).with_name("lerobot-train")), "--policy.type=morph_pi05", "--policy.device=cpu",
-        "--policy.push_to_hub=false", "--policy.embodiment=panda", "--policy.kinematic_tokens=true",
-        "--policy.topology=mix", "--policy.film=true", "--policy.chunks=2", f"--dataset.repo_id=local/{data.name}",
-        f"--dataset.root={data}", "--dataset.video_backend=pyav", "--steps=20", "--batch_size=2", "--num_workers=0",
-        "--save_freq=20", "--log_freq=10", "--wandb.enable=false", f"--output_dir={root / 'out'}",
-    ]  # fmt: skip
+        str(Path(sys.executable).with_name("lerobot-train")),
+        "--policy.type=morph_pi05",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+        "--policy.embodiment=panda",
+        "--policy.kinematic_tokens=true",
+        "--policy.topology=mix",
+        "--policy.film=true",
+        "--policy.chunks=2",
+        f"--dataset.repo_id=local/{data.name}",
+        f"--dataset.root={data}",
+        "--dataset.video_backend=pyav",
+        "--steps=20",
+        "--batch_size=2",
+        "--num_workers=0",
+        "--save_freq=20",
+        "--log_freq=10",
+        "--wandb.enable=false",
+        f"--output_dir={root / 'out'}",
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1"}
     done = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=600, cwd=root)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -103,10 +118,14 @@ def test_apft_trains_only_the_action_policy_and_pretrained_pi05_weights_load(tmp
     torch.manual_seed(0)
     base = Pi05Policy(get_config("tiny"))  # a pi0.5 checkpoint in LeRobot's key layout
     save_file({lerobot_key(k): v.contiguous() for k, v in base.state_dict().items()}, tmp_path / "model.safetensors")
-    policy = MorphPi05Policy(_so101_config(finetune="apft", kinematic_tokens=True, film=True, pretrained_pi05=str(tmp_path)))
+    policy = MorphPi05Policy(
+        _so101_config(finetune="apft", kinematic_tokens=True, film=True, pretrained_pi05=str(tmp_path))
+    )
     trainable = {n for n, p in policy.named_parameters() if p.requires_grad}
     assert trainable and not any(n.startswith(("model.vision.", "model.projector.", "model.vlm.")) for n in trainable)
-    assert any(n.startswith("model.morphology.") for n in trainable) and any(n.startswith("model.expert.") for n in trainable)
+    assert any(n.startswith("model.morphology.") for n in trainable) and any(
+        n.startswith("model.expert.") for n in trainable
+    )
     assert len(policy.get_optim_params()) == len(trainable)
     for key, value in base.state_dict().items():
         torch.testing.assert_close(policy.model.state_dict()[key], value, rtol=0, atol=0, msg=key)
@@ -122,13 +141,25 @@ def test_the_paligemma_sentencepiece_tokenizer_is_a_policy_flag(tmp_path):
 
     corpus = tmp_path / "corpus.txt"
     corpus.write_text("\n".join(f"Task: pick the orange, State: {i} {255 - i};\nAction: " for i in range(256)))
-    sentencepiece.SentencePieceTrainer.train(input=str(corpus), model_prefix=str(tmp_path / "tokenizer"), vocab_size=96,
-                                             pad_id=0, eos_id=1, bos_id=2, unk_id=3, minloglevel=2)  # fmt: skip
+    sentencepiece.SentencePieceTrainer.train(
+        input=str(corpus),
+        model_prefix=str(tmp_path / "tokenizer"),
+        vocab_size=96,
+        pad_id=0,
+        eos_id=1,
+        bos_id=2,
+        unk_id=3,
+        minloglevel=2,
+    )
     model_file = tmp_path / "tokenizer.model"
     policy = MorphPi05Policy(_so101_config(tokenizer=str(model_file)))
     assert policy.config.prompt_words == []  # no word vocabulary is built
-    batch = {"observation.state": torch.zeros(2, 6), "observation.images.front": torch.rand(2, 3, 32, 32),
-             "task": ["pick the orange"] * 2, "action": torch.zeros(2, 16, 6)}  # fmt: skip
+    batch = {
+        "observation.state": torch.zeros(2, 6),
+        "observation.images.front": torch.rand(2, 3, 32, 32),
+        "task": ["pick the orange"] * 2,
+        "action": torch.zeros(2, 16, 6),
+    }
     obs, _ = policy._inputs(batch)
     expected = SentencePieceTokenizer(model_file).encode(build_prompt("pick the orange", torch.zeros(6).numpy(), 256))
     assert obs.tokens[0, : len(expected)].tolist() == expected and not obs.token_mask[0, len(expected) :].any()
@@ -151,7 +182,11 @@ def test_a_saved_policy_loads_after_the_model_preset_changed_and_its_description
     torch.manual_seed(0)
     policy = MorphPi05Policy(_so101_config(embodiment=str(robot), kinematic_tokens=True, topology="mix", film=True))
     policy.save_pretrained(tmp_path / "saved")
-    batch = {"observation.state": torch.zeros(1, 6), "observation.images.front": torch.full((1, 3, 32, 32), 0.5), "task": ["pick"]}
+    batch = {
+        "observation.state": torch.zeros(1, 6),
+        "observation.images.front": torch.full((1, 3, 32, 32), 0.5),
+        "task": ["pick"],
+    }
     noise = torch.randn(1, 16, 32, generator=torch.Generator().manual_seed(0))
 
     def act(p):
@@ -161,7 +196,11 @@ def test_a_saved_policy_loads_after_the_model_preset_changed_and_its_description
     expected = act(policy)
     robot.unlink()
     tiny = configuration.PRESETS["tiny"]
-    monkeypatch.setitem(configuration.PRESETS, "tiny", tiny.replace(vocab_size=1024, horizon=32, vision=configuration.PRESETS["small"].vision))
+    monkeypatch.setitem(
+        configuration.PRESETS,
+        "tiny",
+        tiny.replace(vocab_size=1024, horizon=32, vision=configuration.PRESETS["small"].vision),
+    )
     loaded = MorphPi05Policy.from_pretrained(tmp_path / "saved")
     assert loaded.model_config == policy.model_config and loaded.embodiment.joint_names == policy.embodiment.joint_names
     torch.testing.assert_close(act(loaded), expected, rtol=0, atol=0)

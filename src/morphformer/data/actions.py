@@ -44,11 +44,15 @@ class ActionSpace:
     @classmethod
     def of(cls, kind: str, embodiment: Embodiment, absolute_joints: tuple[str, ...] | None = None) -> "ActionSpace":
         if kind not in ACTION_KINDS:
-            raise ConfigError(f"action space {kind!r} of embodiment {embodiment.name!r}; choose from {', '.join(ACTION_KINDS)}")
+            raise ConfigError(
+                f"action space {kind!r} of embodiment {embodiment.name!r}; choose from {', '.join(ACTION_KINDS)}"
+            )
         absolute = gripper_joints(embodiment) if absolute_joints is None else tuple(absolute_joints)
         unknown = set(absolute) - set(embodiment.joint_names)
         if unknown:
-            raise ConfigError(f"absolute_joints {sorted(unknown)} are not joints of {embodiment.name!r} ({', '.join(embodiment.joint_names)})")
+            raise ConfigError(
+                f"absolute_joints {sorted(unknown)} are not joints of {embodiment.name!r} ({', '.join(embodiment.joint_names)})"
+            )
         return cls(kind, np.array([n not in absolute for n in embodiment.joint_names]))
 
     def to_model(self, actions: np.ndarray, state: np.ndarray) -> np.ndarray:

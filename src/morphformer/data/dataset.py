@@ -154,24 +154,37 @@ class EmbodimentDataset:
         self._check_recorded_mode(root)
         self.episodes = select_episodes(meta.total_episodes, spec.episode_fraction, spec.episode_seed)
         action_keys = column_keys(spec.action_key)
-        keys = [spec.state_key, *action_keys, "episode_index", "task_index"] + ([spec.env_state_key] if spec.env_state_key else [])
+        keys = [spec.state_key, *action_keys, "episode_index", "task_index"] + (
+            [spec.env_state_key] if spec.env_state_key else []
+        )
         try:  # a truncated or garbled data file fails here, in pyarrow/datasets, with many error types
             with _quiet_datasets_log():
-                self.lerobot = LeRobotDataset(spec.repo_id, root=root, episodes=self.episodes,
-                                              video_backend=spec.video_backend or default_video_backend())  # fmt: skip
+                self.lerobot = LeRobotDataset(
+                    spec.repo_id,
+                    root=root,
+                    episodes=self.episodes,
+                    video_backend=spec.video_backend or default_video_backend(),
+                )
                 columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
                 arrays = {k: np.asarray(np.stack(columns[k]) if len(columns) else []) for k in keys}
         except Exception as err:
-            fix = ("a parquet file under data/ is truncated or corrupt: record or download the dataset again" if root is not None
-                   else "check the hub id and your network, or give a local root")  # fmt: skip
-            raise DatasetMismatchError(f"dataset {spec.label}: cannot read its data files ({_reason(err)}); {fix}") from None
+            fix = (
+                "a parquet file under data/ is truncated or corrupt: record or download the dataset again"
+                if root is not None
+                else "check the hub id and your network, or give a local root"
+            )
+            raise DatasetMismatchError(
+                f"dataset {spec.label}: cannot read its data files ({_reason(err)}); {fix}"
+            ) from None
         n = len(arrays["episode_index"])
         if n == 0:
             raise DatasetMismatchError(f"dataset {spec.label}: has no frames; record at least one episode")
         # [N, D]; a feature of shape (1,) comes back as one scalar per frame (a one-joint robot)
         self._states = arrays[spec.state_key].astype(np.float32).reshape(n, -1)
         self._actions = np.concatenate([arrays[k].astype(np.float32).reshape(n, -1) for k in action_keys], axis=1)
-        self._env_states = arrays[spec.env_state_key].astype(np.float32).reshape(n, -1) if spec.env_state_key else None  # [N, E]
+        self._env_states = (
+            arrays[spec.env_state_key].astype(np.float32).reshape(n, -1) if spec.env_state_key else None
+        )  # [N, E]
         self._task_index = arrays["task_index"].reshape(-1)
         self._task_names = {int(i): str(task) for task, i in meta.tasks["task_index"].items()}
         episode = arrays["episode_index"].reshape(-1)
@@ -234,7 +247,11 @@ class EmbodimentDataset:
                 )
             names = [feature_names(features[k]) for k in keys]
             names = None if None in names else [n for part in names for n in part]
-            if spec.check_joint_names and names and list(map(_joint_key, names)) != list(map(_joint_key, emb.joint_names)):
+            if (
+                spec.check_joint_names
+                and names
+                and list(map(_joint_key, names)) != list(map(_joint_key, emb.joint_names))
+            ):
                 raise DatasetMismatchError(
                     f"dataset {spec.label}: {label!r} names {names} differ from embodiment {emb.name!r}'s action "
                     f"joints {emb.joint_names}; reorder with action_joints or set check_joint_names=false"

@@ -65,9 +65,7 @@ class MixtureDataset(torch.utils.data.Dataset):
 
     def __init__(self, datasets: list[EmbodimentDataset], transform: PolicyTransform):
         self.datasets, self.transform = datasets, transform
-        self.emb_batches = {
-            d.embodiment.name: EmbodimentBatch.from_embodiments([d.embodiment]) for d in datasets
-        }
+        self.emb_batches = {d.embodiment.name: EmbodimentBatch.from_embodiments([d.embodiment]) for d in datasets}
 
     def __getitem__(self, key: SampleKey) -> dict:
         dataset_index, frame = key
@@ -101,7 +99,9 @@ def make_sampler(datasets: list[EmbodimentDataset], batch_size: int, seed: int, 
     )
 
 
-def make_loader(dataset: MixtureDataset, sampler: MixtureSampler, start: int, stop: int, num_workers: int = 0) -> DataLoader:
+def make_loader(
+    dataset: MixtureDataset, sampler: MixtureSampler, start: int, stop: int, num_workers: int = 0
+) -> DataLoader:
     """Batches of steps [start, stop). A private generator keeps the loader from touching the global RNG."""
     return DataLoader(
         dataset,

@@ -80,7 +80,11 @@ class EmbodimentStats:
         return cls(**{key: QuantileStats.from_data(values, max_samples, seed) for key, values in arrays.items()})
 
     def to_json(self) -> dict:
-        return {key: getattr(self, key).to_json() for key in ("state", "action", "env_state") if getattr(self, key) is not None}
+        return {
+            key: getattr(self, key).to_json()
+            for key in ("state", "action", "env_state")
+            if getattr(self, key) is not None
+        }
 
 
 def save_norm_stats(stats: dict[str, EmbodimentStats], directory: Path) -> Path:
@@ -93,6 +97,9 @@ def load_norm_stats(directory: Path) -> dict[str, EmbodimentStats]:
     path = Path(directory) / NORM_STATS_FILE
     try:
         data = json.loads(path.read_text())
-        return {name: EmbodimentStats(**{key: QuantileStats.from_json(v) for key, v in s.items()}) for name, s in data.items()}
+        return {
+            name: EmbodimentStats(**{key: QuantileStats.from_json(v) for key, v in s.items()})
+            for name, s in data.items()
+        }
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise CheckpointError(f"{path}: unreadable normalisation statistics ({err}); re-save the checkpoint") from err

@@ -109,7 +109,9 @@ class SentencePieceTokenizer:
 
     def save(self, directory: Path) -> None:
         shutil.copyfile(self.model_file, Path(directory) / SENTENCEPIECE_FILE)
-        (Path(directory) / TOKENIZER_FILE).write_text(json.dumps({"kind": "sentencepiece", "model_file": SENTENCEPIECE_FILE}))
+        (Path(directory) / TOKENIZER_FILE).write_text(
+            json.dumps({"kind": "sentencepiece", "model_file": SENTENCEPIECE_FILE})
+        )
 
 
 def make_tokenizer(kind: str, tasks: Iterable[str], state_bins: int = 256) -> PromptTokenizer:

@@ -42,7 +42,11 @@ def build_prompt(task: str, state_norm: np.ndarray, bins: int = 256, env_state_n
     [E] (the state track's prompt option) is discretised the same way into an `Env:` field."""
     cleaned = task.strip().replace("_", " ").replace("\n", " ")
     state_str = " ".join(map(str, discretize_state(np.asarray(state_norm), bins)))
-    env_str = "" if env_state_norm is None else ", Env: " + " ".join(map(str, discretize_state(np.asarray(env_state_norm), bins)))
+    env_str = (
+        ""
+        if env_state_norm is None
+        else ", Env: " + " ".join(map(str, discretize_state(np.asarray(env_state_norm), bins)))
+    )
     return f"Task: {cleaned}, State: {state_str}{env_str};\nAction: "
 
 
@@ -82,7 +86,9 @@ class PolicyBatch:
 
     def to(self, device: torch.device | str) -> "PolicyBatch":
         actions = None if self.actions is None else self.actions.to(device)
-        return PolicyBatch(self.obs.to(device), actions, self.action_dim_mask.to(device), self.emb.to(device), self.sample_ids)
+        return PolicyBatch(
+            self.obs.to(device), actions, self.action_dim_mask.to(device), self.emb.to(device), self.sample_ids
+        )
 
 
 @dataclass(frozen=True)
@@ -111,7 +117,9 @@ class PolicyTransform:
 
     def __call__(self, sample: dict, embodiment: str) -> dict:
         if embodiment not in self.norm_stats:
-            raise ConfigError(f"no normalisation statistics for embodiment {embodiment!r}; have {sorted(self.norm_stats)}")
+            raise ConfigError(
+                f"no normalisation statistics for embodiment {embodiment!r}; have {sorted(self.norm_stats)}"
+            )
         stats = self.norm_stats[embodiment]
         state = np.asarray(sample["state"], np.float64)
         if state.shape != (stats.state.dim,):
@@ -156,7 +164,6 @@ class PolicyTransform:
             padded[:, :num_dims] = torch.from_numpy(stats.action.normalize(actions))
             out["actions"] = padded
         return out
-
 
     def _env_state(self, sample: dict, embodiment: str, stats: EmbodimentStats) -> np.ndarray | None:
         """[E] normalised environment state, or None when the model reads none."""

@@ -18,12 +18,25 @@ from morphformer.errors import ConfigError
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="subcommand", required=True, metavar="show")
     show = sub.add_parser("show", help="joint table, adjacency and SPD matrices of one embodiment")
-    show.add_argument("embodiment", metavar="NAME_OR_PATH", help=f"built-in ({', '.join(BUILTIN_EMBODIMENTS)}) or a .urdf / MJCF .xml file")
+    show.add_argument(
+        "embodiment",
+        metavar="NAME_OR_PATH",
+        help=f"built-in ({', '.join(BUILTIN_EMBODIMENTS)}) or a .urdf / MJCF .xml file",
+    )
     show.add_argument("--action-joints", help="comma-separated joint names, in action order (default: see docs)")
-    show.add_argument("--axis-frame", choices=("joint", "base"), default="joint",
-                      help="frame of the descriptors' axes: joint (as written, the paper's; default) or base (robot base frame at q=0)")
+    show.add_argument(
+        "--axis-frame",
+        choices=("joint", "base"),
+        default="joint",
+        help="frame of the descriptors' axes: joint (as written, the paper's; default) or base (robot base frame at q=0)",
+    )
     show.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
-    show.add_argument("--plot", type=Path, metavar="OUT.png", help="also save the kinematic graph beside the Full-Mask and SPD matrices")
+    show.add_argument(
+        "--plot",
+        type=Path,
+        metavar="OUT.png",
+        help="also save the kinematic graph beside the Full-Mask and SPD matrices",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,15 +69,20 @@ def embodiment_summary(emb: Embodiment) -> dict:
         "descriptors": emb.descriptors.tolist(),
         "joint_details": [
             {
-                "name": j.name, "type": j.type, "axis": list(j.axis),
-                "axis_base": None if j.axis_base is None else list(j.axis_base), "lower": j.lower, "upper": j.upper,
-                "parent_link": j.parent_link, "child_link": j.child_link,
+                "name": j.name,
+                "type": j.type,
+                "axis": list(j.axis),
+                "axis_base": None if j.axis_base is None else list(j.axis_base),
+                "lower": j.lower,
+                "upper": j.upper,
+                "parent_link": j.parent_link,
+                "child_link": j.child_link,
                 "contact": dataclasses.asdict(j.contact),
             }
             for j in emb.joints
         ],
         "cameras": list(emb.cameras),
-    }  # fmt: skip
+    }
 
 
 def print_embodiment(emb: Embodiment) -> None:
@@ -73,15 +91,37 @@ def print_embodiment(emb: Embodiment) -> None:
 
     console = Console(width=None if sys.stdout.isatty() else 200)  # pipes: wide enough for the whole table
     table = Table(title=f"{emb.name}: {emb.num_joints} action joints ({emb.source})")
-    for column in ("#", "joint", "type", "axis", "lower", "upper", "lateral", "spinning", "stiffness", "damping", "anchor", "contact from"):
+    for column in (
+        "#",
+        "joint",
+        "type",
+        "axis",
+        "lower",
+        "upper",
+        "lateral",
+        "spinning",
+        "stiffness",
+        "damping",
+        "anchor",
+        "contact from",
+    ):
         table.add_column(column, justify="left" if column in ("joint", "type", "contact from") else "right")
     for i, j in enumerate(emb.joints):
         c = j.contact
         table.add_row(
-            str(i), j.name, j.type, " ".join(f"{a:+.3g}" for a in j.axis), f"{j.lower:.4f}", f"{j.upper:.4f}",
-            f"{c.lateral_friction:g}", f"{c.spinning_friction:g}", f"{c.stiffness:g}", f"{c.damping:g}",
-            "yes" if c.friction_anchor else "no", c.source,
-        )  # fmt: skip
+            str(i),
+            j.name,
+            j.type,
+            " ".join(f"{a:+.3g}" for a in j.axis),
+            f"{j.lower:.4f}",
+            f"{j.upper:.4f}",
+            f"{c.lateral_friction:g}",
+            f"{c.spinning_friction:g}",
+            f"{c.stiffness:g}",
+            f"{c.damping:g}",
+            "yes" if c.friction_anchor else "no",
+            c.source,
+        )
     console.print(table)
     console.print("adjacency M_ij (1 = self or edge):")
     console.print(_matrix_text(emb.adjacency.astype(int)), highlight=False)
@@ -112,7 +152,10 @@ def plot_embodiment(emb: Embodiment, out: Path) -> None:
     fig, (ax_graph, ax_mask, ax_spd) = plt.subplots(1, 3, figsize=(16, 5.2))
     reachable = emb.spd != SPD_UNREACHABLE
     far = int(emb.spd.max()) + 2
-    dist = {i: {k: (int(emb.spd[i, k]) if reachable[i, k] else far) for k in range(emb.num_joints)} for i in range(emb.num_joints)}
+    dist = {
+        i: {k: (int(emb.spd[i, k]) if reachable[i, k] else far) for k in range(emb.num_joints)}
+        for i in range(emb.num_joints)
+    }
     pos = nx.kamada_kawai_layout(graph, dist=dist)
     # pairs at distance 2 without a common neighbour are joined through a virtual root
     common = emb.adjacency.astype(int) @ emb.adjacency.astype(int)
@@ -121,12 +164,24 @@ def plot_embodiment(emb: Embodiment, out: Path) -> None:
         ax_graph.plot([x0, x1], [y0, y1], ls="--", color="grey", lw=1)
         ax_graph.plot((x0 + x1) / 2, (y0 + y1) / 2, marker="s", color="grey", ms=5)
     nx.draw_networkx(
-        graph, pos=pos, ax=ax_graph, node_color="#8fb8de", node_size=520, font_size=9,
+        graph,
+        pos=pos,
+        ax=ax_graph,
+        node_color="#8fb8de",
+        node_size=520,
+        font_size=9,
         labels={i: str(i) for i in range(emb.num_joints)},
-    )  # fmt: skip
+    )
     ax_graph.set_title(f"{emb.name}: kinematic graph (dashed: via virtual root)")
-    ax_graph.text(0.0, -0.02, "\n".join(f"{i}: {n}" for i, n in enumerate(emb.joint_names)), transform=ax_graph.transAxes,
-                  fontsize=7, va="top", family="monospace")  # fmt: skip
+    ax_graph.text(
+        0.0,
+        -0.02,
+        "\n".join(f"{i}: {n}" for i, n in enumerate(emb.joint_names)),
+        transform=ax_graph.transAxes,
+        fontsize=7,
+        va="top",
+        family="monospace",
+    )
     ax_graph.axis("off")
     ax_mask.imshow(emb.adjacency, cmap="Greys", vmin=0, vmax=1)
     ax_mask.set_title("Full-Mask: attend (black) where i = j or (i, j) is an edge")

@@ -19,9 +19,19 @@ if TYPE_CHECKING:
 SPD_UNREACHABLE = -1  # marker in `spd` for pairs with no path; the model gives it its own bucket
 
 DESCRIPTOR_FEATURES: tuple[str, ...] = (
-    "type_pris", "type_rev", "ax", "ay", "az", "hard_lower", "hard_upper",
-    "damping_log", "friction_anchor", "lateral_friction", "spinning_friction", "stiffness_log",
-)  # fmt: skip
+    "type_pris",
+    "type_rev",
+    "ax",
+    "ay",
+    "az",
+    "hard_lower",
+    "hard_upper",
+    "damping_log",
+    "friction_anchor",
+    "lateral_friction",
+    "spinning_friction",
+    "stiffness_log",
+)
 
 # Fixed standardisation of s_j, never per batch (docs/design/embodiment.md, "Standardisation"):
 # centred on the built-in robots' typical values, with spreads that keep each feature O(1).

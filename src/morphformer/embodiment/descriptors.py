@@ -19,9 +19,14 @@ from morphformer.embodiment.core import DESCRIPTOR_FEATURES, ContactParams, Join
 # solref="0.02 1", solimp dmax 0.95 -> stiffness 1/(0.95*0.02)^2, damping 2/(0.95*0.02)): the
 # values a description without contact data is simulated with here.
 DEFAULT_CONTACT = ContactParams(
-    lateral_friction=1.0, spinning_friction=0.005, rolling_friction=0.0001,
-    stiffness=1.0 / (0.95 * 0.02) ** 2, damping=2.0 / (0.95 * 0.02), friction_anchor=False, source="default",
-)  # fmt: skip
+    lateral_friction=1.0,
+    spinning_friction=0.005,
+    rolling_friction=0.0001,
+    stiffness=1.0 / (0.95 * 0.02) ** 2,
+    damping=2.0 / (0.95 * 0.02),
+    friction_anchor=False,
+    source="default",
+)
 
 
 def joint_descriptor(joint: Joint, axis_frame: str = "joint") -> np.ndarray:
@@ -33,15 +38,24 @@ def joint_descriptor(joint: Joint, axis_frame: str = "joint") -> np.ndarray:
         axis = joint.axis
     elif axis_frame == "base":
         if joint.axis_base is None:
-            raise ValueError(f"joint {joint.name!r} has no base-frame axis (an Embodiment built without its description)")
+            raise ValueError(
+                f"joint {joint.name!r} has no base-frame axis (an Embodiment built without its description)"
+            )
         axis = joint.axis_base
     else:
         raise ValueError(f"axis_frame must be 'joint' or 'base', got {axis_frame!r}")
     row = [
-        float(joint.type == "prismatic"), float(joint.type in ("revolute", "continuous")), *axis,
-        joint.lower, joint.upper, math.log(c.damping), float(c.friction_anchor),
-        c.lateral_friction, c.spinning_friction, math.log(c.stiffness),
-    ]  # fmt: skip
+        float(joint.type == "prismatic"),
+        float(joint.type in ("revolute", "continuous")),
+        *axis,
+        joint.lower,
+        joint.upper,
+        math.log(c.damping),
+        float(c.friction_anchor),
+        c.lateral_friction,
+        c.spinning_friction,
+        math.log(c.stiffness),
+    ]
     assert len(row) == len(DESCRIPTOR_FEATURES)
     return np.array(row, dtype=np.float64)
 

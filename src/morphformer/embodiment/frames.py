@@ -26,12 +26,25 @@ _ROUND = 1e-12  # components below this (cos(pi/2) = 6e-17) become exactly 0
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
     """URDF `<origin rpy>`: fixed-axis roll (x), pitch (y), yaw (z): R = Rz(yaw) Ry(pitch) Rx(roll), row-major."""
-    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
     return (
-        cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
-        sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
-        -sp, cp * sr, cp * cr,
-    )  # fmt: skip
+        cy * cp,
+        cy * sp * sr - sy * cr,
+        cy * sp * cr + sy * sr,
+        sy * cp,
+        sy * sp * sr + cy * cr,
+        sy * sp * cr - cy * sr,
+        -sp,
+        cp * sr,
+        cp * cr,
+    )
 
 
 def clean_unit(vector: np.ndarray) -> tuple[float, float, float]:
@@ -41,7 +54,9 @@ def clean_unit(vector: np.ndarray) -> tuple[float, float, float]:
     return float(v[0]), float(v[1]), float(v[2])
 
 
-def base_axes(joints: tuple[JointSpec, ...], names: list[str], parent_of: dict[str, JointSpec]) -> dict[str, tuple[float, float, float]]:
+def base_axes(
+    joints: tuple[JointSpec, ...], names: list[str], parent_of: dict[str, JointSpec]
+) -> dict[str, tuple[float, float, float]]:
     """Joint name -> its unit axis in the base frame, for `names`. `parent_of`: child link -> joint
     (`graph.parent_joints`, which has already refused cycles)."""
     by_name = {j.name: j for j in joints}

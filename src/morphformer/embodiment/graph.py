@@ -46,7 +46,9 @@ def parent_joints(joints: tuple[JointSpec, ...], where: str) -> dict[str, JointS
     return parent_of
 
 
-def contracted_edges(joints: tuple[JointSpec, ...], action_joints: list[str], where: str) -> tuple[list[tuple[int, int]], list[list[int]]]:
+def contracted_edges(
+    joints: tuple[JointSpec, ...], action_joints: list[str], where: str
+) -> tuple[list[tuple[int, int]], list[list[int]]]:
     """Edges between action joints (indices into `action_joints`) and the groups of root-level
     action joints that share a virtual root."""
     parent_of = parent_joints(joints, where)
@@ -68,7 +70,9 @@ def contracted_edges(joints: tuple[JointSpec, ...], action_joints: list[str], wh
     return edges, [g for g in root_groups.values() if len(g) > 1]
 
 
-def adjacency_and_spd(num: int, edges: list[tuple[int, int]], root_groups: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
+def adjacency_and_spd(
+    num: int, edges: list[tuple[int, int]], root_groups: list[list[int]]
+) -> tuple[np.ndarray, np.ndarray]:
     """M_ij ([J, J] bool, self included) and d(i, j) ([J, J] int64) by BFS; virtual roots are
     extra nodes J, J+1, ... that count as a hop but are not returned."""
     total = num + len(root_groups)

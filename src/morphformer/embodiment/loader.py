@@ -10,9 +10,13 @@ from morphformer.embodiment.core import ContactParams, Embodiment, Joint
 from morphformer.embodiment.description import MIN_AXIS_LENGTH, MOVABLE_TYPES, JointSpec, RobotDescription
 from morphformer.embodiment.descriptors import DEFAULT_CONTACT, descriptor_matrix
 from morphformer.embodiment.errors import (
-    DescriptionNotFoundError, InvalidDescriptionError, JointLimitError, NoMovableJointError, UnknownEmbodimentError,
+    DescriptionNotFoundError,
+    InvalidDescriptionError,
+    JointLimitError,
+    NoMovableJointError,
+    UnknownEmbodimentError,
     UnknownJointError,
-)  # fmt: skip
+)
 from morphformer.embodiment.frames import AXIS_FRAMES, base_axes
 from morphformer.embodiment.graph import adjacency_and_spd, contracted_edges, parent_joints
 from morphformer.embodiment.xml import parse_xml
@@ -25,7 +29,9 @@ BUILTIN_EMBODIMENTS: dict[str, Path] = {
 }
 
 
-def load_embodiment(name_or_path: str | Path, action_joints: list[str] | None = None, axis_frame: str = "joint") -> Embodiment:
+def load_embodiment(
+    name_or_path: str | Path, action_joints: list[str] | None = None, axis_frame: str = "joint"
+) -> Embodiment:
     """A built-in name (`BUILTIN_EMBODIMENTS`) or a `.urdf` / MJCF `.xml` path -> Embodiment.
 
     action_joints: the joints the action vector drives, in action order; default: URDF movable
@@ -63,8 +69,9 @@ def _resolve(name_or_path: str | Path) -> tuple[Path, str | None]:
     )
 
 
-def build_embodiment(description: RobotDescription, action_joints: list[str] | None, name: str, source: Path,
-                     axis_frame: str = "joint") -> Embodiment:  # fmt: skip
+def build_embodiment(
+    description: RobotDescription, action_joints: list[str] | None, name: str, source: Path, axis_frame: str = "joint"
+) -> Embodiment:
     where = str(source)
     by_name = {j.name: j for j in description.joints}
     movable = [j.name for j in description.joints if j.type in MOVABLE_TYPES and j.mimic is None]
@@ -83,9 +90,15 @@ def build_embodiment(description: RobotDescription, action_joints: list[str] | N
     joints = tuple(dataclasses.replace(j, axis_base=axes[j.name]) for j in joints)
     adjacency, spd = adjacency_and_spd(len(selected), edges, root_groups)
     return Embodiment(
-        name=name, joints=joints, adjacency=adjacency, spd=spd, descriptors=descriptor_matrix(joints, axis_frame),
-        source=source, cameras=description.cameras, axis_frame=axis_frame,
-    )  # fmt: skip
+        name=name,
+        joints=joints,
+        adjacency=adjacency,
+        spd=spd,
+        descriptors=descriptor_matrix(joints, axis_frame),
+        source=source,
+        cameras=description.cameras,
+        axis_frame=axis_frame,
+    )
 
 
 def _check_selection(selected: list[str], by_name: dict[str, JointSpec], movable: list[str], where: str) -> None:
@@ -108,32 +121,53 @@ def _action_joint(spec: JointSpec, description: RobotDescription, where: str) ->
     if spec.type == "continuous":
         lower, upper = -math.pi, math.pi
     elif spec.lower is None or spec.upper is None:
-        raise JointLimitError(f"{where}: {spec.type} joint {spec.name!r} has no limits; add <limit lower=... upper=...> (MJCF: range=...)")
+        raise JointLimitError(
+            f"{where}: {spec.type} joint {spec.name!r} has no limits; add <limit lower=... upper=...> (MJCF: range=...)"
+        )
     else:
         lower, upper = spec.lower, spec.upper
     if not (math.isfinite(lower) and math.isfinite(upper)):
-        raise JointLimitError(f"{where}: joint {spec.name!r} has a non-finite limit [{lower}, {upper}]; give finite lower/upper")
+        raise JointLimitError(
+            f"{where}: joint {spec.name!r} has a non-finite limit [{lower}, {upper}]; give finite lower/upper"
+        )
     if lower > upper:
         raise JointLimitError(f"{where}: joint {spec.name!r} has lower {lower} > upper {upper}; swap them")
     contact = description.contacts.get(spec.child) or description.robot_contact or DEFAULT_CONTACT
     _check_contact(contact, spec.name, where)
     if not all(math.isfinite(a) for a in spec.axis) or math.hypot(*spec.axis) < MIN_AXIS_LENGTH:
-        raise InvalidDescriptionError(f"{where}: joint {spec.name!r} has axis {spec.axis}, not a direction; give a finite unit vector")
+        raise InvalidDescriptionError(
+            f"{where}: joint {spec.name!r} has axis {spec.axis}, not a direction; give a finite unit vector"
+        )
     norm = math.hypot(*spec.axis)  # no underflow for tiny components (sqrt of squares gave 0 for 1e-320)
     return Joint(
-        name=spec.name, type=spec.type, axis=tuple(a / norm for a in spec.axis), lower=lower, upper=upper,  # type: ignore[arg-type]
-        parent_link=spec.parent, child_link=spec.child, contact=contact,
-    )  # fmt: skip
+        name=spec.name,
+        type=spec.type,
+        axis=tuple(a / norm for a in spec.axis),
+        lower=lower,
+        upper=upper,  # type: ignore[arg-type]
+        parent_link=spec.parent,
+        child_link=spec.child,
+        contact=contact,
+    )
 
 
 def _check_contact(contact: ContactParams, joint: str, where: str) -> None:
-    values = (contact.lateral_friction, contact.spinning_friction, contact.rolling_friction, contact.stiffness, contact.damping)
+    values = (
+        contact.lateral_friction,
+        contact.spinning_friction,
+        contact.rolling_friction,
+        contact.stiffness,
+        contact.damping,
+    )
     if not all(math.isfinite(v) for v in values) or contact.stiffness <= 0 or contact.damping <= 0:
         raise InvalidDescriptionError(
             f"{where}: contact values of joint {joint!r} ({contact.source}) must be finite with stiffness, damping > 0; got {values}"
         )
-    frictions = {"lateral_friction": contact.lateral_friction, "spinning_friction": contact.spinning_friction,
-                 "rolling_friction": contact.rolling_friction}  # fmt: skip
+    frictions = {
+        "lateral_friction": contact.lateral_friction,
+        "spinning_friction": contact.spinning_friction,
+        "rolling_friction": contact.rolling_friction,
+    }
     negative = [f"{name} {value:g}" for name, value in frictions.items() if value < 0]
     if negative:
         raise InvalidDescriptionError(

@@ -67,7 +67,9 @@ def read_mjcf(path: Path) -> RobotDescription:
         spec = mujoco.MjSpec.from_file(str(path))
         model = spec.compile()
     except Exception as err:  # MuJoCo raises ValueError with its compiler message
-        raise InvalidDescriptionError(f"{path}: MuJoCo cannot compile this MJCF: {str(err).strip().splitlines()[0]}") from None
+        raise InvalidDescriptionError(
+            f"{path}: MuJoCo cannot compile this MJCF: {str(err).strip().splitlines()[0]}"
+        ) from None
     body_name = [_name(model, mujoco.mjtObj.mjOBJ_BODY, b, "body") for b in range(model.nbody)]
     joint_name = [_name(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in range(model.njnt)]
     mimic = {
@@ -84,13 +86,35 @@ def read_mjcf(path: Path) -> RobotDescription:
         rotation = identity if model.body_parentid[b] == 0 else _quat_matrix(model.body_quat[b])
         first, num = model.body_jntadr[b], model.body_jntnum[b]
         if num == 0:
-            joints.append(JointSpec(f"<weld {body_name[b]}>", "fixed", parent, body_name[b], (0.0, 0.0, 1.0), None, None, rotation=rotation))
+            joints.append(
+                JointSpec(
+                    f"<weld {body_name[b]}>",
+                    "fixed",
+                    parent,
+                    body_name[b],
+                    (0.0, 0.0, 1.0),
+                    None,
+                    None,
+                    rotation=rotation,
+                )
+            )
         for k, j in enumerate(range(first, first + num)):
             child = body_name[b] if k == num - 1 else f"{body_name[b]}/{joint_name[j]}"
             type_, lower, upper = _joint_type(model, j)
             axis = tuple(float(x) for x in model.jnt_axis[j])
-            joints.append(JointSpec(joint_name[j], type_, parent, child, axis, lower, upper, mimic.get(j),  # type: ignore[arg-type]
-                                    rotation=rotation if k == 0 else identity))  # fmt: skip
+            joints.append(
+                JointSpec(
+                    joint_name[j],
+                    type_,
+                    parent,
+                    child,
+                    axis,
+                    lower,
+                    upper,
+                    mimic.get(j),  # type: ignore[arg-type]
+                    rotation=rotation if k == 0 else identity,
+                )
+            )
             child_body[child] = b
             parent = child
     # every joint of a body (the chained ones too) reads that body's first geom

@@ -26,7 +26,11 @@ def embodiment_to_dict(embodiment: Embodiment) -> dict[str, Any]:
         "version": SERIAL_VERSION,
         "name": embodiment.name,
         "joints": [
-            {**dataclasses.asdict(j), "axis": list(j.axis), "axis_base": None if j.axis_base is None else list(j.axis_base)}
+            {
+                **dataclasses.asdict(j),
+                "axis": list(j.axis),
+                "axis_base": None if j.axis_base is None else list(j.axis_base),
+            }
             for j in embodiment.joints
         ],
         "adjacency": embodiment.adjacency.astype(bool).tolist(),
@@ -57,15 +61,27 @@ def embodiment_from_dict(data: Any, where: str = "embodiment") -> Embodiment:
         adjacency = np.asarray(data["adjacency"], dtype=bool)
         spd = np.asarray(data["spd"], dtype=np.int64)
         descriptors = np.asarray(data["descriptors"], dtype=np.float64)
-        if n == 0 or adjacency.shape != (n, n) or spd.shape != (n, n) or descriptors.shape != (n, len(DESCRIPTOR_FEATURES)):
-            raise ValueError(f"{n} joints but adjacency {adjacency.shape}, spd {spd.shape}, descriptors {descriptors.shape}")
+        if (
+            n == 0
+            or adjacency.shape != (n, n)
+            or spd.shape != (n, n)
+            or descriptors.shape != (n, len(DESCRIPTOR_FEATURES))
+        ):
+            raise ValueError(
+                f"{n} joints but adjacency {adjacency.shape}, spd {spd.shape}, descriptors {descriptors.shape}"
+            )
         if data["axis_frame"] not in ("joint", "base"):
             raise ValueError(f"axis_frame {data['axis_frame']!r}")
         return Embodiment(
-            name=str(data["name"]), joints=tuple(joints), adjacency=adjacency, spd=spd, descriptors=descriptors,
-            source=None if data.get("source") is None else Path(data["source"]), cameras=tuple(map(str, data["cameras"])),
+            name=str(data["name"]),
+            joints=tuple(joints),
+            adjacency=adjacency,
+            spd=spd,
+            descriptors=descriptors,
+            source=None if data.get("source") is None else Path(data["source"]),
+            cameras=tuple(map(str, data["cameras"])),
             axis_frame=data["axis_frame"],
-        )  # fmt: skip
+        )
     except (KeyError, TypeError, ValueError) as err:
         raise EmbodimentError(f"{where}: not a stored embodiment ({type(err).__name__}: {err})") from None
 

@@ -46,12 +46,16 @@ def read_contact(element: etree._Element, where: str) -> ContactParams:
     values = {}
     for field in CONTACT_VALUE_FIELDS:
         child = element.find(field)
-        values[field] = getattr(DEFAULT_CONTACT, field) if child is None else _float(child.get("value"), f"{where} <{field}>")
+        values[field] = (
+            getattr(DEFAULT_CONTACT, field) if child is None else _float(child.get("value"), f"{where} <{field}>")
+        )
     optional = {}
     for field in ("contact_cfm", "contact_erp"):
         child = element.find(field)
         optional[field] = None if child is None else _float(child.get("value"), f"{where} <{field}>")
-    return ContactParams(**values, friction_anchor=element.find("friction_anchor") is not None, source="link", **optional)
+    return ContactParams(
+        **values, friction_anchor=element.find("friction_anchor") is not None, source="link", **optional
+    )
 
 
 def _read_joint(element: etree._Element, path: Path) -> JointSpec:
@@ -66,14 +70,14 @@ def _read_joint(element: etree._Element, path: Path) -> JointSpec:
     for tag in ("parent", "child"):
         ref = element.find(tag)
         if ref is None or not ref.get("link"):
-            raise InvalidDescriptionError(f"{where}: missing <{tag} link=\"...\"/>")
+            raise InvalidDescriptionError(f'{where}: missing <{tag} link="..."/>')
         links[tag] = ref.get("link")
     axis_el = element.find("axis")
     axis = (1.0, 0.0, 0.0) if axis_el is None else _vector3(axis_el.get("xyz", "1 0 0"), f"{where} <axis xyz>")
     if type_ in MOVABLE_TYPES and math.hypot(*axis) < MIN_AXIS_LENGTH:
         raise InvalidDescriptionError(
             f"{where}: <axis xyz> {' '.join(f'{a:g}' for a in axis)} has length {math.hypot(*axis):.3g}, "
-            f"too short to be a direction (< {MIN_AXIS_LENGTH:g}); give a unit vector such as \"0 0 1\""
+            f'too short to be a direction (< {MIN_AXIS_LENGTH:g}); give a unit vector such as "0 0 1"'
         )
     origin = element.find("origin")
     rpy = (0.0, 0.0, 0.0) if origin is None else _vector3(origin.get("rpy", "0 0 0"), f"{where} <origin rpy>")
@@ -84,9 +88,16 @@ def _read_joint(element: etree._Element, path: Path) -> JointSpec:
         upper = _float(limit.get("upper", "0"), f"{where} <limit upper>")
     mimic = element.find("mimic")
     return JointSpec(
-        name=name, type=type_, parent=links["parent"], child=links["child"], axis=axis,  # type: ignore[arg-type]
-        lower=lower, upper=upper, mimic=None if mimic is None else mimic.get("joint"), rotation=rpy_matrix(*rpy),
-    )  # fmt: skip
+        name=name,
+        type=type_,
+        parent=links["parent"],
+        child=links["child"],
+        axis=axis,  # type: ignore[arg-type]
+        lower=lower,
+        upper=upper,
+        mimic=None if mimic is None else mimic.get("joint"),
+        rotation=rpy_matrix(*rpy),
+    )
 
 
 def read_urdf(root: etree._Element, path: Path) -> RobotDescription:
@@ -112,10 +123,13 @@ def read_urdf(root: etree._Element, path: Path) -> RobotDescription:
             if link not in declared:
                 raise InvalidDescriptionError(
                     f"{path}: joint {j.name!r} has {role} link {link!r}, which no <link name=...> declares; "
-                    f"add <link name=\"{link}\"/> or fix the joint's <{role} link=...>"
+                    f'add <link name="{link}"/> or fix the joint\'s <{role} link=...>'
                 )
     default = tuple(j.name for j in joints if j.type in MOVABLE_TYPES and j.mimic is None)
     return RobotDescription(
-        name=root.get("name") or path.stem, joints=joints, default_action_joints=default,
-        contacts=contacts, robot_contact=robot_contact,
-    )  # fmt: skip
+        name=root.get("name") or path.stem,
+        joints=joints,
+        default_action_joints=default,
+        contacts=contacts,
+        robot_contact=robot_contact,
+    )

@@ -9,9 +9,13 @@ from lxml import etree
 from morphformer.embodiment.errors import InvalidDescriptionError, UnsafeXMLError
 
 _PARSER = etree.XMLParser(
-    resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False, huge_tree=False,
+    resolve_entities=False,
+    no_network=True,
+    load_dtd=False,
+    dtd_validation=False,
+    huge_tree=False,
     remove_comments=True,
-)  # fmt: skip
+)
 
 
 def parse_xml(path: Path) -> etree._Element:

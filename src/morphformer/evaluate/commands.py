@@ -16,18 +16,36 @@ from morphformer.evaluate.rollout import Condition, RolloutConfig, TaskResult
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--checkpoint", type=Path, required=True, help="checkpoint directory written by `morphformer train`")
-    parser.add_argument("--task", action="append", required=True,
-                        help="task id to evaluate (repeat or comma-separate for several; see `morphformer sim list`)")  # fmt: skip
-    parser.add_argument("--embodiment", default=None, help="embodiment to run the task on (default: the one that has the task)")
+    parser.add_argument(
+        "--checkpoint", type=Path, required=True, help="checkpoint directory written by `morphformer train`"
+    )
+    parser.add_argument(
+        "--task",
+        action="append",
+        required=True,
+        help="task id to evaluate (repeat or comma-separate for several; see `morphformer sim list`)",
+    )
+    parser.add_argument(
+        "--embodiment", default=None, help="embodiment to run the task on (default: the one that has the task)"
+    )
     parser.add_argument("--trials", type=int, default=300, help="seeded trials per task (paper: 300)")
     parser.add_argument("--seed", type=int, default=0, help="trial i uses seed SEED+i (sets the initial conditions)")
     parser.add_argument("--workers", type=int, default=1, help="processes splitting the trials")
-    parser.add_argument("--num-envs", type=int, default=8, help="envs stepped together per process (one batched inference)")
-    parser.add_argument("--replan-steps", type=int, default=8, help="actions of each chunk executed open-loop before replanning")
-    parser.add_argument("--max-steps", type=int, default=None, help="cap on env steps per trial (default: the task's time limit)")
-    parser.add_argument("--image-size", type=int, default=None,
-                        help="camera resolution to render (default: the model's input resolution)")  # fmt: skip
+    parser.add_argument(
+        "--num-envs", type=int, default=8, help="envs stepped together per process (one batched inference)"
+    )
+    parser.add_argument(
+        "--replan-steps", type=int, default=8, help="actions of each chunk executed open-loop before replanning"
+    )
+    parser.add_argument(
+        "--max-steps", type=int, default=None, help="cap on env steps per trial (default: the task's time limit)"
+    )
+    parser.add_argument(
+        "--image-size",
+        type=int,
+        default=None,
+        help="camera resolution to render (default: the model's input resolution)",
+    )
     parser.add_argument("--videos", type=int, default=0, help="write GIFs of the first N trials of each task")
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: CHECKPOINT/eval)")
     parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
@@ -43,7 +61,9 @@ def task_conditions(tasks: list[str], embodiment: str | None) -> list[Condition]
             candidates = [e for e, t in TASKS if t == task]
             if len(candidates) != 1:
                 known = ", ".join(f"{e}/{t}" for e, t in TASKS)
-                raise ConfigError(f"--task {task!r}: expected one embodiment with this task, found {candidates or 'none'}; known tasks: {known}")
+                raise ConfigError(
+                    f"--task {task!r}: expected one embodiment with this task, found {candidates or 'none'}; known tasks: {known}"
+                )
             conditions.append((candidates[0], task))
         else:
             conditions.append((get_task(embodiment, task).embodiment, task))
@@ -55,7 +75,9 @@ def task_conditions(tasks: list[str], embodiment: str | None) -> list[Condition]
 def check_checkpoint(checkpoint_dir: Path) -> Path:
     """The step folder to evaluate (a run folder means its latest step), before any env starts."""
     if not checkpoint_dir.is_dir():
-        raise CheckpointError(f"--checkpoint {checkpoint_dir} is not a directory; pass the folder `morphformer train` wrote")
+        raise CheckpointError(
+            f"--checkpoint {checkpoint_dir} is not a directory; pass the folder `morphformer train` wrote"
+        )
     from morphformer.train.checkpoint import resolve_checkpoint
 
     return resolve_checkpoint(checkpoint_dir)
@@ -83,8 +105,10 @@ def describe(results: dict[Condition, TaskResult]) -> str:
         progress = ""
         if (reached := result.progress()) is not None:
             lifted, closest, start = reached
-            progress = (f"; lifted in {lifted.successes}/{lifted.trials}, median closest approach to the target "
-                        f"{100 * closest:.1f} cm (from {100 * start:.1f} cm)")  # fmt: skip
+            progress = (
+                f"; lifted in {lifted.successes}/{lifted.trials}, median closest approach to the target "
+                f"{100 * closest:.1f} cm (from {100 * start:.1f} cm)"
+            )
         lines.append(
             f"{embodiment}/{task}: SR {100 * rate.sr:.1f}% ± {100 * rate.half_width:.1f} "
             f"(Wilson 95% CI {100 * rate.ci_low:.1f}–{100 * rate.ci_high:.1f}; {rate.successes}/{rate.trials}), "
@@ -120,8 +144,14 @@ def run(args: argparse.Namespace) -> int:
         result.save(out)
     # the table's row label: the paper's variant the morphology is, else the run's name
     variant = variant_of(saved_config(checkpoint).model.morphology) or meta["train"]["name"]
-    summary = {**results_summary(results), "variant": variant, "checkpoint": str(checkpoint), "out": str(out),
-               "image_size": image_size, "seconds": round(time.perf_counter() - start, 1)}  # fmt: skip
+    summary = {
+        **results_summary(results),
+        "variant": variant,
+        "checkpoint": str(checkpoint),
+        "out": str(out),
+        "image_size": image_size,
+        "seconds": round(time.perf_counter() - start, 1),
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     (out / "table.md").write_text(report_markdown({variant: results}))
     print(describe(results))

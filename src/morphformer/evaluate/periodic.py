@@ -29,11 +29,15 @@ class CheckpointLoader:
         return load_policy(self.checkpoint_dir, embodiment=embodiment)
 
 
-def evaluate_checkpoint(checkpoint_dir: str | Path, conditions: Sequence[Condition], config: RolloutConfig) -> dict[Condition, TaskResult]:
+def evaluate_checkpoint(
+    checkpoint_dir: str | Path, conditions: Sequence[Condition], config: RolloutConfig
+) -> dict[Condition, TaskResult]:
     return evaluate_policy(CheckpointLoader(Path(checkpoint_dir)), conditions, config)
 
 
-def eval_hook(conditions: Sequence[Condition], config: RolloutConfig, curve_path: str | Path) -> Callable[[int, Path], None]:
+def eval_hook(
+    conditions: Sequence[Condition], config: RolloutConfig, curve_path: str | Path
+) -> Callable[[int, Path], None]:
     """`on_eval(step, checkpoint_dir)` for `morphformer.train.trainer.train`: evaluates the
     checkpoint and appends `{"step", "results": [per-task stats]}` to `curve_path`."""
     curve_path = Path(curve_path)
@@ -53,7 +57,9 @@ def read_curve(curve_path: str | Path) -> list[tuple[int, dict[Condition, Succes
     for line in Path(curve_path).read_text().splitlines():
         entry = json.loads(line)
         rates = {
-            (r["embodiment"], r["task"]): SuccessRate(r["successes"], r["trials"], r["ci_low"], r["ci_high"], r["mean_time_to_success"])
+            (r["embodiment"], r["task"]): SuccessRate(
+                r["successes"], r["trials"], r["ci_low"], r["ci_high"], r["mean_time_to_success"]
+            )
             for r in entry["results"]
         }
         points.append((int(entry["step"]), rates))

@@ -57,7 +57,7 @@ def _embodiments(conditions: Sequence[Condition]) -> list[str]:
 
 
 def summary_columns(row: Mapping[Condition, SuccessRate]) -> dict[str, SuccessRate | float]:
-    """"Avg" (pooled SuccessRate) and, with several embodiments, "Macro" (a float)."""
+    """ "Avg" (pooled SuccessRate) and, with several embodiments, "Macro" (a float)."""
     columns: dict[str, SuccessRate | float] = {"Avg": pooled(row.values())}
     per_embodiment = {
         embodiment: pooled(rate for (emb, _), rate in row.items() if emb == embodiment)
@@ -135,7 +135,9 @@ def progress_table(results: Mapping[str, Mapping[Condition, TaskResult]]) -> str
                 cells.append("–")
             else:
                 lifted, closest, start = reached
-                cells.append(f"{100 * lifted.sr:.0f} ± {100 * lifted.half_width:.0f}; {100 * closest:.1f} of {100 * start:.1f} cm")
+                cells.append(
+                    f"{100 * lifted.sr:.0f} ± {100 * lifted.half_width:.0f}; {100 * closest:.1f} of {100 * start:.1f} cm"
+                )
         lines.append(f"| {variant_label(name)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -169,7 +171,9 @@ def latex_table_head(caption: str, first_column: str, header: Sequence[str]) -> 
     ]
 
 
-def latex_table(results: ResultTable, caption: str = "Success rate (SR\\%) with the Wilson 95\\% CI half-width.") -> str:
+def latex_table(
+    results: ResultTable, caption: str = "Success rate (SR\\%) with the Wilson 95\\% CI half-width."
+) -> str:
     """A booktabs table like the paper's (needs `booktabs` and `ulem` for \\uline)."""
     header, rows = _table_cells(results)
     marks = [rank_marks([row[c][0] for row in rows]) for c in range(len(header))]
@@ -237,18 +241,29 @@ def learning_curves(curves: Mapping[str, LearningCurve], path: str | Path, metri
     for name, curve in curves.items():
         steps = [step for step, _ in curve]
         per_embodiment = [
-            {e: pooled(r for (emb, _), r in row.items() if emb == e) for e in embodiments if any(emb == e for emb, _ in row)}
+            {
+                e: pooled(r for (emb, _), r in row.items() if emb == e)
+                for e in embodiments
+                if any(emb == e for emb, _ in row)
+            }
             for _, row in curve
         ]
         for ax, panel in zip(axes[0], panels):
             if panel == "Macro":
-                ax.plot(steps, [100 * macro_sr(rates) for rates in per_embodiment], marker="o", label=variant_label(name))
+                ax.plot(
+                    steps, [100 * macro_sr(rates) for rates in per_embodiment], marker="o", label=variant_label(name)
+                )
                 continue
             points = [(s, rates[panel]) for s, rates in zip(steps, per_embodiment) if panel in rates]
             xs = [s for s, _ in points]
             (line,) = ax.plot(xs, [100 * r.sr for _, r in points], marker="o", label=variant_label(name))
-            ax.fill_between(xs, [100 * r.ci_low for _, r in points], [100 * r.ci_high for _, r in points],
-                            color=line.get_color(), alpha=0.2)  # fmt: skip
+            ax.fill_between(
+                xs,
+                [100 * r.ci_low for _, r in points],
+                [100 * r.ci_high for _, r in points],
+                color=line.get_color(),
+                alpha=0.2,
+            )
     for ax, panel in zip(axes[0], panels):
         ax.set_title(f"{panel} {metric}" if panel == "Macro" else f"{panel} (Avg {metric})")
         ax.set_xlabel("training step")

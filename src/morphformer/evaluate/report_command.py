@@ -20,11 +20,19 @@ SUMMARY_FILE = "summary.json"  # what `morphformer eval` writes beside its per-t
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("eval_dirs", type=Path, nargs="+", help="folders `morphformer eval` wrote (its --out), one row each")
-    parser.add_argument("--label", action="append", default=None,
-                        help="row label of each folder, in order (default: the variant of its checkpoint)")  # fmt: skip
+    parser.add_argument(
+        "eval_dirs", type=Path, nargs="+", help="folders `morphformer eval` wrote (its --out), one row each"
+    )
+    parser.add_argument(
+        "--label",
+        action="append",
+        default=None,
+        help="row label of each folder, in order (default: the variant of its checkpoint)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="folder for table.md, table.tex and sr_bar.png")
-    parser.add_argument("--json", action="store_true", help="print the rows' per-task SR and intervals as one JSON object, last line")
+    parser.add_argument(
+        "--json", action="store_true", help="print the rows' per-task SR and intervals as one JSON object, last line"
+    )
 
 
 def load_eval_dir(directory: Path) -> tuple[str, dict[Condition, TaskResult]]:
@@ -44,7 +52,9 @@ def load_eval_dir(directory: Path) -> tuple[str, dict[Condition, TaskResult]]:
     else:
         files, label = sorted(directory.glob("trials_*.json")), directory.name
     if not files:
-        raise ConfigError(f"{directory}: no `morphformer eval` results here (no {SUMMARY_FILE}, no trials_*.json); pass the folder eval wrote")
+        raise ConfigError(
+            f"{directory}: no `morphformer eval` results here (no {SUMMARY_FILE}, no trials_*.json); pass the folder eval wrote"
+        )
     results = [TaskResult.load(path) for path in files]
     return label, {(r.embodiment, r.task): r for r in results}
 
@@ -53,13 +63,17 @@ def run(args: argparse.Namespace) -> int:
     from morphformer.evaluate.report import bar_chart, latex_table, report_markdown, success_rates
 
     if args.label is not None and len(args.label) != len(args.eval_dirs):
-        raise ConfigError(f"got {len(args.label)} --label for {len(args.eval_dirs)} folders; give one per folder, in order")
+        raise ConfigError(
+            f"got {len(args.label)} --label for {len(args.eval_dirs)} folders; give one per folder, in order"
+        )
     rows: dict[str, dict[Condition, TaskResult]] = {}
     for i, directory in enumerate(args.eval_dirs):
         variant, results = load_eval_dir(directory)
         label = args.label[i] if args.label else variant
         if label in rows:
-            raise ConfigError(f"two folders are labelled {label!r} ({directory} and an earlier one); name the rows with --label")
+            raise ConfigError(
+                f"two folders are labelled {label!r} ({directory} and an earlier one); name the rows with --label"
+            )
         rows[label] = results
     table = success_rates(rows)
     markdown = report_markdown(rows)
@@ -70,5 +84,9 @@ def run(args: argparse.Namespace) -> int:
     print(markdown, end="")
     print(f"table.md, table.tex and sr_bar.png in {args.out}")
     if args.json:
-        print(json.dumps({label: {f"{e}/{t}": r.summary() for (e, t), r in results.items()} for label, results in rows.items()}))
+        print(
+            json.dumps(
+                {label: {f"{e}/{t}": r.summary() for (e, t), r in results.items()} for label, results in rows.items()}
+            )
+        )
     return 0

@@ -116,7 +116,11 @@ class TaskResult:
     def progress(self) -> tuple[SuccessRate, float, float] | None:
         """(lift_rate, median closest approach to the target, median start distance; m), or None
         where the env does not report all three."""
-        lifted, closest, start = self.lift_rate, self.median("min_target_distance"), self.median("start_target_distance")
+        lifted, closest, start = (
+            self.lift_rate,
+            self.median("min_target_distance"),
+            self.median("start_target_distance"),
+        )
         return None if lifted is None or closest is None or start is None else (lifted, closest, start)
 
     def summary(self) -> dict[str, Any]:
@@ -127,8 +131,13 @@ class TaskResult:
             "median_closest_approach_m": self.median("min_target_distance"),
             "median_start_distance_m": self.median("start_target_distance"),
         }
-        return {"embodiment": self.embodiment, "task": self.task, "replan_steps": self.replan_steps, **self.rate.to_dict(),
-                "progress": progress}  # fmt: skip
+        return {
+            "embodiment": self.embodiment,
+            "task": self.task,
+            "replan_steps": self.replan_steps,
+            **self.rate.to_dict(),
+            "progress": progress,
+        }
 
     def save(self, out_dir: str | Path) -> tuple[Path, Path]:
         """Per-trial results as `trials_<embodiment>_<task>.csv` and `.json` under out_dir."""
@@ -140,7 +149,9 @@ class TaskResult:
             writer = csv.DictWriter(f, fieldnames=TRIAL_FIELDS)
             writer.writeheader()
             writer.writerows(asdict(t) for t in self.trials)
-        json_path.write_text(json.dumps({**self.summary(), "per_trial": [asdict(t) for t in self.trials]}, indent=1) + "\n")
+        json_path.write_text(
+            json.dumps({**self.summary(), "per_trial": [asdict(t) for t in self.trials]}, indent=1) + "\n"
+        )
         return csv_path, json_path
 
     @classmethod
@@ -197,7 +208,9 @@ def _plan(policy: RobotPolicy, slots: Sequence[_Slot], replan_steps: int) -> Non
     """One batched inference for every slot without planned actions."""
     chunks = np.asarray(policy.infer_batch([slot.obs for slot in slots]), dtype=np.float32)
     if chunks.ndim != 3 or chunks.shape[0] != len(slots):
-        raise RuntimeError(f"policy.infer_batch returned shape {chunks.shape} for {len(slots)} observations; expected [b, H, J]")
+        raise RuntimeError(
+            f"policy.infer_batch returned shape {chunks.shape} for {len(slots)} observations; expected [b, H, J]"
+        )
     if replan_steps > chunks.shape[1]:
         raise ConfigError(f"--replan-steps {replan_steps} exceeds the policy's action horizon H={chunks.shape[1]}")
     for slot, chunk in zip(slots, chunks):
@@ -274,7 +287,9 @@ def _seed_sampling(seed: int) -> None:
     np.random.seed(seed)
 
 
-def trials_in_process(policy: RobotPolicy, condition: Condition, seeds: Sequence[int], config: RolloutConfig) -> list[TrialResult]:
+def trials_in_process(
+    policy: RobotPolicy, condition: Condition, seeds: Sequence[int], config: RolloutConfig
+) -> list[TrialResult]:
     """One shard of seeds in this process. Its results depend on the policy, the seeds and the
     config, not on which process runs it or what ran there before (the sampling noise is seeded
     from the shard's first seed): a caller that keeps its shards fixed (the study runner's blocks)
@@ -292,7 +307,9 @@ def trials_in_process(policy: RobotPolicy, condition: Condition, seeds: Sequence
     return run_trials(policy, make_env, seeds, config.replan_steps, config.num_envs, config.max_steps, record)
 
 
-def _worker(loader: PolicyLoader, condition: Condition, seeds: Sequence[int], config: RolloutConfig) -> list[TrialResult]:
+def _worker(
+    loader: PolicyLoader, condition: Condition, seeds: Sequence[int], config: RolloutConfig
+) -> list[TrialResult]:
     import torch
 
     torch.set_num_threads(1)  # workers share the cores; one intra-op thread each
@@ -320,9 +337,13 @@ def evaluate_policy(
         for condition in conditions:
             if is_loader and condition[0] not in policies:
                 policies[condition[0]] = policy(condition[0])
-            trials[condition] = trials_in_process(policies[condition[0]] if is_loader else policy, condition, seeds, config)
+            trials[condition] = trials_in_process(
+                policies[condition[0]] if is_loader else policy, condition, seeds, config
+            )
     else:
-        jobs = [(c, shard.tolist()) for c in conditions for shard in np.array_split(seeds, config.workers) if len(shard)]
+        jobs = [
+            (c, shard.tolist()) for c in conditions for shard in np.array_split(seeds, config.workers) if len(shard)
+        ]
         with ProcessPoolExecutor(config.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = [(c, pool.submit(_worker, policy, c, shard, config)) for c, shard in jobs]
             trials = {c: [] for c in conditions}

@@ -25,12 +25,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     summary = commands.add_parser("summary", help="parameter counts of a preset x variant (no weights allocated)")
     mask = commands.add_parser("mask", help="picture of the full attention mask for an embodiment")
     for sub in (summary, mask):
-        sub.add_argument("--preset", default="pi05" if sub is summary else "tiny", help=f"model size: {', '.join(PRESETS)}")
+        sub.add_argument(
+            "--preset", default="pi05" if sub is summary else "tiny", help=f"model size: {', '.join(PRESETS)}"
+        )
         sub.add_argument("--variant", default="baseline", help=f"morphology variant: {', '.join(MORPHOLOGY_VARIANTS)}")
     summary.add_argument("--json", action="store_true", help="print one JSON object")
     mask.add_argument("--embodiment", required=True, help="built-in embodiment name or a .urdf/.xml path")
-    mask.add_argument("--mask", choices=TOPOLOGY_KINDS, default=None,
-                      help="topology kind of the KT->KT block (turns kinematic tokens on; default: the variant's)")  # fmt: skip
+    mask.add_argument(
+        "--mask",
+        choices=TOPOLOGY_KINDS,
+        default=None,
+        help="topology kind of the KT->KT block (turns kinematic tokens on; default: the variant's)",
+    )
     mask.add_argument("--plot", type=Path, required=True, help="output image (PNG, PDF, SVG)")
 
 
@@ -58,9 +64,11 @@ def parameter_summary(config: Pi05Config) -> dict:
     def count(*names: str) -> int:
         return sum(p.numel() for name in names for p in getattr(model, name).parameters())
 
-    morphology = {} if model.morphology is None else {
-        name: sum(p.numel() for p in module.parameters()) for name, module in model.morphology.named_children()
-    }  # fmt: skip
+    morphology = (
+        {}
+        if model.morphology is None
+        else {name: sum(p.numel() for p in module.parameters()) for name, module in model.morphology.named_children()}
+    )
     vlm = count("vision", "projector", "vlm")
     action = count("expert", "action_in_proj", "action_out_proj", "time_mlp_in", "time_mlp_out")
     return {
@@ -167,9 +175,10 @@ def describe_layers(layers: list[int]) -> str:
     steps = {b - a for a, b in zip(layers, layers[1:])}
     if len(layers) > 3 and len(steps) == 1:
         step = steps.pop()
-        return f"layers {layers[0]}-{layers[-1]}" if step == 1 else f"layers {layers[0]}, {layers[1]}, ..., {layers[-1]}"
+        return (
+            f"layers {layers[0]}-{layers[-1]}" if step == 1 else f"layers {layers[0]}, {layers[1]}, ..., {layers[-1]}"
+        )
     return "layers " + ", ".join(map(str, layers))
-
 
 
 def run(args: argparse.Namespace) -> int:

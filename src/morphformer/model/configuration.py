@@ -40,8 +40,12 @@ def check_fields(config: Any, zero_ok: tuple[str, ...] = ()) -> None:
             raise ConfigError(f"{f.name} must be true or false, got {value!r}")
         if kind is int and (isinstance(value, bool) or not isinstance(value, int) or value < low):
             raise ConfigError(f"{f.name} must be an integer >= {low}, got {value!r}")
-        if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
-                              or not (value >= 0 if low == 0 else value > 0)):  # fmt: skip
+        if kind is float and (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+            or not (value >= 0 if low == 0 else value > 0)
+        ):
             raise ConfigError(f"{f.name} must be a finite number {'>=' if low == 0 else '>'} 0, got {value!r}")
 
 
@@ -144,13 +148,23 @@ class Pi05Config:
 
     def __post_init__(self) -> None:
         check_fields(self, zero_ok=("env_state_dim",))
-        for name, kind in (("vision", SiglipConfig), ("vlm", GemmaConfig), ("expert", GemmaConfig), ("morphology", MorphologyConfig)):
+        for name, kind in (
+            ("vision", SiglipConfig),
+            ("vlm", GemmaConfig),
+            ("expert", GemmaConfig),
+            ("morphology", MorphologyConfig),
+        ):
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         if (self.vlm.depth, self.vlm.num_heads, self.vlm.num_kv_heads, self.vlm.head_dim) != (
-            self.expert.depth, self.expert.num_heads, self.expert.num_kv_heads, self.expert.head_dim
-        ):  # fmt: skip
-            raise ConfigError("VLM and action expert must share depth, heads, kv heads and head_dim (one attention per layer)")
+            self.expert.depth,
+            self.expert.num_heads,
+            self.expert.num_kv_heads,
+            self.expert.head_dim,
+        ):
+            raise ConfigError(
+                "VLM and action expert must share depth, heads, kv heads and head_dim (one attention per layer)"
+            )
         if self.env_state_dim and self.env_state_in_prompt:
             raise ConfigError("the environment state goes in one way: env_state_dim (a token) or env_state_in_prompt")
         if self.horizon % self.morphology.chunks:

@@ -53,7 +53,10 @@ LEGACY_RENAMES: tuple[tuple[str, str], ...] = (
     ("paligemma_with_expert.paligemma.language_model.model.", "paligemma_with_expert.paligemma.model.language_model."),
     ("paligemma_with_expert.paligemma.language_model.lm_head.", "paligemma_with_expert.paligemma.lm_head."),
     ("paligemma_with_expert.paligemma.vision_tower.", "paligemma_with_expert.paligemma.model.vision_tower."),
-    ("paligemma_with_expert.paligemma.multi_modal_projector.", "paligemma_with_expert.paligemma.model.multi_modal_projector."),
+    (
+        "paligemma_with_expert.paligemma.multi_modal_projector.",
+        "paligemma_with_expert.paligemma.model.multi_modal_projector.",
+    ),
     ("action_time_mlp_in.", "time_mlp_in."),
     ("action_time_mlp_out.", "time_mlp_out."),
 )
@@ -128,7 +131,9 @@ def read_safetensors(path: str | Path) -> dict[str, Tensor]:
     path = Path(path)
     files = sorted(path.glob("*.safetensors")) if path.is_dir() else [path]
     if not files or not all(f.is_file() for f in files):
-        raise CheckpointError(f"{path}: no .safetensors checkpoint there; pass a model.safetensors file or its directory")
+        raise CheckpointError(
+            f"{path}: no .safetensors checkpoint there; pass a model.safetensors file or its directory"
+        )
     state_dict: dict[str, Tensor] = {}
     for file in files:
         try:

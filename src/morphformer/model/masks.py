@@ -91,11 +91,13 @@ def attention_masks(
     key_valid = torch.cat([prefix_valid.to(torch.bool), *suffix_valid], dim=1)  # [b, K]
     num_keys = key_valid.shape[1]
 
-    group = torch.cat([
-        torch.full((num_prefix,), PREFIX, device=device),
-        torch.full((num_actions,), ACTION, device=device),
-        torch.full((num_kt,), KINEMATIC, device=device),
-    ])  # fmt: skip
+    group = torch.cat(
+        [
+            torch.full((num_prefix,), PREFIX, device=device),
+            torch.full((num_actions,), ACTION, device=device),
+            torch.full((num_kt,), KINEMATIC, device=device),
+        ]
+    )
     # rules[query group, key group]: may a query of that group see a key of that group?
     rules = torch.tensor(
         [[True, False, False], [True, True, True], [True, kt_attend_actions, True]], dtype=torch.bool, device=device

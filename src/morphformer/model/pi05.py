@@ -149,10 +149,15 @@ class Pi05Policy(nn.Module):
             images = torch.cat([obs.images[c] for c in cameras], dim=0)  # all cameras in one tower call
             tokens += self.projector(self.vision(images)).chunk(len(cameras), dim=0)
             valid += [obs.image_masks[c][:, None].expand(-1, tokens[0].shape[1]) for c in cameras]
-        for proj, value, name in ((self.state_proj, obs.state, "state"), (self.env_state_proj, obs.env_state, "env_state")):
+        for proj, value, name in (
+            (self.state_proj, obs.state, "state"),
+            (self.env_state_proj, obs.env_state, "env_state"),
+        ):
             if proj is not None:
                 if value is None:
-                    raise ValueError(f"this model reads the observation's {name} (a continuous token); the batch has none")
+                    raise ValueError(
+                        f"this model reads the observation's {name} (a continuous token); the batch has none"
+                    )
                 tokens.append(proj(value.to(self.dtype)))
                 valid.append(torch.ones_like(obs.token_mask[:, :1]))
         dtype = tokens[0].dtype if tokens else self.dtype
@@ -294,7 +299,11 @@ class Pi05Policy(nn.Module):
 
     @torch.no_grad()
     def sample_actions(
-        self, obs: Observation, emb: EmbodimentBatch | None = None, noise: Tensor | None = None, num_steps: int | None = None
+        self,
+        obs: Observation,
+        emb: EmbodimentBatch | None = None,
+        noise: Tensor | None = None,
+        num_steps: int | None = None,
     ) -> Tensor:
         """Euler integration of the velocity from t = 1 (noise) to t = 0 -> actions [b, H, 32] float32."""
         num_steps = num_steps or self.config.num_steps

@@ -13,16 +13,25 @@ from morphformer.serve.server import DEFAULT_MAX_MESSAGE_BYTES
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, help="checkpoint directory written by `morphformer train`")
-    parser.add_argument("--host", default="127.0.0.1", help="address to bind (default: loopback only; the server has no authentication)")
-    parser.add_argument("--port", type=int, default=8000, help="TCP port (default: 8000, openpi's; 0 picks a free one)")
-    parser.add_argument("--embodiment", default=None,
-                        help="serve only this embodiment (default: every one the checkpoint was trained on; "
-                             "with several, each request names its own with 'embodiment')")  # fmt: skip
-    parser.add_argument("--device", default=None, help="torch device for inference (default: cuda if available, else cpu)")
     parser.add_argument(
-        "--max-message-mb", type=float, default=DEFAULT_MAX_MESSAGE_BYTES / 2**20,
+        "--host", default="127.0.0.1", help="address to bind (default: loopback only; the server has no authentication)"
+    )
+    parser.add_argument("--port", type=int, default=8000, help="TCP port (default: 8000, openpi's; 0 picks a free one)")
+    parser.add_argument(
+        "--embodiment",
+        default=None,
+        help="serve only this embodiment (default: every one the checkpoint was trained on; "
+        "with several, each request names its own with 'embodiment')",
+    )
+    parser.add_argument(
+        "--device", default=None, help="torch device for inference (default: cuda if available, else cpu)"
+    )
+    parser.add_argument(
+        "--max-message-mb",
+        type=float,
+        default=DEFAULT_MAX_MESSAGE_BYTES / 2**20,
         help="largest request accepted, in MiB; bigger frames close the connection with code 1009",
-    )  # fmt: skip
+    )
 
 
 def check_arguments(args: argparse.Namespace) -> int:
@@ -32,7 +41,9 @@ def check_arguments(args: argparse.Namespace) -> int:
     if not 0 <= args.port <= 65535:
         raise ConfigError(f"--port {args.port}: give a TCP port in 0..65535 (0 picks a free one)")
     if not math.isfinite(args.max_message_mb) or args.max_message_mb <= 0 or int(args.max_message_mb * 2**20) < 1:
-        raise ConfigError(f"--max-message-mb {args.max_message_mb:g}: give a size > 0 in MiB (default {DEFAULT_MAX_MESSAGE_BYTES / 2**20:g})")
+        raise ConfigError(
+            f"--max-message-mb {args.max_message_mb:g}: give a size > 0 in MiB (default {DEFAULT_MAX_MESSAGE_BYTES / 2**20:g})"
+        )
     return int(args.max_message_mb * 2**20)
 
 
@@ -44,8 +55,10 @@ def listen(host: str, port: int) -> socket.socket:
         return socket.create_server((host, port), family=socket.AF_INET6 if ":" in host else socket.AF_INET)
     except OSError as err:
         reason = err.strerror or str(err)
-        raise ConfigError(f"cannot listen on {host}:{port} ({reason}); pick another --port (0 picks a free one) "
-                          "or stop the process that holds it")  # fmt: skip
+        raise ConfigError(
+            f"cannot listen on {host}:{port} ({reason}); pick another --port (0 picks a free one) "
+            "or stop the process that holds it"
+        )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -59,7 +59,9 @@ def _state(request: dict, spec: ObservationSpec) -> np.ndarray:
     elif all(k in request for k in DROID_STATE_KEYS):
         key, parts = " + ".join(DROID_STATE_KEYS), [request[k] for k in DROID_STATE_KEYS]
     else:
-        raise RequestError(f"request has no state: send 'observation/state' ({spec.state_dim} floats) or DROID's {' and '.join(map(repr, DROID_STATE_KEYS))}")
+        raise RequestError(
+            f"request has no state: send 'observation/state' ({spec.state_dim} floats) or DROID's {' and '.join(map(repr, DROID_STATE_KEYS))}"
+        )
     state = np.concatenate([_numeric_vector(key, part) for part in parts]).astype(np.float32)
     if state.shape != (spec.state_dim,):
         raise RequestError(f"{key!r} has {state.shape[0]} values; this policy's state has {spec.state_dim}")
@@ -85,7 +87,9 @@ def _image(key: str, value: Any) -> np.ndarray:
         raise RequestError(f"{key!r} must be H x W x 3 or 3 x H x W, got shape {value.shape}")
     image = value if value.shape[-1] == 3 else np.moveaxis(value, 0, -1)
     if image.shape[0] < 1 or image.shape[1] < 1:
-        raise RequestError(f"{key!r} is an empty image ({image.shape[0]} x {image.shape[1]} pixels); send at least 1 x 1")
+        raise RequestError(
+            f"{key!r} is an empty image ({image.shape[0]} x {image.shape[1]} pixels); send at least 1 x 1"
+        )
     if image.dtype == np.uint8:
         return np.array(image)  # a writable copy: decoded arrays are read-only views of the frame
     if image.dtype.kind == "f" and np.isfinite(image).all() and 0.0 <= image.min() and image.max() <= 1.0:
@@ -106,11 +110,15 @@ def request_to_observation(request: Any, spec: ObservationSpec) -> dict:
     for camera in spec.cameras:
         found = _first_present(request, spec.image_keys(camera))
         if found is None:
-            raise RequestError(f"request has no image for camera {camera!r}: send one of {', '.join(map(repr, spec.image_keys(camera)))}")
+            raise RequestError(
+                f"request has no image for camera {camera!r}: send one of {', '.join(map(repr, spec.image_keys(camera)))}"
+            )
         images[camera] = _image(*found)
     observation = {"state": _state(request, spec), "images": images, "task": prompt}
     if "observation/environment_state" in request:  # the policy's transform checks its width
-        env_state = _numeric_vector("observation/environment_state", request["observation/environment_state"]).astype(np.float32)
+        env_state = _numeric_vector("observation/environment_state", request["observation/environment_state"]).astype(
+            np.float32
+        )
         if not np.isfinite(env_state).all():
             raise RequestError("'observation/environment_state' contains NaN or inf")
         observation["environment_state"] = env_state

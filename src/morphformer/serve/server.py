@@ -60,8 +60,13 @@ class ServedEmbodiment:
     joints: tuple[str, ...] = ()
 
     def describe(self) -> dict:
-        return {"action_horizon": self.action_shape[0], "action_dim": self.action_shape[1], "state_dim": self.spec.state_dim,
-                "cameras": list(self.spec.cameras), "joints": list(self.joints)}  # fmt: skip
+        return {
+            "action_horizon": self.action_shape[0],
+            "action_dim": self.action_shape[1],
+            "state_dim": self.spec.state_dim,
+            "cameras": list(self.spec.cameras),
+            "joints": list(self.joints),
+        }
 
 
 class PolicyServer:
@@ -83,11 +88,16 @@ class PolicyServer:
         self.policy = policy
         self.embodiments = dict(embodiments)
         if len(self.embodiments) == 1:
-            (name, served), = self.embodiments.items()
+            ((name, served),) = self.embodiments.items()
             described = {"embodiment": name, **served.describe()}
         else:
             described = {"embodiments": {name: served.describe() for name, served in self.embodiments.items()}}
-        self.metadata = {"server": "morphformer", **described, "max_message_bytes": max_message_bytes, **(metadata or {})}
+        self.metadata = {
+            "server": "morphformer",
+            **described,
+            "max_message_bytes": max_message_bytes,
+            **(metadata or {}),
+        }
         self.max_message_bytes = max_message_bytes
         self._infer_lock = threading.Lock()
 
@@ -96,9 +106,13 @@ class PolicyServer:
         if name is None and len(self.embodiments) == 1:
             return next(iter(self.embodiments))
         if name is None:
-            raise RequestError(f"this server drives {', '.join(self.embodiments)}: add 'embodiment': <one of them> to the request")
+            raise RequestError(
+                f"this server drives {', '.join(self.embodiments)}: add 'embodiment': <one of them> to the request"
+            )
         if not isinstance(name, str):
-            raise RequestError(f"'embodiment' must be a string, one of {', '.join(self.embodiments)}; got {type(name).__name__} {name!r:.80}")
+            raise RequestError(
+                f"'embodiment' must be a string, one of {', '.join(self.embodiments)}; got {type(name).__name__} {name!r:.80}"
+            )
         if name not in self.embodiments:
             raise RequestError(f"'embodiment' {name!r} is not served here; choose from {', '.join(self.embodiments)}")
         return name
@@ -153,7 +167,10 @@ class PolicyServer:
         if sock is not None:
             host = sock.getsockname()[0]
         if host not in LOOPBACK_HOSTS:
-            log.warning("binding %s: the policy server has no authentication; anyone who can reach this address can drive it", host)
+            log.warning(
+                "binding %s: the policy server has no authentication; anyone who can reach this address can drive it",
+                host,
+            )
         where = {"sock": sock} if sock is not None else {"host": host, "port": port}
         return serve(
             self._handle,
@@ -183,8 +200,12 @@ def _health_check(connection: ServerConnection, request: Request) -> Response | 
     return None
 
 
-def policy_server_for(checkpoint: str, device: str | None = None, embodiment: str | None = None,
-                      max_message_bytes: int = DEFAULT_MAX_MESSAGE_BYTES) -> PolicyServer:  # fmt: skip
+def policy_server_for(
+    checkpoint: str,
+    device: str | None = None,
+    embodiment: str | None = None,
+    max_message_bytes: int = DEFAULT_MAX_MESSAGE_BYTES,
+) -> PolicyServer:
     """A `morphformer train` checkpoint -> a PolicyServer for `embodiment`, or for every
     embodiment it was trained on (one model in memory; requests name theirs).
 

@@ -27,7 +27,12 @@ def _encode_default(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         if obj.dtype.kind not in _ALLOWED_KINDS:
             raise TypeError(f"cannot send a numpy array of dtype {obj.dtype}")
-        return {b"__ndarray__": True, b"data": np.ascontiguousarray(obj).tobytes(), b"dtype": obj.dtype.str, b"shape": obj.shape}
+        return {
+            b"__ndarray__": True,
+            b"data": np.ascontiguousarray(obj).tobytes(),
+            b"dtype": obj.dtype.str,
+            b"shape": obj.shape,
+        }
     if isinstance(obj, np.generic):
         if obj.dtype.kind not in _ALLOWED_KINDS:
             raise TypeError(f"cannot send a numpy scalar of dtype {obj.dtype}")
@@ -49,13 +54,17 @@ def _decode_hook(obj: dict) -> Any:
     if b"__ndarray__" in obj:
         dtype = _numeric_dtype(obj.get(b"dtype"))
         shape, data = obj.get(b"shape"), obj.get(b"data")
-        if not isinstance(shape, (list, tuple)) or len(shape) > _MAX_DIMS or not all(
-            isinstance(n, int) and n >= 0 for n in shape
+        if (
+            not isinstance(shape, (list, tuple))
+            or len(shape) > _MAX_DIMS
+            or not all(isinstance(n, int) and n >= 0 for n in shape)
         ):
             raise RequestError(f"array shape {shape!r} is not a list of at most {_MAX_DIMS} non-negative ints")
         if not isinstance(data, bytes) or len(data) != math.prod(shape) * dtype.itemsize:
             size = len(data) if isinstance(data, bytes) else type(data).__name__
-            raise RequestError(f"array of shape {tuple(shape)} and dtype {dtype} needs {math.prod(shape) * dtype.itemsize} bytes, got {size}")
+            raise RequestError(
+                f"array of shape {tuple(shape)} and dtype {dtype} needs {math.prod(shape) * dtype.itemsize} bytes, got {size}"
+            )
         return np.frombuffer(data, dtype=dtype).reshape(shape)
     if b"__npgeneric__" in obj:
         dtype = _numeric_dtype(obj.get(b"dtype"))
@@ -78,4 +87,6 @@ def unpackb(payload: bytes) -> Any:
     except RequestError:
         raise
     except Exception as err:  # msgpack raises several unrelated types for corrupt input
-        raise RequestError(f"request is not valid msgpack-numpy ({type(err).__name__}{f': {err}' if str(err) else ''})") from err
+        raise RequestError(
+            f"request is not valid msgpack-numpy ({type(err).__name__}{f': {err}' if str(err) else ''})"
+        ) from err

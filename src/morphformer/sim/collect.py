@@ -87,25 +87,46 @@ class Rollout:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--embodiment", required=True, help="built-in embodiment, e.g. panda (see `morphformer sim list`)")
+    parser.add_argument(
+        "--embodiment", required=True, help="built-in embodiment, e.g. panda (see `morphformer sim list`)"
+    )
     parser.add_argument("--task", required=True, help="task id of that embodiment, e.g. cube_in_bowl")
     parser.add_argument("--episodes", type=int, required=True, help="number of successful episodes to keep")
     parser.add_argument("--out", type=Path, required=True, help="dataset directory to create")
     parser.add_argument("--workers", type=int, default=1, help="processes rolling out episodes (default 1)")
-    parser.add_argument("--seed", type=int, default=DEMO_SEED,
-                        help=f"first episode seed; later attempts use seed+1, ... (default {DEMO_SEED}: evaluation uses 0, 1, ...)")  # fmt: skip
-    parser.add_argument("--obs-mode", choices=OBS_MODES, default="rgb",
-                        help="rgb: record both cameras (default); state: no camera features (much faster)")  # fmt: skip
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=DEMO_SEED,
+        help=f"first episode seed; later attempts use seed+1, ... (default {DEMO_SEED}: evaluation uses 0, 1, ...)",
+    )
+    parser.add_argument(
+        "--obs-mode",
+        choices=OBS_MODES,
+        default="rgb",
+        help="rgb: record both cameras (default); state: no camera features (much faster)",
+    )
     parser.add_argument("--image-size", type=int, default=64, help="camera resolution in pixels (square; rgb only)")
-    parser.add_argument("--action-mode", choices=ACTION_MODES, default=None,
-                        help="what the action column holds: absolute joint targets or arm joint velocities (default: the rig's)")  # fmt: skip
-    parser.add_argument("--action-noise", type=float, default=None, metavar="SIGMA",
-                        help="DART: std (rad) of Gaussian noise on the executed arm-joint targets (velocity mode: "
-                             "SIGMA x control rate rad/s); labels stay clean (default: the rig's)")  # fmt: skip
+    parser.add_argument(
+        "--action-mode",
+        choices=ACTION_MODES,
+        default=None,
+        help="what the action column holds: absolute joint targets or arm joint velocities (default: the rig's)",
+    )
+    parser.add_argument(
+        "--action-noise",
+        type=float,
+        default=None,
+        metavar="SIGMA",
+        help="DART: std (rad) of Gaussian noise on the executed arm-joint targets (velocity mode: "
+        "SIGMA x control rate rad/s); labels stay clean (default: the rig's)",
+    )
     parser.add_argument(
         "--max-attempts", type=int, default=None, help="give up after this many episodes (default 2*episodes+10)"
     )
-    parser.add_argument("--repo-id", default=None, help="LeRobot repo id recorded in the dataset (default local/<out name>)")
+    parser.add_argument(
+        "--repo-id", default=None, help="LeRobot repo id recorded in the dataset (default local/<out name>)"
+    )
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset at --out")
     parser.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
 
@@ -285,7 +306,9 @@ def rollout(env, seed: int, action_noise: float = 0.0) -> Rollout:
     done = False
     while not done:
         action = expert.action(obs)
-        executed = (action + noise.normal(0.0, 1.0, action.shape) * scale).astype(np.float32) if action_noise else action
+        executed = (
+            (action + noise.normal(0.0, 1.0, action.shape) * scale).astype(np.float32) if action_noise else action
+        )
         for key, value in zip(rows, (obs["state"], obs["environment_state"], action, executed)):
             rows[key].append(np.asarray(value, dtype=np.float32))
         for camera in images:
@@ -455,7 +478,9 @@ def _make_staging_dir(out: Path) -> Path:
         shutil.rmtree(staging, ignore_errors=True)
         staging.mkdir()
     except OSError as err:
-        raise SimError(f"--out {out}: cannot write there ({err.strerror}: {err.filename}); choose a writable location") from err
+        raise SimError(
+            f"--out {out}: cannot write there ({err.strerror}: {err.filename}); choose a writable location"
+        ) from err
     return staging
 
 

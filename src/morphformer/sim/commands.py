@@ -81,5 +81,7 @@ def _show(args: argparse.Namespace) -> int:
     env.close()
     frames = [obs["images"][name] for name in env.camera_names]
     Image.fromarray(np.concatenate(frames, axis=1)).save(out)
-    print(f"{out}: {' | '.join(env.camera_names)} of {args.embodiment}/{args.task} seed {args.seed} ({env.instruction!r})")
+    print(
+        f"{out}: {' | '.join(env.camera_names)} of {args.embodiment}/{args.task} seed {args.seed} ({env.instruction!r})"
+    )
     return 0

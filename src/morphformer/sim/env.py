@@ -157,7 +157,9 @@ class PickPlaceEnv(gymnasium.Env):
             raise SimError("call reset() before step()")
         action = np.asarray(action, np.float64).reshape(-1)
         if action.shape != (self.embodiment.num_joints,):
-            raise SimError(f"action has {action.shape[0]} dims; {self.embodiment.name} takes {self.embodiment.num_joints}")
+            raise SimError(
+                f"action has {action.shape[0]} dims; {self.embodiment.name} takes {self.embodiment.num_joints}"
+            )
         if not np.all(np.isfinite(action)):
             raise SimError(f"action has non-finite values: {action}")
         self.data.ctrl[:] = self.action_to_target(action)
@@ -270,8 +272,10 @@ class PickPlaceEnv(gymnasium.Env):
 
     def _observation(self) -> dict[str, Any]:
         obs: dict[str, Any] = {
-            "state": self.joint_positions(), "environment_state": self.environment_state(), "task": self.task.instruction,
-        }  # fmt: skip
+            "state": self.joint_positions(),
+            "environment_state": self.environment_state(),
+            "task": self.task.instruction,
+        }
         if self.obs_mode == "rgb":
             obs["images"] = {name: self._render_camera(name) for name in CAMERAS}
         else:
@@ -303,7 +307,13 @@ def make_env(
     """A `PickPlaceEnv` for a built-in embodiment/task pair (`morphformer sim list`); control_hz and
     action_mode None take the rig's defaults."""
     return PickPlaceEnv(
-        embodiment, task, obs_mode=obs_mode, image_size=image_size, control_hz=control_hz, action_mode=action_mode, **kwargs
+        embodiment,
+        task,
+        obs_mode=obs_mode,
+        image_size=image_size,
+        control_hz=control_hz,
+        action_mode=action_mode,
+        **kwargs,
     )
 
 

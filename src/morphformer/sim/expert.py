@@ -61,7 +61,9 @@ class DlsIk:
         self.local = _rotation(np.asarray(arm.approach, float), np.asarray(arm.closing, float))
         moved = {self.model.jnt_bodyid[j.id] for j in joints}
         self.clearance = [  # (body, lowest z) of this arm's links that must stay above the table
-            (self.model.body(name).id, z) for name, z in env.rig.link_clearance.items() if self.model.body(name).id in moved
+            (self.model.body(name).id, z)
+            for name, z in env.rig.link_clearance.items()
+            if self.model.body(name).id in moved
         ]
         self.damping, self.posture = damping, posture
         self._jacp, self._jacr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
@@ -81,9 +83,14 @@ class DlsIk:
         return float(err + (0.05 * np.linalg.norm(frame[:, 1] - closing) if closing is not None else 0.0))
 
     def solve(
-        self, q: np.ndarray, pos: np.ndarray, approach: np.ndarray, closing: np.ndarray | None,
-        rest: np.ndarray, iterations: int = 8,
-    ) -> np.ndarray:  # fmt: skip
+        self,
+        q: np.ndarray,
+        pos: np.ndarray,
+        approach: np.ndarray,
+        closing: np.ndarray | None,
+        rest: np.ndarray,
+        iterations: int = 8,
+    ) -> np.ndarray:
         """Arm joint positions bringing the TCP to `pos` with the approach axis along `approach`
         (and the closing axis along `closing` unless None), starting from `q`."""
         target = _rotation(approach, closing if closing is not None else np.zeros(3))
@@ -147,10 +154,16 @@ class PickPlaceExpert:
     PHASES = ("approach", "descend", "close", "lift", "carry", "lower", "release", "retreat", "done")
     # phase -> (waypoint: index into _poses(), gripper closed, seconds to wait there)
     PHASE_POSE = {
-        "approach": (1, False, 0.0), "descend": (0, False, 0.0), "close": (0, True, 0.7), "lift": (2, True, 0.0),
-        "carry": (3, True, 0.0), "lower": (4, True, 0.0), "release": (4, False, 0.6), "retreat": (3, False, 0.0),
+        "approach": (1, False, 0.0),
+        "descend": (0, False, 0.0),
+        "close": (0, True, 0.7),
+        "lift": (2, True, 0.0),
+        "carry": (3, True, 0.0),
+        "lower": (4, True, 0.0),
+        "release": (4, False, 0.6),
+        "retreat": (3, False, 0.0),
         "done": (3, False, np.inf),
-    }  # fmt: skip
+    }
 
     def __init__(self, env: PickPlaceEnv, seed: int, noise: ExpertNoise = ExpertNoise()):
         self.env = env
@@ -234,7 +247,9 @@ class PickPlaceExpert:
         Returns the worst waypoint's error (m)."""
         arm = self.arm_idx
         options = [(yaw, tilt) for tilt in self.env.rig.approach_tilts for yaw in yaws]
-        starts = [self.home[arm]] if np.allclose(self.command[arm], self.home[arm]) else [self.command[arm], self.home[arm]]
+        starts = (
+            [self.home[arm]] if np.allclose(self.command[arm], self.home[arm]) else [self.command[arm], self.home[arm]]
+        )
         scored, best = [], np.inf
         for rank, (yaw, tilt) in enumerate(options):
             self.closing = None if yaw is None else np.array([np.cos(yaw), np.sin(yaw), 0.0])
@@ -259,9 +274,12 @@ class PickPlaceExpert:
     def _poses(self) -> tuple[np.ndarray, ...]:
         """TCP waypoints: grasp, hover (above the grasp), lifted, carried (above the place), place."""
         return (
-            self.grasp, self.grasp + [0.0, 0.0, self.hover], np.append(self.grasp[:2], self.carry_z),
-            np.append(self.place[:2], self.carry_z), self.place,
-        )  # fmt: skip
+            self.grasp,
+            self.grasp + [0.0, 0.0, self.hover],
+            np.append(self.grasp[:2], self.carry_z),
+            np.append(self.place[:2], self.carry_z),
+            self.place,
+        )
 
     def _set_hold(self, hold: np.ndarray) -> None:
         """Object centre minus TCP while held: the TCP's place target puts the object at `drop`."""

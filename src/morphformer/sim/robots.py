@@ -84,19 +84,39 @@ class RobotRig:
 
 
 _PANDA_HAND = Arm(
-    joints=tuple(f"panda_joint{i}" for i in range(1, 8)), ee_link="panda_hand", tcp=(0.0, 0.0, 0.1034),
-    approach=(0.0, 0.0, 1.0), closing=(0.0, 1.0, 0.0), gripper="panda_finger_joint1",
-    gripper_open=0.04, gripper_closed=0.0,
-)  # fmt: skip
+    joints=tuple(f"panda_joint{i}" for i in range(1, 8)),
+    ee_link="panda_hand",
+    tcp=(0.0, 0.0, 0.1034),
+    approach=(0.0, 0.0, 1.0),
+    closing=(0.0, 1.0, 0.0),
+    gripper="panda_finger_joint1",
+    gripper_open=0.04,
+    gripper_closed=0.0,
+)
 
 
 def _g1_arm(side: str) -> Arm:
     return Arm(
-        joints=tuple(f"{side}_{j}_joint" for j in (
-            "shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw")),
-        ee_link=f"{side}_gripper_hand", tcp=(0.0, 0.0, 0.09), approach=(0.0, 0.0, 1.0), closing=(0.0, 1.0, 0.0),
-        gripper=f"{side}_gripper_joint", gripper_open=0.035, gripper_closed=0.0,
-    )  # fmt: skip
+        joints=tuple(
+            f"{side}_{j}_joint"
+            for j in (
+                "shoulder_pitch",
+                "shoulder_roll",
+                "shoulder_yaw",
+                "elbow",
+                "wrist_roll",
+                "wrist_pitch",
+                "wrist_yaw",
+            )
+        ),
+        ee_link=f"{side}_gripper_hand",
+        tcp=(0.0, 0.0, 0.09),
+        approach=(0.0, 0.0, 1.0),
+        closing=(0.0, 1.0, 0.0),
+        gripper=f"{side}_gripper_joint",
+        gripper_open=0.035,
+        gripper_closed=0.0,
+    )
 
 
 RIGS: dict[str, RobotRig] = {
@@ -104,40 +124,70 @@ RIGS: dict[str, RobotRig] = {
         base_pos=(0.0, 0.0, 0.0),
         home={"panda_joint2": -0.6, "panda_joint4": -2.4, "panda_joint6": 1.8, "panda_joint7": 0.785},
         arms=(_PANDA_HAND,),
-        action_mode="absolute", control_hz=15.0,  # DROID's rate; position targets (the benchmark binds them as `delta`)
+        action_mode="absolute",
+        control_hz=15.0,  # DROID's rate; position targets (the benchmark binds them as `delta`)
         grasp_yaw=-np.pi / 2,
         scene_camera=((0.95, -0.42, 0.5), (0.42, 0.0, 0.05)),
         wrist_camera=((0.06, 0.0, 0.02), (0.0, 0.0, 0.25)),
-        default_kp=400.0, kp={"panda_joint5": 150.0, "panda_joint6": 150.0, "panda_joint7": 150.0,
-                              "panda_finger_joint1": 800.0},
+        default_kp=400.0,
+        kp={"panda_joint5": 150.0, "panda_joint6": 150.0, "panda_joint7": 150.0, "panda_finger_joint1": 800.0},
     ),
     "so101": RobotRig(
         base_pos=(0.0, 0.0, 0.0),
         home={"shoulder_lift": -0.3, "elbow_flex": 0.3, "wrist_flex": 1.2, "gripper": 0.2},
         # TCP 2 cm off the fixed jaw's face: the fruit (r 1.9 cm) is grasped lying against it, so the
         # closing revolute jaw does not sweep it out towards the tips (3 cm: 92 % expert successes)
-        arms=(Arm(("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"), "gripper",
-                  tcp=(0.07, 0.02, 0.0), approach=(1.0, 0.0, 0.0), closing=(0.0, 1.0, 0.0), gripper="gripper",
-                  gripper_open=1.5, gripper_closed=0.0),),
+        arms=(
+            Arm(
+                ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"),
+                "gripper",
+                tcp=(0.07, 0.02, 0.0),
+                approach=(1.0, 0.0, 0.0),
+                closing=(0.0, 1.0, 0.0),
+                gripper="gripper",
+                gripper_open=1.5,
+                gripper_closed=0.0,
+            ),
+        ),
         scene_camera=((0.5, -0.32, 0.3), (0.2, 0.0, 0.02)),
         wrist_camera=((0.0, 0.0, 0.035), (0.1, 0.012, 0.0)),
-        hover=0.06, clearance=0.03, approach_tilts=(0.35,), speed=0.15, default_kp=30.0, kp={"gripper": 1.5}, armature=0.01,
+        hover=0.06,
+        clearance=0.03,
+        approach_tilts=(0.35,),
+        speed=0.15,
+        default_kp=30.0,
+        kp={"gripper": 1.5},
+        armature=0.01,
     ),
     "g1_dex1": RobotRig(
-        base_pos=(0.0, 0.0, -0.12), table_x=(0.075, 1.0),  # seated at the table edge
-        home={"left_shoulder_pitch_joint": -0.8, "right_shoulder_pitch_joint": -0.8, "left_shoulder_roll_joint": 0.2,
-              "right_shoulder_roll_joint": -0.2, "left_wrist_pitch_joint": -0.8, "right_wrist_pitch_joint": -0.8},
+        base_pos=(0.0, 0.0, -0.12),
+        table_x=(0.075, 1.0),  # seated at the table edge
+        home={
+            "left_shoulder_pitch_joint": -0.8,
+            "right_shoulder_pitch_joint": -0.8,
+            "left_shoulder_roll_joint": 0.2,
+            "right_shoulder_roll_joint": -0.2,
+            "left_wrist_pitch_joint": -0.8,
+            "right_wrist_pitch_joint": -0.8,
+        },
         arms=(_g1_arm("left"), _g1_arm("right")),
         scene_camera=((0.06, 0.0, 0.46), (0.4, 0.0, 0.0)),  # a head camera
         wrist_camera=((0.05, 0.0, 0.0), (0.0, 0.0, 0.25)),
         ik_range={"left_shoulder_roll_joint": (-0.45, 1.2), "right_shoulder_roll_joint": (-1.2, 0.45)},
-        idle={"left_shoulder_roll_joint": 0.7, "right_shoulder_roll_joint": -0.7, "left_shoulder_pitch_joint": -0.5,
-              "right_shoulder_pitch_joint": -0.5},
+        idle={
+            "left_shoulder_roll_joint": 0.7,
+            "right_shoulder_roll_joint": -0.7,
+            "left_shoulder_pitch_joint": -0.5,
+            "right_shoulder_pitch_joint": -0.5,
+        },
         link_clearance={"left_elbow_link": 0.04, "right_elbow_link": 0.04},  # elbow sphere r 2.6 cm
         clearance=0.045,  # over the box's 6.5 cm walls: carrying higher took poses out of one arm's reach
-        hover=0.07, approach_tilts=(0.3, 0.6, 0.9, 1.2), default_kp=200.0, kp={"left_gripper_joint": 1000.0, "right_gripper_joint": 1000.0},
+        hover=0.07,
+        approach_tilts=(0.3, 0.6, 0.9, 1.2),
+        default_kp=200.0,
+        kp={"left_gripper_joint": 1000.0, "right_gripper_joint": 1000.0},
     ),
-}  # fmt: skip
+}
 
 
 def get_rig(embodiment: str) -> RobotRig:

@@ -158,9 +158,15 @@ def _add_object(spec: mujoco.MjSpec, name: str, placed: Placed) -> None:
     body.add_freejoint(name=name)
     geom_quat = [np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0] if kind.lying else [1.0, 0.0, 0.0, 0.0]
     body.add_geom(
-        name=name, type=_GEOM[kind.shape], size=[s * placed.scale for s in kind.size] + [0.0] * (3 - len(kind.size)),
-        quat=geom_quat, rgba=list(placed.rgba), mass=kind.mass, friction=[kind.friction, *OBJECT_FRICTION], condim=6,
-    )  # fmt: skip
+        name=name,
+        type=_GEOM[kind.shape],
+        size=[s * placed.scale for s in kind.size] + [0.0] * (3 - len(kind.size)),
+        quat=geom_quat,
+        rgba=list(placed.rgba),
+        mass=kind.mass,
+        friction=[kind.friction, *OBJECT_FRICTION],
+        condim=6,
+    )
 
 
 def _add_container(spec: mujoco.MjSpec, name: str, placed: Placed) -> None:
@@ -178,9 +184,12 @@ def _add_container(spec: mujoco.MjSpec, name: str, placed: Placed) -> None:
         for k in range(ROUND_WALL_SEGMENTS):
             angle = 2 * np.pi * k / ROUND_WALL_SEGMENTS
             body.add_geom(
-                type=box, size=[t / 2, half_len, h / 2], rgba=rgba, quat=_yaw_quat(angle),
+                type=box,
+                size=[t / 2, half_len, h / 2],
+                rgba=rgba,
+                quat=_yaw_quat(angle),
                 pos=[radius * np.cos(angle), radius * np.sin(angle), f + h / 2],
-            )  # fmt: skip
+            )
     else:
         body.add_geom(type=box, size=[hx + t, hy + t, f / 2], pos=[0, 0, f / 2], rgba=rgba)
         for sx in (-1, 1):
@@ -209,7 +218,9 @@ def build_scene(base: mujoco.MjSpec, embodiment: Embodiment, rig: RobotRig, layo
 
     world = spec.worldbody
     world.add_light(name="top", pos=[0.3, 0.0, 2.0], dir=[0.0, 0.2, -1.0], castshadow=False, diffuse=[0.5, 0.5, 0.5])
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1], pos=[0, 0, -0.75], rgba=[0.3, 0.32, 0.35, 1])
+    world.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1], pos=[0, 0, -0.75], rgba=[0.3, 0.32, 0.35, 1]
+    )
     x_lo, x_hi = rig.table_x
     table = world.add_body(name="table", pos=[(x_lo + x_hi) / 2, 0.0, -TABLE_THICKNESS / 2])
     half = [(x_hi - x_lo) / 2, TABLE_HALF_WIDTH, TABLE_THICKNESS / 2]

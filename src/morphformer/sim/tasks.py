@@ -148,10 +148,13 @@ def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) ->
     taken: list[tuple[float, float, float]] = []  # (x, y, radius)
 
     def place(
-        kind: ObjectKind | ContainerKind, size_jitter: float, required: bool = True,
-        near: tuple[float, float] | None = None, yaw_range: tuple[float, float] = (-np.pi, np.pi),
+        kind: ObjectKind | ContainerKind,
+        size_jitter: float,
+        required: bool = True,
+        near: tuple[float, float] | None = None,
+        yaw_range: tuple[float, float] = (-np.pi, np.pi),
         region: tuple[tuple[float, float], tuple[float, float]] | None = None,
-    ) -> Placed | None:  # fmt: skip
+    ) -> Placed | None:
         (x_lo, x_hi), (y_lo, y_hi) = task.workspace
         scale = float(rng.uniform(1.0 - size_jitter, 1.0 + size_jitter))
         radius = kind.footprint(scale)
@@ -162,13 +165,19 @@ def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) ->
             ex = ey = radius
         (x_lo, x_hi), (y_lo, y_hi) = (x_lo + ex, x_hi - ex), (y_lo + ey, y_hi - ey)  # where its centre may lie
         if region is not None:  # the task's smaller range for this thing's centre
-            (x_lo, x_hi), (y_lo, y_hi) = (max(x_lo, region[0][0]), min(x_hi, region[0][1])), (max(y_lo, region[1][0]), min(y_hi, region[1][1]))
+            (x_lo, x_hi), (y_lo, y_hi) = (
+                (max(x_lo, region[0][0]), min(x_hi, region[0][1])),
+                (max(y_lo, region[1][0]), min(y_hi, region[1][1])),
+            )
         if x_hi < x_lo or y_hi < y_lo:
             raise SimError(f"task {task.embodiment}/{task.name}: {kind.name!r} does not fit in the workspace")
         for _ in range(max_tries):
             x = float(rng.uniform(x_lo, x_hi))
             y = float(rng.uniform(y_lo, y_hi))
-            if near is not None and not task.min_separation <= np.hypot(x - near[0], y - near[1]) <= task.max_separation:
+            if (
+                near is not None
+                and not task.min_separation <= np.hypot(x - near[0], y - near[1]) <= task.max_separation
+            ):
                 continue
             if np.hypot(x, y) > task.reach:
                 continue
@@ -195,7 +204,12 @@ def sample_layout(task: Task, rng: np.random.Generator, max_tries: int = 200) ->
 
 
 # --- the objects and containers of the built-in tasks -------------------------------------------------
-RED, GREEN, BLUE, YELLOW = (0.85, 0.12, 0.1, 1.0), (0.2, 0.7, 0.25, 1.0), (0.15, 0.3, 0.85, 1.0), (0.95, 0.85, 0.15, 1.0)
+RED, GREEN, BLUE, YELLOW = (
+    (0.85, 0.12, 0.1, 1.0),
+    (0.2, 0.7, 0.25, 1.0),
+    (0.15, 0.3, 0.85, 1.0),
+    (0.95, 0.85, 0.15, 1.0),
+)
 
 CUBE = ObjectKind("cube", "box", (0.025, 0.025, 0.025), RED, 0.08)
 CAN = ObjectKind("can", "cylinder", (0.027, 0.045), (0.55, 0.6, 0.7, 1.0), 0.1)
@@ -239,17 +253,28 @@ _PANDA_CONTAINER_REGION = ((0.42, 0.62), (0.05, 0.25))
 
 
 def _panda_task(
-    name: str, instruction: str, obj: ObjectKind, container: ContainerKind, obj_yaw: tuple[float, float] = (-np.pi, np.pi),
+    name: str,
+    instruction: str,
+    obj: ObjectKind,
+    container: ContainerKind,
+    obj_yaw: tuple[float, float] = (-np.pi, np.pi),
     gap: float = 0.0,
-) -> Task:  # fmt: skip
+) -> Task:
     """gap: m by which a large container's and its object's regions are pulled apart from y = 0."""
     (ox, (oy_lo, oy_hi)), (cx, (cy_lo, cy_hi)) = _PANDA_OBJ_REGION, _PANDA_CONTAINER_REGION
     return Task(
-        "panda", name, instruction, obj, container, _PANDA_WORKSPACE, obj_yaw=obj_yaw,
-        obj_region=(ox, (oy_lo, oy_hi - gap)), container_region=(cx, (cy_lo + gap, cy_hi)),
+        "panda",
+        name,
+        instruction,
+        obj,
+        container,
+        _PANDA_WORKSPACE,
+        obj_yaw=obj_yaw,
+        obj_region=(ox, (oy_lo, oy_hi - gap)),
+        container_region=(cx, (cy_lo + gap, cy_hi)),
         distractor_objects=tuple(o for o in _PANDA_OBJECTS if o is not obj),
         distractor_containers=tuple(c for c in _PANDA_CONTAINERS if c is not container),
-    )  # fmt: skip
+    )
 
 
 TASKS: dict[tuple[str, str], Task] = {
@@ -264,23 +289,39 @@ TASKS: dict[tuple[str, str], Task] = {
         # Placement regions as the Panda's (fruit on the right, plate on the left): the quickstart's
         # baseline went from 36 % to 68 % on this task with them (docs/design/learning.md).
         Task(
-            "so101", "orange_on_plate", "grab the orange and place it into the plate", ORANGE, PLATE,
-            workspace=((0.12, 0.34), (-0.2, 0.2)), reach=0.34, min_separation=0.18, distractor_objects=(LIME, SMALL_BLOCK),
-            obj_region=((0.16, 0.28), (-0.18, -0.06)), container_region=((0.19, 0.27), (0.05, 0.135)),
-            num_distractors=(1, 1), p_distractor_container=0.0,
+            "so101",
+            "orange_on_plate",
+            "grab the orange and place it into the plate",
+            ORANGE,
+            PLATE,
+            workspace=((0.12, 0.34), (-0.2, 0.2)),
+            reach=0.34,
+            min_separation=0.18,
+            distractor_objects=(LIME, SMALL_BLOCK),
+            obj_region=((0.16, 0.28), (-0.18, -0.06)),
+            container_region=((0.19, 0.27), (0.05, 0.135)),
+            num_distractors=(1, 1),
+            p_distractor_container=0.0,
         ),
         # The G1 carries with one arm, so block and box lie within 25 cm of each other and 38 cm of
         # its base (further, its expert failed on reach: carries that could not lower into the box).
         # Placement regions (block on its right, box near the middle) were tried and not kept: the
         # exact-pose probe imitated 7/30 instead of 3/30, but random flailing succeeded 6/600, not 2/600.
         Task(
-            "g1_dex1", "red_block_in_yellow_box", "pick up the red block and place it inside the yellow box",
-            RED_BLOCK, YELLOW_BOX, workspace=((0.22, 0.38), (-0.26, 0.26)), max_separation=0.25, min_gap=0.05,
+            "g1_dex1",
+            "red_block_in_yellow_box",
+            "pick up the red block and place it inside the yellow box",
+            RED_BLOCK,
+            YELLOW_BOX,
+            workspace=((0.22, 0.38), (-0.26, 0.26)),
+            max_separation=0.25,
+            min_gap=0.05,
             obj_yaw=_BOX_YAW,
-            distractor_objects=(BLUE_BLOCK, GREEN_BLOCK), distractor_containers=(BLUE_BOX,),
+            distractor_objects=(BLUE_BLOCK, GREEN_BLOCK),
+            distractor_containers=(BLUE_BOX,),
         ),
     )
-}  # fmt: skip
+}
 
 
 def get_task(embodiment: str, task: str) -> Task:

@@ -1,9 +1,9 @@
 """`morphformer study list | run NAME | report NAME`: the paper's tables rerun on the CPU benchmark.
 
-    morphformer study list
-    morphformer study run droid_variants [--out results/droid_variants] [--work runs/study/droid_variants]
-                                         [--seeds K] [--trials N] [--workers W] [--conditions A,B] [--allow-uncalibrated]
-    morphformer study report droid_variants [--out results/droid_variants]
+morphformer study list
+morphformer study run droid_variants [--out results/droid_variants] [--work runs/study/droid_variants]
+                                     [--seeds K] [--trials N] [--workers W] [--conditions A,B] [--allow-uncalibrated]
+morphformer study report droid_variants [--out results/droid_variants]
 """
 
 from __future__ import annotations
@@ -17,15 +17,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     actions.add_parser("list", help="the studies, their conditions and estimated hours on this machine")
     run = actions.add_parser("run", help="train and evaluate every condition of a study (resumes where it stopped)")
     run.add_argument("name", help="a study of `morphformer study list`")
-    run.add_argument("--out", type=Path, default=None, help="results folder, small files to commit (default results/NAME)")
-    run.add_argument("--work", type=Path, default=None, help="datasets and checkpoints, kept out of git (default runs/study/NAME)")
+    run.add_argument(
+        "--out", type=Path, default=None, help="results folder, small files to commit (default results/NAME)"
+    )
+    run.add_argument(
+        "--work", type=Path, default=None, help="datasets and checkpoints, kept out of git (default runs/study/NAME)"
+    )
     run.add_argument("--seeds", type=int, default=None, help="training seeds 0..K-1 (default: the study's)")
-    run.add_argument("--trials", type=int, default=None, help="trials per task at the final step (default: the study's budget)")
+    run.add_argument(
+        "--trials", type=int, default=None, help="trials per task at the final step (default: the study's budget)"
+    )
     run.add_argument("--workers", type=int, default=1, help="processes for collection and evaluation (default 1)")
-    run.add_argument("--conditions", default=None, metavar="A,B",
-                     help="run only these conditions (e.g. baseline, to calibrate the budget); default all")  # fmt: skip
-    run.add_argument("--allow-uncalibrated", action="store_true",
-                     help="run a study whose budget is not calibrated yet (to check the pipeline, not to compare)")  # fmt: skip
+    run.add_argument(
+        "--conditions",
+        default=None,
+        metavar="A,B",
+        help="run only these conditions (e.g. baseline, to calibrate the budget); default all",
+    )
+    run.add_argument(
+        "--allow-uncalibrated",
+        action="store_true",
+        help="run a study whose budget is not calibrated yet (to check the pipeline, not to compare)",
+    )
     report = actions.add_parser("report", help="write report.md, table.tex and the curves from a study's results")
     report.add_argument("name", help="a study of `morphformer study list`")
     report.add_argument("--out", type=Path, default=None, help="results folder (default results/NAME)")
@@ -39,11 +52,23 @@ def list_table() -> str:
     for study in STUDIES.values():
         hours = sum(estimate(study, study.seeds, study.budget.trials).values()) / 3600
         budget = "calibrated" if study.budget.calibrated else "uncalibrated"
-        rows.append((study.name, str(len(study.conditions)), str(study.seeds), str(len(study.conditions) * study.seeds), budget,
-                     f"{hours:.1f}", study.title))  # fmt: skip
+        rows.append(
+            (
+                study.name,
+                str(len(study.conditions)),
+                str(study.seeds),
+                str(len(study.conditions) * study.seeds),
+                budget,
+                f"{hours:.1f}",
+                study.title,
+            )
+        )
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]) - 1)]
     lines = ["  ".join(cell.ljust(width) for cell, width in zip(row, widths)) + "  " + row[-1] for row in rows]
-    return "\n".join(lines) + "\n\nHours: the whole study on this project's 2-core machine, from measured unit costs (an estimate)."
+    return (
+        "\n".join(lines)
+        + "\n\nHours: the whole study on this project's 2-core machine, from measured unit costs (an estimate)."
+    )
 
 
 def _check_counts(args: argparse.Namespace) -> None:
@@ -74,8 +99,14 @@ def run(args: argparse.Namespace) -> int:
     from morphformer.study.runner import RunOptions, run_study, timestamped
 
     work = args.work or Path("runs") / "study" / study.name
-    options = RunOptions(out=out, work=work, seeds=args.seeds or study.seeds, trials=args.trials or study.budget.trials,
-                         workers=args.workers, allow_uncalibrated=args.allow_uncalibrated,
-                         conditions=tuple(c.strip() for c in (args.conditions or "").split(",") if c.strip()))  # fmt: skip
+    options = RunOptions(
+        out=out,
+        work=work,
+        seeds=args.seeds or study.seeds,
+        trials=args.trials or study.budget.trials,
+        workers=args.workers,
+        allow_uncalibrated=args.allow_uncalibrated,
+        conditions=tuple(c.strip() for c in (args.conditions or "").split(",") if c.strip()),
+    )
     run_study(study, options, log=timestamped(work / "study.log"))
     return 0

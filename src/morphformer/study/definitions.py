@@ -45,7 +45,9 @@ class Claim:
 
     def __post_init__(self) -> None:
         if self.op not in OPERATORS:
-            raise StudyError(f"claim {self.left} {self.op} {self.right}: the operator must be one of {', '.join(OPERATORS)}")
+            raise StudyError(
+                f"claim {self.left} {self.op} {self.right}: the operator must be one of {', '.join(OPERATORS)}"
+            )
         if self.left == self.right:
             raise StudyError(f"claim {self.left} {self.op} {self.right} compares a condition with itself")
 
@@ -87,7 +89,9 @@ class Budget:
             if getattr(self, name) < 1:
                 raise StudyError(f"budget {name} must be >= 1, got {getattr(self, name)}")
         if self.train_steps % self.curve_points:
-            raise StudyError(f"budget: train_steps {self.train_steps} is not a multiple of curve_points {self.curve_points}")
+            raise StudyError(
+                f"budget: train_steps {self.train_steps} is not a multiple of curve_points {self.curve_points}"
+            )
         if self.curve_points > 1 and self.curve_trials < 1:
             raise StudyError(f"budget: {self.curve_points} curve points need curve_trials >= 1")
 
@@ -134,7 +138,9 @@ class Study:
         for claim in self.claims:
             for side in (claim.left, claim.right):
                 if side not in names:
-                    raise StudyError(f"study {self.name}: claim {claim} names {side!r}, not one of its conditions ({', '.join(names)})")
+                    raise StudyError(
+                        f"study {self.name}: claim {claim} names {side!r}, not one of its conditions ({', '.join(names)})"
+                    )
         if self.seeds < 1:
             raise StudyError(f"study {self.name}: seeds must be >= 1, got {self.seeds}")
 
@@ -147,12 +153,16 @@ class Study:
 # the paper's trial count; each study's budget is set on its baseline alone, then marked calibrated.
 _PLACEHOLDER = "placeholder (the quickstart's 6000 steps, 100 demos per task): not chosen on the baseline yet"
 PLACEHOLDER = Budget(demos=100, train_steps=6000, trials=300, note=_PLACEHOLDER)
-PLACEHOLDER_CURVES = Budget(demos=100, train_steps=6000, trials=300, curve_points=4, curve_trials=100, note=_PLACEHOLDER)
+PLACEHOLDER_CURVES = Budget(
+    demos=100, train_steps=6000, trials=300, curve_points=4, curve_trials=100, note=_PLACEHOLDER
+)
 
 
 def _variants(protocol: str, rows: tuple[tuple[str, str, float | None], ...], **fields) -> tuple[Condition, ...]:
     """One condition per (variant, label, paper SR) of `protocol`."""
-    return tuple(Condition(variant, f"{protocol}/{variant}", label, paper_sr=paper, **fields) for variant, label, paper in rows)
+    return tuple(
+        Condition(variant, f"{protocol}/{variant}", label, paper_sr=paper, **fields) for variant, label, paper in rows
+    )
 
 
 def _best(best: str, others: tuple[str, ...], statement: str) -> tuple[Claim, ...]:
@@ -196,16 +206,26 @@ MULTI_EMBODIMENT = Study(
         Condition("mix_kt_mix_film", "sim_panda_so101/kt_mix_film", "KT + Mix + FiLM, Panda:SO-101 8:2", paper_sr=21.0),
         Condition("panda_baseline", "sim_panda/baseline", "pi0.5, Panda alone"),
         Condition("panda_kt_mix_film", "sim_panda/kt_mix_film", "KT + Mix + FiLM, Panda alone"),
-        Condition("so101_baseline", "sim_panda_so101/baseline", "pi0.5, SO-101 alone", train_tasks=("orange_on_plate",)),
-        Condition("so101_kt_mix_film", "sim_panda_so101/kt_mix_film", "KT + Mix + FiLM, SO-101 alone",
-                  train_tasks=("orange_on_plate",)),  # fmt: skip
+        Condition(
+            "so101_baseline", "sim_panda_so101/baseline", "pi0.5, SO-101 alone", train_tasks=("orange_on_plate",)
+        ),
+        Condition(
+            "so101_kt_mix_film",
+            "sim_panda_so101/kt_mix_film",
+            "KT + Mix + FiLM, SO-101 alone",
+            train_tasks=("orange_on_plate",),
+        ),
     ),
     budget=PLACEHOLDER_CURVES,
     seeds=2,
     paper_metric="Macro",
     claims=(  # the paper claims Macro SR; Macro has no Wilson interval, so each robot's pooled SR is tested
-        Claim("mix_kt_mix_film", ">", "mix_baseline", "ours above pi0.5 throughout training (Macro SR)", metric="panda"),
-        Claim("mix_kt_mix_film", ">", "mix_baseline", "ours above pi0.5 throughout training (Macro SR)", metric="so101"),
+        Claim(
+            "mix_kt_mix_film", ">", "mix_baseline", "ours above pi0.5 throughout training (Macro SR)", metric="panda"
+        ),
+        Claim(
+            "mix_kt_mix_film", ">", "mix_baseline", "ours above pi0.5 throughout training (Macro SR)", metric="so101"
+        ),
     ),
 )
 
@@ -234,7 +254,8 @@ CHUNKS = Study(
     name="chunks",
     title="Effect of the temporal chunk size G (KT + Mix-Mask + FiLM)",
     conditions=tuple(
-        Condition(f"g{g}", "sim_panda/kt_mix_film", f"G = {g}", overrides=(f"--model.morphology.chunks={g}",)) for g in (1, 2, 4, 8, 16)
+        Condition(f"g{g}", "sim_panda/kt_mix_film", f"G = {g}", overrides=(f"--model.morphology.chunks={g}",))
+        for g in (1, 2, 4, 8, 16)
     ),
     budget=PLACEHOLDER,
     claims=_best("g1", ("g2", "g4", "g8", "g16"), "G = 1 best; larger chunks reduce SR"),
@@ -246,7 +267,9 @@ AKT = Study(
     name="akt",
     title="Effect of auxiliary kinematic tokens M (KT + Mix-Mask)",
     conditions=tuple(
-        Condition(f"m{m}", "sim_panda/kt_mix", f"M = {m}", overrides=(f"--model.morphology.aux_tokens={m}",), paper_sr=paper)
+        Condition(
+            f"m{m}", "sim_panda/kt_mix", f"M = {m}", overrides=(f"--model.morphology.aux_tokens={m}",), paper_sr=paper
+        )
         for m, paper in ((0, 37.0), (1, 47.3), (2, None), (4, None))
     ),
     budget=PLACEHOLDER,
@@ -259,8 +282,13 @@ BIAS_INIT = Study(
     title="Effect of the Soft-Mask bias initialisation",
     conditions=(
         *(
-            Condition(f"soft_{init}", "sim_panda/kt_soft", f"Soft-Mask, {init} init", overrides=(f"--model.morphology.topology_init={init}",),
-                      paper_sr=paper)  # fmt: skip
+            Condition(
+                f"soft_{init}",
+                "sim_panda/kt_soft",
+                f"Soft-Mask, {init} init",
+                overrides=(f"--model.morphology.topology_init={init}",),
+                paper_sr=paper,
+            )
             for init, paper in (("zero", 26.1), ("hard", 25.1), ("mix", 28.1), ("linear", 20.4))
         ),
         Condition("kt_mix", "sim_panda/kt_mix", "KT + Mix-Mask", paper_sr=36.9),
@@ -268,7 +296,10 @@ BIAS_INIT = Study(
     budget=PLACEHOLDER,
     claims=(
         *_best("soft_mix", ("soft_zero", "soft_hard", "soft_linear"), "Mix init best among Soft-Mask inits"),
-        *(Claim(f"soft_{init}", "<", "kt_mix", "every Soft-Mask init below Mix-Mask") for init in ("zero", "hard", "mix", "linear")),
+        *(
+            Claim(f"soft_{init}", "<", "kt_mix", "every Soft-Mask init below Mix-Mask")
+            for init in ("zero", "hard", "mix", "linear")
+        ),
     ),
 )
 
@@ -276,8 +307,13 @@ ENCODERS = Study(
     name="encoders",
     title="Kinematic-token encoder: linear vs lin_swiglu_lin (paper appendix)",
     conditions=tuple(
-        Condition(f"{base}_{encoder}", f"sim_panda/{base}", f"{label}, {encoder}", overrides=(f"--model.morphology.encoder={encoder}",),
-                  paper_sr=paper)  # fmt: skip
+        Condition(
+            f"{base}_{encoder}",
+            f"sim_panda/{base}",
+            f"{label}, {encoder}",
+            overrides=(f"--model.morphology.encoder={encoder}",),
+            paper_sr=paper,
+        )
         for base, label, encoder, paper in (
             ("kt", "KT", "linear", 26.7),
             ("kt", "KT", "lin_swiglu_lin", 36.0),
@@ -297,8 +333,12 @@ FILM_AXIS_FRAME = Study(
     name="film_axis_frame",
     title="FiLM descriptors with joint-frame vs base-frame axes, Panda:SO-101 8:2 (not in the paper)",
     conditions=tuple(
-        Condition(f"axes_{frame}", "sim_panda_so101/kt_mix_film", f"KT + Mix + FiLM, {frame}-frame axes",
-                  overrides=(f"--model.morphology.axis_frame={frame}",))  # fmt: skip
+        Condition(
+            f"axes_{frame}",
+            "sim_panda_so101/kt_mix_film",
+            f"KT + Mix + FiLM, {frame}-frame axes",
+            overrides=(f"--model.morphology.axis_frame={frame}",),
+        )
         for frame in ("joint", "base")
     ),
     budget=PLACEHOLDER,
@@ -306,7 +346,8 @@ FILM_AXIS_FRAME = Study(
 
 # The headline tables first: `study list` shows them in this order.
 STUDIES: dict[str, Study] = {
-    s.name: s for s in (DROID_VARIANTS, MULTI_EMBODIMENT, G1_VARIANTS, CHUNKS, AKT, BIAS_INIT, ENCODERS, FILM_AXIS_FRAME)
+    s.name: s
+    for s in (DROID_VARIANTS, MULTI_EMBODIMENT, G1_VARIANTS, CHUNKS, AKT, BIAS_INIT, ENCODERS, FILM_AXIS_FRAME)
 }
 
 

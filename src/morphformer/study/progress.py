@@ -31,8 +31,15 @@ def format_duration(seconds: float) -> str:
 class StudyProgress:
     """`remaining[i]`: units of each kind job i still has to run; `seconds_per_unit`: the estimate."""
 
-    def __init__(self, study: str, labels: Sequence[str], remaining: Sequence[Mapping[str, int]], seconds_per_unit: Mapping[str, float],
-                 stream=None, interval: float | None = None):  # fmt: skip
+    def __init__(
+        self,
+        study: str,
+        labels: Sequence[str],
+        remaining: Sequence[Mapping[str, int]],
+        seconds_per_unit: Mapping[str, float],
+        stream=None,
+        interval: float | None = None,
+    ):
         self.study, self.labels = study, list(labels)
         self.remaining = [dict(r) for r in remaining]
         self.estimate = dict(seconds_per_unit)

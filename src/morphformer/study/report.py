@@ -57,7 +57,7 @@ def _columns(rows: Mapping[str, SeedRates]) -> list[Condition]:
 
 
 def metric_rate(rates: Mapping[Condition, SuccessRate], metric: str) -> SuccessRate | None:
-    """"Avg": pooled over all tasks; an embodiment: pooled over its tasks (None if it has none)."""
+    """ "Avg": pooled over all tasks; an embodiment: pooled over its tasks (None if it has none)."""
     chosen = [r for (embodiment, _), r in rates.items() if metric in (AVG, embodiment)]
     return pooled(chosen) if chosen else None
 
@@ -83,7 +83,9 @@ def table_cells(rows: Mapping[str, SeedRates]) -> tuple[list[str], dict[str, lis
         row = [_cell(metric_rate(pooled_row, AVG), [metric_rate(r, AVG).sr for r in by_seed.values()])]
         if with_macro:
             macro = _macro(pooled_row)
-            row.append(None if macro is None else Cell(100 * macro, None, _spread([_macro(r) for r in by_seed.values()])))
+            row.append(
+                None if macro is None else Cell(100 * macro, None, _spread([_macro(r) for r in by_seed.values()]))
+            )
         for c in columns:
             row.append(_cell(pooled_row[c], [r[c].sr for r in by_seed.values() if c in r]) if c in pooled_row else None)
         cells[name] = row
@@ -101,7 +103,9 @@ def _cell(rate: SuccessRate, per_seed: Sequence[float]) -> Cell:
 
 def _marks(header: list[str], cells: Mapping[str, list[Cell | None]]) -> dict[str, list[int]]:
     """Per row and column: 1 best pooled SR of the column, 2 second best, else 0."""
-    by_column = [rank_marks([None if row[c] is None else row[c].sr for row in cells.values()]) for c in range(len(header))]
+    by_column = [
+        rank_marks([None if row[c] is None else row[c].sr for row in cells.values()]) for c in range(len(header))
+    ]
     return {name: [by_column[c][r] for c in range(len(header))] for r, name in enumerate(cells)}
 
 
@@ -154,9 +158,14 @@ def latex_table(study: Study, rows: Mapping[str, SeedRates]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def final_rates(summaries: Mapping[str, Mapping[int, dict]], study: Study) -> dict[str, dict[int, dict[Condition, SuccessRate]]]:
+def final_rates(
+    summaries: Mapping[str, Mapping[int, dict]], study: Study
+) -> dict[str, dict[int, dict[Condition, SuccessRate]]]:
     """Per condition (all of the study's, in its order) and seed, the last evaluated step's SRs."""
-    return {c.name: {seed: read_curve(s)[-1][1] for seed, s in sorted(summaries.get(c.name, {}).items())} for c in study.conditions}
+    return {
+        c.name: {seed: read_curve(s)[-1][1] for seed, s in sorted(summaries.get(c.name, {}).items())}
+        for c in study.conditions
+    }
 
 
 def verdicts(study: Study, rows: Mapping[str, SeedRates]) -> list[Verdict]:
@@ -164,7 +173,9 @@ def verdicts(study: Study, rows: Mapping[str, SeedRates]) -> list[Verdict]:
         rates = {seed: metric_rate(r, metric) for seed, r in rows.get(name, {}).items()}
         return {seed: rate for seed, rate in rates.items() if rate is not None}
 
-    return [judge(claim, by_seed(claim.left, claim.metric), by_seed(claim.right, claim.metric)) for claim in study.claims]
+    return [
+        judge(claim, by_seed(claim.left, claim.metric), by_seed(claim.right, claim.metric)) for claim in study.claims
+    ]
 
 
 def _pooled_curve(curves: Sequence[Curve]) -> Curve:
@@ -181,7 +192,11 @@ def _pooled_curve(curves: Sequence[Curve]) -> Curve:
 def write_curves(study: Study, summaries: Mapping[str, Mapping[int, dict]], out: Path) -> list[Path]:
     """Per embodiment, SR vs step of every condition evaluated on it (so a mixture's curve and the
     single-robot run's share a panel); and Macro for the conditions with several embodiments."""
-    curves = {c.label: _pooled_curve([read_curve(s) for s in summaries[c.name].values()]) for c in study.conditions if c.name in summaries}
+    curves = {
+        c.label: _pooled_curve([read_curve(s) for s in summaries[c.name].values()])
+        for c in study.conditions
+        if c.name in summaries
+    }
     embodiments = list(dict.fromkeys(e for curve in curves.values() for _, rates in curve for e, _ in rates))
     paths = []
     for embodiment in embodiments:
@@ -209,7 +224,9 @@ def _partial(study: Study, summaries: Mapping[str, Mapping[int, dict]]) -> list[
             notes.append(f"{condition.label}: {len(seeds)} of {study.seeds} training seeds")
         short = sorted({s["trials"] for s in seeds.values() if s["trials"] < study.budget.trials})
         if short:
-            notes.append(f"{condition.label}: {', '.join(map(str, short))} trials per task, not the budget's {study.budget.trials}")
+            notes.append(
+                f"{condition.label}: {', '.join(map(str, short))} trials per task, not the budget's {study.budget.trials}"
+            )
         if study.budget.calibrated and not all(s.get("budget_calibrated") for s in seeds.values()):
             notes.append(f"{condition.label}: run before the budget was calibrated (--allow-uncalibrated)")
     return notes
@@ -218,7 +235,11 @@ def _partial(study: Study, summaries: Mapping[str, Mapping[int, dict]]) -> list[
 def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], curve_files: Sequence[Path]) -> str:
     rows = final_rates(summaries, study)
     budget = study.budget
-    status = "calibrated" if budget.calibrated else "**uncalibrated** (not a comparison: the benchmark's regime is not frozen)"
+    status = (
+        "calibrated"
+        if budget.calibrated
+        else "**uncalibrated** (not a comparison: the benchmark's regime is not frozen)"
+    )
     partial = _partial(study, summaries)
     lines = [
         f"# Study `{study.name}`: {study.title}" + (" (partial)" if partial else ""),
@@ -248,7 +269,9 @@ def write_report(study: Study, out: Path) -> Path:
     """report.md, table.tex and (for studies with learning curves) curves_*.png into `out`."""
     summaries = load_summaries(study, out)
     if not summaries:
-        raise StudyError(f"{out}: no finished run of study {study.name} (no */seed_*/summary.json); run `morphformer study run {study.name}` first")
+        raise StudyError(
+            f"{out}: no finished run of study {study.name} (no */seed_*/summary.json); run `morphformer study run {study.name}` first"
+        )
     curve_files = write_curves(study, summaries, out) if study.budget.curve_points > 1 else []
     write_atomic(Path(out) / LATEX_FILE, latex_table(study, final_rates(summaries, study)))
     path = Path(out) / REPORT_FILE

@@ -80,7 +80,9 @@ def read_trials(path: Path) -> dict[TrialKey, TrialResult]:
     return trials
 
 
-def task_results(trials: Mapping[TrialKey, TrialResult], step: int, condition: Condition, seeds: range, replan_steps: int) -> TaskResult:
+def task_results(
+    trials: Mapping[TrialKey, TrialResult], step: int, condition: Condition, seeds: range, replan_steps: int
+) -> TaskResult:
     """The trials of `seeds` at one step and task as a TaskResult (all must be present)."""
     rows = tuple(trials[(step, *condition, seed)] for seed in seeds)
     return TaskResult(condition[0], condition[1], rows, replan_steps)
@@ -97,7 +99,9 @@ def check_condition(path: Path, made_with: dict[str, Any]) -> None:
     try:
         recorded = json.loads(path.read_text())
     except (OSError, ValueError) as err:
-        raise _corrupt(path, "condition file", err, f"delete its folder {path.parent} to rerun that condition and seed") from err
+        raise _corrupt(
+            path, "condition file", err, f"delete its folder {path.parent} to rerun that condition and seed"
+        ) from err
     if recorded != made_with:
         key = _first_difference(recorded, made_with)
         raise StudyError(
@@ -117,7 +121,9 @@ def _first_difference(a: Any, b: Any, where: str = "") -> str:
 def write_summary(path: Path, header: dict[str, Any], points: list[tuple[int, dict[Condition, TaskResult]]]) -> None:
     """summary.json: `header` plus, per evaluated step, each task's TaskResult.summary(); `results`
     repeats the final step's."""
-    curve = [{"step": step, "results": {f"{e}/{t}": r.summary() for (e, t), r in rows.items()}} for step, rows in points]
+    curve = [
+        {"step": step, "results": {f"{e}/{t}": r.summary() for (e, t), r in rows.items()}} for step, rows in points
+    ]
     write_atomic(path, json.dumps({**header, "curve": curve, "results": curve[-1]["results"]}, indent=1) + "\n")
 
 
@@ -141,7 +147,13 @@ def read_curve(summary: Mapping[str, Any]) -> Curve:
     for point in summary["curve"]:
         rates = {}
         for label, r in point["results"].items():
-            rate = SuccessRate(int(r["successes"]), int(r["trials"]), float(r["ci_low"]), float(r["ci_high"]), r["mean_time_to_success"])
+            rate = SuccessRate(
+                int(r["successes"]),
+                int(r["trials"]),
+                float(r["ci_low"]),
+                float(r["ci_high"]),
+                r["mean_time_to_success"],
+            )
             if not 0 <= rate.successes <= rate.trials or rate.trials < 1:
                 raise ValueError(f"{label} at step {point['step']}: {rate.successes} successes of {rate.trials} trials")
             rates[(r["embodiment"], r["task"])] = rate

@@ -129,16 +129,22 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
     from morphformer.train.presets import PRESETS
 
     if condition.preset not in PRESETS:
-        raise StudyError(f"study {study.name}, condition {condition.name}: unknown preset {condition.preset!r} (`morphformer train --list`)")
+        raise StudyError(
+            f"study {study.name}, condition {condition.name}: unknown preset {condition.preset!r} (`morphformer train --list`)"
+        )
     preset = PRESETS[condition.preset]
     chosen = [(spec, _task_of(spec)) for spec in preset.datasets]
     if condition.train_tasks:
         chosen = [(spec, task) for spec, task in chosen if task[1] in condition.train_tasks]
         if {t for _, (_, t) in chosen} != set(condition.train_tasks):
-            raise StudyError(f"condition {condition.name}: not every one of train_tasks {condition.train_tasks} is a task of {condition.preset}")
+            raise StudyError(
+                f"condition {condition.name}: not every one of train_tasks {condition.train_tasks} is a task of {condition.preset}"
+            )
     for spec, task in chosen:
         if spec.env_state_key is None:
-            raise StudyError(f"condition {condition.name}: {condition.preset} reads cameras; studies run the state track (sim_* presets)")
+            raise StudyError(
+                f"condition {condition.name}: {condition.preset} reads cameras; studies run the state track (sim_* presets)"
+            )
     datasets = tuple(dataclasses.replace(spec, root=str(Path(work) / "data" / f"{e}_{t}")) for spec, (e, t) in chosen)
     config = with_overrides(preset.replace(datasets=datasets), [*study.overrides, *condition.overrides])
     budget, steps = study.budget, study.budget.train_steps
@@ -170,7 +176,9 @@ def plan(study: Study, options: RunOptions) -> list[Job]:
         for condition in (c for c in study.conditions if not options.conditions or c.name in options.conditions):
             config = train_config(study, condition, seed, options.work)
             tasks = tuple(_task_of(spec) for spec in config.datasets)
-            jobs.append(Job(study, condition, seed, config, tasks, points, results.seed_dir(options.out, condition.name, seed)))
+            jobs.append(
+                Job(study, condition, seed, config, tasks, points, results.seed_dir(options.out, condition.name, seed))
+            )
     return jobs
 
 
@@ -182,9 +190,13 @@ def data_needs(jobs: Sequence[Job]) -> dict[Task, DataNeed]:
     needs: dict[Task, DataNeed] = {}
     for job in jobs:
         for spec, task in zip(job.config.datasets, job.tasks):
-            need = DataNeed(job.study.budget.demos, "state", COMMAND_MODE[spec.action_space], get_rig(task[0]).action_noise)
+            need = DataNeed(
+                job.study.budget.demos, "state", COMMAND_MODE[spec.action_space], get_rig(task[0]).action_noise
+            )
             if needs.setdefault(task, need) != need:
-                raise StudyError(f"study {job.study.name}: {task[0]}/{task[1]} is needed as {needs[task]} and as {need}; split the study")
+                raise StudyError(
+                    f"study {job.study.name}: {task[0]}/{task[1]} is needed as {needs[task]} and as {need}; split the study"
+                )
     return needs
 
 
@@ -209,8 +221,13 @@ def _dataset_ready(root: Path, need: DataNeed) -> bool:
         return False
     made = json.loads(sidecar.read_text())
     seeds = made.get("seeds") or ()
-    return (len(seeds) == need.demos and min(seeds) >= collect.DEMO_SEED and made.get("obs_mode") == need.obs_mode
-            and made.get("action_mode") == need.action_mode and made.get("action_noise") == need.action_noise)  # fmt: skip
+    return (
+        len(seeds) == need.demos
+        and min(seeds) >= collect.DEMO_SEED
+        and made.get("obs_mode") == need.obs_mode
+        and made.get("action_mode") == need.action_mode
+        and made.get("action_noise") == need.action_noise
+    )
 
 
 def collect_datasets(needs: dict[Task, DataNeed], work: Path, workers: int, log: Callable[[str], None]) -> None:
@@ -222,13 +239,25 @@ def collect_datasets(needs: dict[Task, DataNeed], work: Path, workers: int, log:
         if _dataset_ready(root, need):
             continue
         config = collect.CollectConfig(
-            embodiment, task, need.demos, root, workers=workers, obs_mode=need.obs_mode, action_mode=need.action_mode,
-            action_noise=need.action_noise, repo_id=f"local/{embodiment}_{task}", overwrite=True,
-        )  # fmt: skip
+            embodiment,
+            task,
+            need.demos,
+            root,
+            workers=workers,
+            obs_mode=need.obs_mode,
+            action_mode=need.action_mode,
+            action_noise=need.action_noise,
+            repo_id=f"local/{embodiment}_{task}",
+            overwrite=True,
+        )
         start = time.perf_counter()
         if collect.collect(config).short:
-            raise StudyError(f"collect {embodiment}/{task}: the expert fell short of {need.demos} demonstrations (see above)")
-        log(f"collected {embodiment}/{task}: {need.demos} demonstrations in {time.perf_counter() - start:.0f} s -> {root}")
+            raise StudyError(
+                f"collect {embodiment}/{task}: the expert fell short of {need.demos} demonstrations (see above)"
+            )
+        log(
+            f"collected {embodiment}/{task}: {need.demos} demonstrations in {time.perf_counter() - start:.0f} s -> {root}"
+        )
 
 
 # ---- training --------------------------------------------------------------------------------
@@ -298,13 +327,20 @@ def run_block(checkpoint: str, task: Task, seeds: tuple[int, ...], evaluation: E
     """One block of trials (a worker process's job; picklable arguments)."""
     from morphformer.evaluate.rollout import trials_in_process
 
-    config = RolloutConfig(trials=len(seeds), base_seed=seeds[0], replan_steps=evaluation.replan_steps, num_envs=evaluation.num_envs,
-                           max_steps=evaluation.max_steps)  # fmt: skip
+    config = RolloutConfig(
+        trials=len(seeds),
+        base_seed=seeds[0],
+        replan_steps=evaluation.replan_steps,
+        num_envs=evaluation.num_envs,
+        max_steps=evaluation.max_steps,
+    )
     with _one_thread():
         return trials_in_process(_policy(checkpoint, task[0]), task, seeds, config)
 
 
-def evaluate_blocks(job: Job, blocks: list[Block], workers: int, on_block: Callable[[Block, list[TrialResult]], None]) -> None:
+def evaluate_blocks(
+    job: Job, blocks: list[Block], workers: int, on_block: Callable[[Block, list[TrialResult]], None]
+) -> None:
     """Runs `blocks`, calling `on_block` in this process as each finishes (in any order with workers > 1)."""
     from morphformer.train.checkpoint import step_dir
 
@@ -369,7 +405,11 @@ def run_job(job: Job, index: int, workers: int, progress: StudyProgress, log: Ca
         run_dir = job.config.run_dir
         if _trained_steps(run_dir) < job.config.steps:
             start, first = time.perf_counter(), _trained_steps(run_dir)
-            log(f"{job.label}: training {job.config.steps} steps" + (f", resuming at step {first}" if first else "") + f" ({run_dir})")
+            log(
+                f"{job.label}: training {job.config.steps} steps"
+                + (f", resuming at step {first}" if first else "")
+                + f" ({run_dir})"
+            )
             with progress.stage(index, "train", lambda: _logged_step(run_dir) - first):
                 train_job(job)
             log(f"{job.label}: trained in {format_duration(time.perf_counter() - start)}")
@@ -387,10 +427,14 @@ def run_job(job: Job, index: int, workers: int, progress: StudyProgress, log: Ca
             evaluate_blocks(job, blocks, workers, on_block)
         log(f"{job.label}: {total} trials in {format_duration(time.perf_counter() - start)}")
     replan = job.study.evaluation.replan_steps
-    points = [(step, {t: results.task_results(done, step, t, range(n), replan) for t in job.tasks}) for step, n in job.points]
+    points = [
+        (step, {t: results.task_results(done, step, t, range(n), replan) for t in job.tasks}) for step, n in job.points
+    ]
     results.write_summary(job.results_dir / results.SUMMARY_FILE, _summary_header(job), points)
     progress.finish(index)
-    final = ", ".join(f"{e}/{t} {100 * r.rate.sr:.1f} % ± {100 * r.rate.half_width:.1f}" for (e, t), r in points[-1][1].items())
+    final = ", ".join(
+        f"{e}/{t} {100 * r.rate.sr:.1f} % ± {100 * r.rate.half_width:.1f}" for (e, t), r in points[-1][1].items()
+    )
     log(f"{job.label}: finished -> {job.results_dir}: {final}")
 
 
@@ -414,19 +458,25 @@ def run_study(study: Study, options: RunOptions, log: Callable[[str], None] = pr
     whole = estimate(study, options.seeds, options.trials)
     todo = [i for i, job in enumerate(jobs) if not is_finished(job)]
     remaining = [remaining_units(job) if i in todo else {"train": 0, "trial": 0} for i, job in enumerate(jobs)]
-    left = COSTS.per_train_step * sum(r["train"] for r in remaining) + COSTS.per_trial * sum(r["trial"] for r in remaining)
-    log(f"study {study.name}: {len(jobs) // options.seeds} conditions x {options.seeds} seed(s), {study.budget.demos} demos per task, "
+    left = COSTS.per_train_step * sum(r["train"] for r in remaining) + COSTS.per_trial * sum(
+        r["trial"] for r in remaining
+    )
+    log(
+        f"study {study.name}: {len(jobs) // options.seeds} conditions x {options.seeds} seed(s), {study.budget.demos} demos per task, "
         f"{study.budget.train_steps} steps, {options.trials} trials per task; estimated {format_duration(sum(whole.values()))} of CPU "
         f"for the whole study (collect {format_duration(whole['collect'])}, train {format_duration(whole['train'])}, evaluate "
-        f"{format_duration(whole['evaluate'])}); {len(jobs) - len(todo)} of {len(jobs)} runs finished, about {format_duration(left)} left")  # fmt: skip
+        f"{format_duration(whole['evaluate'])}); {len(jobs) - len(todo)} of {len(jobs)} runs finished, about {format_duration(left)} left"
+    )
     needs = data_needs([jobs[i] for i in todo if remaining[i]["train"]])
     collect_datasets(needs, options.work, options.workers, log)
     costs = {"train": COSTS.per_train_step, "trial": COSTS.per_trial}
     with StudyProgress(study.name, [job.label for job in jobs], remaining, costs, stream=progress_stream) as progress:
         for i in todo:
             run_job(jobs[i], i, options.workers, progress, log)
-    log(f"study {study.name}: all {len(jobs)} runs finished; results in {options.out} (commit them), "
-        f"report with `morphformer study report {study.name}`")  # fmt: skip
+    log(
+        f"study {study.name}: all {len(jobs)} runs finished; results in {options.out} (commit them), "
+        f"report with `morphformer study report {study.name}`"
+    )
     return jobs
 
 
@@ -442,4 +492,3 @@ def timestamped(path: Path) -> Callable[[str], None]:
             f.write(time.strftime("%Y-%m-%d %H:%M:%S ") + line + "\n")
 
     return log
-

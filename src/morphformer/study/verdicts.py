@@ -43,7 +43,9 @@ class Verdict:
 def judge(claim: Claim, left: Mapping[int, SuccessRate], right: Mapping[int, SuccessRate]) -> Verdict:
     """`left`, `right`: per training seed, the claim's metric of its two conditions."""
     if not left or not right:
-        return Verdict(claim, PENDING, pooled(left.values()) if left else None, pooled(right.values()) if right else None)
+        return Verdict(
+            claim, PENDING, pooled(left.values()) if left else None, pooled(right.values()) if right else None
+        )
     a, b = pooled(left.values()), pooled(right.values())
     per_seed = tuple((seed, left[seed].sr, right[seed].sr) for seed in sorted(set(left) & set(right)))
     return Verdict(claim, _outcome(claim.op, a, b, per_seed), a, b, per_seed)
@@ -67,11 +69,15 @@ def sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
     """One plain line: the claim, its verdict, the numbers it rests on."""
     claim = verdict.claim
     where = "" if claim.metric == "Avg" else f", {claim.metric}"
-    head = f"{labels[claim.left]} {claim.op} {labels[claim.right]}{where} (paper: \"{claim.statement}\"): **{verdict.outcome}**"
+    head = f'{labels[claim.left]} {claim.op} {labels[claim.right]}{where} (paper: "{claim.statement}"): **{verdict.outcome}**'
     if verdict.outcome == FLIPS:
         head += ", the ordering flips between training seeds"
     elif verdict.outcome == NOT_RESOLVED:
-        head += ", the 95 % intervals overlap" if _overlap(verdict) else ", the SR is on the claim's wrong side within the noise"
+        head += (
+            ", the 95 % intervals overlap"
+            if _overlap(verdict)
+            else ", the SR is on the claim's wrong side within the noise"
+        )
     if verdict.left is None or verdict.right is None:
         missing = [labels[n] for n, r in ((claim.left, verdict.left), (claim.right, verdict.right)) if r is None]
         return f"{head} ({', '.join(missing)} not run yet)."

@@ -42,17 +42,30 @@ def write_random_dataset(
         "observation.state": {"dtype": "float32", "shape": (num_joints,), "names": list(joint_names)},
         "action": {"dtype": "float32", "shape": (action_dims,), "names": action_names},
         **{key: {"dtype": "float32", "shape": (dims,), "names": None} for key, dims in (action_splits or {}).items()},
-        **({"observation.environment_state": {"dtype": "float32", "shape": (env_state_dims,), "names": None}} if env_state_dims else {}),
+        **(
+            {"observation.environment_state": {"dtype": "float32", "shape": (env_state_dims,), "names": None}}
+            if env_state_dims
+            else {}
+        ),
         **{
-            f"observation.images.{cam}": {"dtype": "image", "shape": (image_size, image_size, 3), "names": ["height", "width", "channels"]}
+            f"observation.images.{cam}": {
+                "dtype": "image",
+                "shape": (image_size, image_size, 3),
+                "names": ["height", "width", "channels"],
+            }
             for cam in cameras
         },
     }
     root = Path(root)
     dataset = LeRobotDataset.create(
-        repo_id=f"local/{root.name}", fps=fps, features=features, root=root, robot_type=robot_type,
-        use_videos=False, video_backend="pyav",
-    )  # fmt: skip
+        repo_id=f"local/{root.name}",
+        fps=fps,
+        features=features,
+        root=root,
+        robot_type=robot_type,
+        use_videos=False,
+        video_backend="pyav",
+    )
     rng = np.random.default_rng(seed)
     for episode in range(episodes):
         walk = np.cumsum(rng.normal(scale=0.1, size=(frames + 1, max(num_joints, action_dims))), axis=0)

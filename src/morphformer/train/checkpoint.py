@@ -69,7 +69,9 @@ def list_checkpoints(run_dir: Path) -> list[Path]:
     root = Path(run_dir) / "checkpoints"
     if not root.is_dir():
         return []
-    found = [p for p in root.iterdir() if p.is_dir() and p.name.startswith(STEP_PREFIX) and not p.name.endswith(TMP_SUFFIX)]
+    found = [
+        p for p in root.iterdir() if p.is_dir() and p.name.startswith(STEP_PREFIX) and not p.name.endswith(TMP_SUFFIX)
+    ]
     return sorted(found, key=lambda p: p.name)
 
 
@@ -81,21 +83,35 @@ def resolve_checkpoint(path: Path) -> Path:
     run = path.parent if path.name == "checkpoints" else path
     found = list_checkpoints(run)
     if not found:
-        raise CheckpointError(f"{path}: no checkpoint (no config.json, no checkpoints/step_* folder); pass the folder `morphformer train` wrote")
+        raise CheckpointError(
+            f"{path}: no checkpoint (no config.json, no checkpoints/step_* folder); pass the folder `morphformer train` wrote"
+        )
     return found[-1]
 
 
-def make_transform(config: TrainConfig, model_config: Pi05Config, tokenizer: PromptTokenizer,
-                   norm_stats: dict[str, EmbodimentStats], embodiments: Mapping[str, Embodiment]) -> PolicyTransform:  # fmt: skip
+def make_transform(
+    config: TrainConfig,
+    model_config: Pi05Config,
+    tokenizer: PromptTokenizer,
+    norm_stats: dict[str, EmbodimentStats],
+    embodiments: Mapping[str, Embodiment],
+) -> PolicyTransform:
     """The one transform of a run; camera maps and action spaces come from the datasets bound to each embodiment."""
     cameras: dict[str, dict[str, str]] = {}
     spaces: dict[str, tuple[str, tuple[str, ...] | None]] = {}
     for spec in config.datasets:
         name = embodiments[spec.embodiment].name
         if cameras.setdefault(name, dict(spec.cameras)) != dict(spec.cameras):
-            raise ConfigError(f"datasets of embodiment {name!r} map cameras differently; give them the same cameras mapping")
-        if spaces.setdefault(name, (spec.action_space, spec.absolute_joints)) != (spec.action_space, spec.absolute_joints):
-            raise ConfigError(f"datasets of embodiment {name!r} have different action spaces; one embodiment has one (action_space, absolute_joints)")
+            raise ConfigError(
+                f"datasets of embodiment {name!r} map cameras differently; give them the same cameras mapping"
+            )
+        if spaces.setdefault(name, (spec.action_space, spec.absolute_joints)) != (
+            spec.action_space,
+            spec.absolute_joints,
+        ):
+            raise ConfigError(
+                f"datasets of embodiment {name!r} have different action spaces; one embodiment has one (action_space, absolute_joints)"
+            )
     by_name = {e.name: e for e in embodiments.values()}
     return PolicyTransform(
         tokenizer=tokenizer,
@@ -121,7 +137,9 @@ def axis_frame_of(model_config: Pi05Config) -> str:
 def check_fits_model(embodiments: Mapping[str, Embodiment], model_config: Pi05Config) -> None:
     """Each robot has at most as many action joints as the model has action dims."""
     size = size_of(model_config)
-    check_action_dims(list(embodiments.values()), model_config.max_action_dim, f"model {size or 'config'!r} (max_action_dim)")
+    check_action_dims(
+        list(embodiments.values()), model_config.max_action_dim, f"model {size or 'config'!r} (max_action_dim)"
+    )
 
 
 def load_embodiments(config: TrainConfig) -> dict[str, Embodiment]:
@@ -133,11 +151,15 @@ def load_embodiments(config: TrainConfig) -> dict[str, Embodiment]:
     for spec in config.datasets:
         if spec.embodiment not in out:
             joints = list(spec.action_joints) if spec.action_joints else None
-            out[spec.embodiment] = load_embodiment(spec.embodiment, action_joints=joints, axis_frame=axis_frame_of(model_config))
+            out[spec.embodiment] = load_embodiment(
+                spec.embodiment, action_joints=joints, axis_frame=axis_frame_of(model_config)
+            )
             selections[spec.embodiment] = spec.action_joints
         elif selections[spec.embodiment] != spec.action_joints:
-            raise ConfigError(f"embodiment {spec.embodiment!r} is bound with two action_joints selections; "
-                              "one embodiment has one normaliser and graph: use the same selection")  # fmt: skip
+            raise ConfigError(
+                f"embodiment {spec.embodiment!r} is bound with two action_joints selections; "
+                "one embodiment has one normaliser and graph: use the same selection"
+            )
     names = [e.name for e in out.values()]
     if len(set(names)) != len(names):
         raise ConfigError(f"datasets bind different descriptions with the same embodiment name ({', '.join(names)})")
@@ -161,7 +183,9 @@ def stored_embodiments(directory: Path) -> dict[str, Embodiment]:
             raise ValueError("not a mapping")
         return {key: embodiment_from_dict(value, f"{path} [{key!r}]") for key, value in data.items()}
     except (OSError, ValueError, EmbodimentError) as err:
-        raise CheckpointError(f"{path}: unreadable embodiments ({err}); the checkpoint is corrupt, use an earlier one") from None
+        raise CheckpointError(
+            f"{path}: unreadable embodiments ({err}); the checkpoint is corrupt, use an earlier one"
+        ) from None
 
 
 def check_same_embodiments(directory: Path, embodiments: Mapping[str, Embodiment]) -> None:
@@ -197,12 +221,18 @@ def set_rng_state(state: dict) -> None:
         kind, keys, pos, has_gauss, cached_gaussian = state["numpy"]
         numpy_state = (str(kind), np.asarray(keys, dtype=np.uint32), int(pos), int(has_gauss), float(cached_gaussian))
         version, internal, gauss_next = state["python"]
-        python_state = (int(version), tuple(int(i) for i in internal), None if gauss_next is None else float(gauss_next))
+        python_state = (
+            int(version),
+            tuple(int(i) for i in internal),
+            None if gauss_next is None else float(gauss_next),
+        )
         torch_state, cuda_state = state["torch"], list(state["cuda"])
         if not isinstance(torch_state, torch.Tensor) or not all(isinstance(t, torch.Tensor) for t in cuda_state):
             raise TypeError("torch RNG states are not tensors")
     except (KeyError, TypeError, ValueError, OverflowError) as err:
-        raise CheckpointError(f"unusable RNG state in the checkpoint ({type(err).__name__}: {err}); the checkpoint is corrupt, use an earlier one") from None
+        raise CheckpointError(
+            f"unusable RNG state in the checkpoint ({type(err).__name__}: {err}); the checkpoint is corrupt, use an earlier one"
+        ) from None
     torch.set_rng_state(torch_state)
     if cuda_state and torch.cuda.is_available():
         torch.cuda.set_rng_state_all(cuda_state)
@@ -233,8 +263,14 @@ class RunSetup:
     embodiments: dict[str, Embodiment]
 
 
-def write_checkpoint(final: Path, step: int, run: RunSetup, weights: Mapping[str, torch.Tensor], training_state: dict,
-                     ema: dict[str, torch.Tensor] | None = None) -> Path:  # fmt: skip
+def write_checkpoint(
+    final: Path,
+    step: int,
+    run: RunSetup,
+    weights: Mapping[str, torch.Tensor],
+    training_state: dict,
+    ema: dict[str, torch.Tensor] | None = None,
+) -> Path:
     """Rank 0: weights (the policy's full state dict), the run's setup and training state
     ({"optimizer", "scheduler"} state dicts) into `<final>.tmp`, then one rename."""
     from safetensors.torch import save_file
@@ -293,7 +329,11 @@ def read_meta(directory: Path) -> dict:
     except (OSError, ValueError) as err:
         raise CheckpointError(f"{path}: unreadable checkpoint config ({err})") from err
     if isinstance(meta, dict) and meta.get("format") in (1, 2):
-        pickled = " (and its training_state.pt is a pickle, which is never loaded: it could run code)" if (path.parent / "training_state.pt").exists() else ""
+        pickled = (
+            " (and its training_state.pt is a pickle, which is never loaded: it could run code)"
+            if (path.parent / "training_state.pt").exists()
+            else ""
+        )
         raise CheckpointError(
             f"{path.parent}: checkpoint format {meta['format']} predates self-describing checkpoints: it names a model preset "
             f"instead of holding its model config{pickled}; retrain with this version (docs/design/config.md)"
@@ -316,7 +356,11 @@ def _differences(name: str, saved: Any, config: Any) -> list[str]:
     (`model.morphology.chunks: checkpoint 1 vs config 4`)."""
     if dataclasses.is_dataclass(saved) and dataclasses.is_dataclass(config):
         a, b = flatten(draccus.encode(saved), name), flatten(draccus.encode(config), name)
-        return [f"{key}: checkpoint {a.get(key)!r} vs config {b.get(key)!r}" for key in {**a, **b} if a.get(key) != b.get(key)]
+        return [
+            f"{key}: checkpoint {a.get(key)!r} vs config {b.get(key)!r}"
+            for key in {**a, **b}
+            if a.get(key) != b.get(key)
+        ]
     return [] if saved == config else [f"{name}: checkpoint {saved!r} vs config {config!r}"]
 
 
@@ -330,7 +374,9 @@ def check_compatible(directory: Path, config: TrainConfig) -> None:
     if bindings[0] != bindings[1]:
         diffs.append(f"embodiments: checkpoint {bindings[0]} vs config {bindings[1]}")
     if diffs:
-        raise CheckpointError(f"{directory} was written by another config ({'; '.join(diffs)}); use a new --output or the matching config")
+        raise CheckpointError(
+            f"{directory} was written by another config ({'; '.join(diffs)}); use a new --output or the matching config"
+        )
 
 
 def load_weights(directory: Path, name: str = "model.safetensors") -> dict[str, torch.Tensor]:
@@ -341,7 +387,9 @@ def load_weights(directory: Path, name: str = "model.safetensors") -> dict[str, 
     try:
         return load_file(str(path))
     except (OSError, SafetensorError) as err:
-        raise CheckpointError(f"{path}: unreadable weights ({err}); the checkpoint is corrupt, use an earlier one") from err
+        raise CheckpointError(
+            f"{path}: unreadable weights ({err}); the checkpoint is corrupt, use an earlier one"
+        ) from err
 
 
 def load_into(policy: torch.nn.Module, weights: dict[str, torch.Tensor], where: Path, strict: bool = True) -> None:
@@ -350,7 +398,9 @@ def load_into(policy: torch.nn.Module, weights: dict[str, torch.Tensor], where: 
     except RuntimeError as err:  # shape mismatches
         raise CheckpointError(f"{where}: weights do not fit the model ({str(err).splitlines()[0]})") from err
     if unexpected or (strict and missing):
-        raise CheckpointError(f"{where}: weights do not fit the model (missing {missing[:3]}, unexpected {unexpected[:3]})")
+        raise CheckpointError(
+            f"{where}: weights do not fit the model (missing {missing[:3]}, unexpected {unexpected[:3]})"
+        )
 
 
 def load_training_state(directory: Path, rank: int) -> tuple[dict, dict | None]:
@@ -360,11 +410,15 @@ def load_training_state(directory: Path, rank: int) -> tuple[dict, dict | None]:
     directory = Path(directory)
     read_meta(directory)  # refuses older formats
     if not (directory / TRAINING_STATE_FILE).is_file():
-        raise CheckpointError(f"{directory}: no {TRAINING_STATE_FILE}; the checkpoint is incomplete: "
-                              "start a new run (a new --output) or resume from a complete checkpoint")  # fmt: skip
+        raise CheckpointError(
+            f"{directory}: no {TRAINING_STATE_FILE}; the checkpoint is incomplete: "
+            "start a new run (a new --output) or resume from a complete checkpoint"
+        )
     state = load_state(directory / TRAINING_STATE_FILE)
     if not isinstance(state, dict) or not {"optimizer", "scheduler"} <= set(state):
-        raise CheckpointError(f"{directory / TRAINING_STATE_FILE}: unreadable training state (no optimizer/scheduler); the checkpoint is corrupt, use an earlier one")
+        raise CheckpointError(
+            f"{directory / TRAINING_STATE_FILE}: unreadable training state (no optimizer/scheduler); the checkpoint is corrupt, use an earlier one"
+        )
     rng_file = directory / f"rng_state_{rank}.safetensors"
     rng = load_state(rng_file) if rng_file.is_file() else None
     if rng is not None and not isinstance(rng, dict):
@@ -396,12 +450,18 @@ class RobotPolicy:
         if name is None:
             raise ConfigError(f"this checkpoint drives {sorted(self.embodiments)}: pass embodiment=<one of them>")
         if name not in self.embodiments:
-            raise ConfigError(f"embodiment {name!r} is not one this checkpoint was trained on ({', '.join(self.embodiments)})")
+            raise ConfigError(
+                f"embodiment {name!r} is not one this checkpoint was trained on ({', '.join(self.embodiments)})"
+            )
         return self.embodiments[name]
 
     @torch.no_grad()
-    def infer_batch(self, observations: Sequence[Mapping[str, Any]], embodiment: str | None = None,
-                    noise: torch.Tensor | None = None) -> np.ndarray:  # fmt: skip
+    def infer_batch(
+        self,
+        observations: Sequence[Mapping[str, Any]],
+        embodiment: str | None = None,
+        noise: torch.Tensor | None = None,
+    ) -> np.ndarray:
         """b observations of one embodiment -> actions [b, H, J] float32 in robot units."""
         emb = self._embodiment(embodiment)
         items = [self.transform(dict(obs), emb.name) for obs in observations]
@@ -425,8 +485,9 @@ class RobotPolicy:
         return self.infer_batch([obs], embodiment)[0]
 
 
-def load_policy(checkpoint_dir: str | Path, device: str | torch.device = "cpu", embodiment: str | None = None,
-                use_ema: bool = True) -> RobotPolicy:  # fmt: skip
+def load_policy(
+    checkpoint_dir: str | Path, device: str | torch.device = "cpu", embodiment: str | None = None, use_ema: bool = True
+) -> RobotPolicy:
     """A step or run folder -> RobotPolicy (EMA weights when the checkpoint has them and `use_ema`)."""
     directory = resolve_checkpoint(Path(checkpoint_dir))
     meta = read_meta(directory)
@@ -436,8 +497,10 @@ def load_policy(checkpoint_dir: str | Path, device: str | torch.device = "cpu", 
     model_config = config.model.replace(gradient_checkpointing=False)
     by_key = stored_embodiments(directory)
     if set(by_key) != {spec.embodiment for spec in config.datasets}:
-        raise CheckpointError(f"{directory / EMBODIMENTS_FILE}: holds {sorted(by_key)}, but the config binds "
-                              f"{sorted({spec.embodiment for spec in config.datasets})}; the checkpoint is corrupt")  # fmt: skip
+        raise CheckpointError(
+            f"{directory / EMBODIMENTS_FILE}: holds {sorted(by_key)}, but the config binds "
+            f"{sorted({spec.embodiment for spec in config.datasets})}; the checkpoint is corrupt"
+        )
     check_fits_model(by_key, model_config)
     model = Pi05Policy(model_config)
     load_into(model, load_weights(directory), directory)

@@ -15,13 +15,24 @@ import os
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.allow_abbrev = False  # `--out=x` is no abbreviation of --output: it is a config field or an error
-    parser.epilog = ("Any other --field=value overrides the config, nested fields by dotted path: --steps=500 "
-                     "--model.morphology.chunks=4 --datasets.0.root=data/panda (docs/design/config.md).")  # fmt: skip
-    parser.add_argument("--config", help="a preset name (see --list), a .yaml/.json file, a run folder (its config.yaml) or a checkpoint folder")
-    parser.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in the output folder")
+    parser.epilog = (
+        "Any other --field=value overrides the config, nested fields by dotted path: --steps=500 "
+        "--model.morphology.chunks=4 --datasets.0.root=data/panda (docs/design/config.md)."
+    )
+    parser.add_argument(
+        "--config",
+        help="a preset name (see --list), a .yaml/.json file, a run folder (its config.yaml) or a checkpoint folder",
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="continue from the latest checkpoint in the output folder"
+    )
     parser.add_argument("--output", help="run folder (default runs/train/<preset>)")
-    parser.add_argument("--episode-fraction", type=float, metavar="F",
-                        help="train on a fixed seeded share F of every dataset's episodes (the paper's DROID 1/8: 0.125)")
+    parser.add_argument(
+        "--episode-fraction",
+        type=float,
+        metavar="F",
+        help="train on a fixed seeded share F of every dataset's episodes (the paper's DROID 1/8: 0.125)",
+    )
     parser.add_argument("--list", action="store_true", help="list the presets and exit")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar (logs still go to metrics.jsonl)")
 
@@ -53,7 +64,9 @@ def run(args: argparse.Namespace) -> int:
             for d in cfg.datasets:
                 weights[d.embodiment] = weights.get(d.embodiment, 0.0) + d.weight
             data = ", ".join(f"{e}:{w:g}" for e, w in weights.items()) + f" ({len(cfg.datasets)} datasets)"
-            print(f"{name:<34} {size_of(cfg.model) or 'custom':<6} {cfg.finetune:<5} bs {cfg.batch_size:<3} {cfg.steps:>7} steps  {data}")
+            print(
+                f"{name:<34} {size_of(cfg.model) or 'custom':<6} {cfg.finetune:<5} bs {cfg.batch_size:<3} {cfg.steps:>7} steps  {data}"
+            )
         return 0
     if not args.config:
         raise ConfigError("--config is required: a preset name (`morphformer train --list`) or a config file")

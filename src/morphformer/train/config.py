@@ -44,7 +44,9 @@ class TrainConfig:
     name: str = "custom"
     model: Pi05Config = field(default_factory=_tiny)  # the complete model config (sizes, morphology)
     datasets: tuple[DatasetSpec, ...] = ()
-    init_weights: str = ""  # pretrained pi0.5 weights for a fresh run: safetensors file/dir or hub id ("" = random init)
+    init_weights: str = (
+        ""  # pretrained pi0.5 weights for a fresh run: safetensors file/dir or hub id ("" = random init)
+    )
     tokenizer: str = "word"  # "word" (built from the tasks) or a PaliGemma SentencePiece path / hub id
     image_slots: tuple[str, ...] = ("scene", "wrist")
     finetune: Finetune = "full"  # apft: VLM (SigLIP + projector + Gemma) frozen
@@ -67,7 +69,9 @@ class TrainConfig:
     # used only on a GPU; the trainer sets `model.gradient_checkpointing` from it
     gradient_checkpointing: bool = True
     mixed_precision: Literal["auto", "bf16", "no"] = "auto"  # auto: bf16 autocast on a GPU that has it, fp32 on CPU
-    fsdp: bool = False  # shard weights, gradients and optimizer state over the processes (FSDP2, per layer): full-size Full-FT
+    fsdp: bool = (
+        False  # shard weights, gradients and optimizer state over the processes (FSDP2, per layer): full-size Full-FT
+    )
     wandb: bool = False
     output_dir: str = ""  # "" = runs/train/<name with / as _>
 
@@ -93,7 +97,9 @@ class TrainConfig:
         _check_float(self.lr, "lr", "> 0", lambda x: x > 0 and math.isfinite(x))
         _check_float(self.min_lr, "min_lr", ">= 0", lambda x: 0 <= x < math.inf)
         if self.min_lr > self.lr:
-            raise ConfigError(f"min_lr ({self.min_lr}) must be <= lr ({self.lr}): the cosine decays from lr to min_lr; lower min_lr too")
+            raise ConfigError(
+                f"min_lr ({self.min_lr}) must be <= lr ({self.lr}): the cosine decays from lr to min_lr; lower min_lr too"
+            )
         _check_float(self.weight_decay, "weight_decay", ">= 0", lambda x: 0 <= x < math.inf)
         _check_float(self.grad_clip, "grad_clip", "> 0 (inf: no clipping)", lambda x: x > 0)
         if self.ema_decay is not None:
@@ -102,11 +108,18 @@ class TrainConfig:
             raise ConfigError(f"betas must be a list of two numbers in [0, 1), e.g. [0.9, 0.95]; got {self.betas!r}")
         for i, beta in enumerate(self.betas):
             _check_float(beta, f"betas[{i}]", "in [0, 1)", lambda x: 0 <= x < 1)
-        if (not isinstance(self.image_slots, tuple)
-                or not all(isinstance(s, str) and s for s in self.image_slots) or len(set(self.image_slots)) != len(self.image_slots)):  # fmt: skip
-            raise ConfigError(f"image_slots must be a list of distinct camera slot names, e.g. [scene, wrist] ([] = no camera); got {self.image_slots!r}")
+        if (
+            not isinstance(self.image_slots, tuple)
+            or not all(isinstance(s, str) and s for s in self.image_slots)
+            or len(set(self.image_slots)) != len(self.image_slots)
+        ):
+            raise ConfigError(
+                f"image_slots must be a list of distinct camera slot names, e.g. [scene, wrist] ([] = no camera); got {self.image_slots!r}"
+            )
         if not isinstance(self.datasets, tuple) or not all(isinstance(d, DatasetSpec) for d in self.datasets):
-            raise ConfigError(f"datasets must be a list of dataset mappings (repo_id, embodiment, ...); got {self.datasets!r}")
+            raise ConfigError(
+                f"datasets must be a list of dataset mappings (repo_id, embodiment, ...); got {self.datasets!r}"
+            )
         for i, spec in enumerate(self.datasets):
             check_dataset_spec(spec, f"datasets[{i}]")
 
@@ -141,9 +154,17 @@ class TrainConfig:
 STRING_FIELDS = ("name", "init_weights", "tokenizer", "output_dir")
 BOOL_FIELDS = ("gradient_checkpointing", "fsdp", "wandb")
 INT_MINIMUM = {
-    "batch_size": 1, "steps": 1, "save_interval": 1, "log_interval": 1, "norm_max_samples": 1,
-    "warmup_steps": 0, "seed": 0, "eval_interval": 0, "keep_checkpoints": 0, "num_workers": 0,
-}  # fmt: skip
+    "batch_size": 1,
+    "steps": 1,
+    "save_interval": 1,
+    "log_interval": 1,
+    "norm_max_samples": 1,
+    "warmup_steps": 0,
+    "seed": 0,
+    "eval_interval": 0,
+    "keep_checkpoints": 0,
+    "num_workers": 0,
+}
 
 
 def _check_type(value: Any, kind: type, name: str) -> None:
@@ -171,7 +192,9 @@ def check_dataset_spec(spec: DatasetSpec, where: str) -> None:
             raise ConfigError(f"{where}.{name} must be a non-empty string, got {value!r}")
     keys = (spec.action_key,) if isinstance(spec.action_key, str) else spec.action_key
     if not isinstance(keys, tuple) or not keys or not all(isinstance(k, str) and k for k in keys):
-        raise ConfigError(f"{where}.action_key must be a column name or a non-empty list of them, got {spec.action_key!r}")
+        raise ConfigError(
+            f"{where}.action_key must be a column name or a non-empty list of them, got {spec.action_key!r}"
+        )
     if spec.action_space not in ACTION_KINDS:
         raise ConfigError(f"{where}.action_space must be one of {', '.join(ACTION_KINDS)}, got {spec.action_space!r}")
     for name in ("root", "video_backend", "env_state_key"):
@@ -183,11 +206,18 @@ def check_dataset_spec(spec: DatasetSpec, where: str) -> None:
     _check_type(spec.check_joint_names, bool, f"{where}.check_joint_names")
     for name in ("action_joints", "absolute_joints"):
         joints = getattr(spec, name)
-        if joints is not None and (not isinstance(joints, tuple) or not all(isinstance(j, str) and j for j in joints)
-                                   or (name == "action_joints" and not joints)):  # fmt: skip
+        if joints is not None and (
+            not isinstance(joints, tuple)
+            or not all(isinstance(j, str) and j for j in joints)
+            or (name == "action_joints" and not joints)
+        ):
             raise ConfigError(f"{where}.{name} must be a list of joint names or null, got {joints!r}")
-    if not isinstance(spec.cameras, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in spec.cameras.items()):
-        raise ConfigError(f"{where}.cameras must map dataset camera names to image slots (strings), got {spec.cameras!r}")
+    if not isinstance(spec.cameras, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in spec.cameras.items()
+    ):
+        raise ConfigError(
+            f"{where}.cameras must map dataset camera names to image slots (strings), got {spec.cameras!r}"
+        )
 
 
 register_strict(TrainConfig, "TrainConfig fields")

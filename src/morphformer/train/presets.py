@@ -60,8 +60,14 @@ ENV_STATE_KEY = "observation.environment_state"  # the object's and the target's
 def sim_dataset(embodiment: str, task: str, weight: float = 1.0, track: str = "state") -> DatasetSpec:
     """A dataset `morphformer collect --embodiment E --task T --out data/E_T` writes; the state track
     reads its environment state, the rgb track its cameras (collected with `--obs-mode rgb`)."""
-    return DatasetSpec(f"local/{embodiment}_{task}", embodiment, root=f"data/{embodiment}_{task}", weight=weight,
-                       action_space=SIM_ACTION_SPACE[embodiment], env_state_key=ENV_STATE_KEY if track == "state" else None)  # fmt: skip
+    return DatasetSpec(
+        f"local/{embodiment}_{task}",
+        embodiment,
+        root=f"data/{embodiment}_{task}",
+        weight=weight,
+        action_space=SIM_ACTION_SPACE[embodiment],
+        env_state_key=ENV_STATE_KEY if track == "state" else None,
+    )
 
 
 def sim_datasets(tasks: tuple[tuple[str, str, float], ...], track: str) -> tuple[DatasetSpec, ...]:
@@ -71,19 +77,36 @@ def sim_datasets(tasks: tuple[tuple[str, str, float], ...], track: str) -> tuple
 SIM_PANDA_TASKS = ("cube_in_bowl", "can_in_mug", "banana_in_bin")
 SIM_PANDA = tuple(("panda", t, 1.0) for t in SIM_PANDA_TASKS)
 # Panda : SO-101 = 8 : 2 as in the paper, Panda's share split over its three tasks.
-SIM_PANDA_SO101 = tuple(("panda", t, 8 / len(SIM_PANDA_TASKS)) for t in SIM_PANDA_TASKS) + (("so101", "orange_on_plate", 2.0),)
+SIM_PANDA_SO101 = tuple(("panda", t, 8 / len(SIM_PANDA_TASKS)) for t in SIM_PANDA_TASKS) + (
+    ("so101", "orange_on_plate", 2.0),
+)
 SIM_G1 = (("g1_dex1", "red_block_in_yellow_box", 1.0),)
 
-_PAPER = dict(init_weights=PI05_BASE, tokenizer=PALIGEMMA_TOKENIZER, image_slots=PI05_SLOTS, lr=2.5e-5, min_lr=2.5e-6,
-              warmup_steps=1000, save_interval=5000, log_interval=100, num_workers=8)  # fmt: skip
+_PAPER = dict(
+    init_weights=PI05_BASE,
+    tokenizer=PALIGEMMA_TOKENIZER,
+    image_slots=PI05_SLOTS,
+    lr=2.5e-5,
+    min_lr=2.5e-6,
+    warmup_steps=1000,
+    save_interval=5000,
+    log_interval=100,
+    num_workers=8,
+)
 # The CPU benchmark trains from scratch (docs/design/learning.md). Its state track reads the robot
 # state and the environment state as continuous prefix tokens and no camera; the rgb track reads
 # both cameras at 64 px (the objects are more than a few pixels there).
 # lr 2e-3 (chosen on the baseline alone): the quickstart's baseline went from 40.5 % Avg SR at 1e-3 to
 # 50 % at 2e-3, same data, steps and seeds (docs/design/learning.md).
 _SIM = dict(finetune="full", lr=2e-3, min_lr=2e-4, warmup_steps=200, ema_decay=0.999, log_interval=50, num_workers=0)
-_SIM_STATE = dict(_SIM, model=model_config("tiny", state_token=True, env_state_dim=14), image_slots=(),
-                  batch_size=32, steps=40_000, save_interval=5000)  # fmt: skip
+_SIM_STATE = dict(
+    _SIM,
+    model=model_config("tiny", state_token=True, env_state_dim=14),
+    image_slots=(),
+    batch_size=32,
+    steps=40_000,
+    save_interval=5000,
+)
 _SIM_RGB = dict(_SIM, model=model_config("small", state_token=True), batch_size=16, steps=6000, save_interval=1500)
 
 
@@ -95,19 +118,45 @@ def _sim_protocols(name: str, tasks) -> dict[str, TrainConfig]:
 
 
 PROTOCOLS: dict[str, TrainConfig] = {
-    "droid_apft": TrainConfig(**_PAPER, finetune="apft", batch_size=32, steps=100_000,
-                              model=model_config("pi05", horizon=16), datasets=(DROID,)),
-    "g1_dex1_fullft": TrainConfig(**_PAPER, finetune="full", batch_size=8, steps=60_000,
-                                  model=model_config("pi05", horizon=32), datasets=(G1_DEX1,)),
-    "droid_so101_apft": TrainConfig(**_PAPER, finetune="apft", batch_size=32, steps=125_000,
-                                    model=model_config("pi05", horizon=16),
-                                    datasets=droid_so101_mixture()),
+    "droid_apft": TrainConfig(
+        **_PAPER,
+        finetune="apft",
+        batch_size=32,
+        steps=100_000,
+        model=model_config("pi05", horizon=16),
+        datasets=(DROID,),
+    ),
+    "g1_dex1_fullft": TrainConfig(
+        **_PAPER,
+        finetune="full",
+        batch_size=8,
+        steps=60_000,
+        model=model_config("pi05", horizon=32),
+        datasets=(G1_DEX1,),
+    ),
+    "droid_so101_apft": TrainConfig(
+        **_PAPER,
+        finetune="apft",
+        batch_size=32,
+        steps=125_000,
+        model=model_config("pi05", horizon=16),
+        datasets=droid_so101_mixture(),
+    ),
     **_sim_protocols("sim_panda", SIM_PANDA),
     **_sim_protocols("sim_panda_so101", SIM_PANDA_SO101),
     **_sim_protocols("sim_g1", SIM_G1),
-    "sim_tiny": TrainConfig(model=model_config("tiny"), batch_size=4, steps=20, lr=1e-3, warmup_steps=2, save_interval=10, log_interval=5,
-                            num_workers=0, datasets=sim_datasets((("panda", "cube_in_bowl", 1.0), ("so101", "orange_on_plate", 1.0)), "rgb")),
-}  # fmt: skip
+    "sim_tiny": TrainConfig(
+        model=model_config("tiny"),
+        batch_size=4,
+        steps=20,
+        lr=1e-3,
+        warmup_steps=2,
+        save_interval=10,
+        log_interval=5,
+        num_workers=0,
+        datasets=sim_datasets((("panda", "cube_in_bowl", 1.0), ("so101", "orange_on_plate", 1.0)), "rgb"),
+    ),
+}
 
 PRESETS: dict[str, TrainConfig] = {
     **{name: cfg.replace(name=name) for name, cfg in PROTOCOLS.items()},

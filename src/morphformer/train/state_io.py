@@ -44,7 +44,9 @@ def _encode(value: Any, tensors: dict[str, torch.Tensor]) -> Any:
         if not all(isinstance(k, (str, int)) and not isinstance(k, bool) for k in value):
             raise TypeError(f"cannot store a dict with keys of types {sorted({type(k).__name__ for k in value})}")
         return {"__dict__": [[k, _encode(v, tensors)] for k, v in value.items()]}
-    raise TypeError(f"cannot store a {type(value).__name__} in a checkpoint's training state (plain types and tensors only)")
+    raise TypeError(
+        f"cannot store a {type(value).__name__} in a checkpoint's training state (plain types and tensors only)"
+    )
 
 
 def save_state(tree: Any, path: Path) -> None:
@@ -67,7 +69,7 @@ def _decode(value: Any, tensors: dict[str, torch.Tensor]) -> Any:
     if not isinstance(value, dict):
         raise _Malformed(f"unexpected JSON value {type(value).__name__}")
     if len(value) == 1 and next(iter(value)) in _MARKERS:
-        (marker, inner), = value.items()
+        ((marker, inner),) = value.items()
         if marker == "__tensor__":
             if not isinstance(inner, str) or inner not in tensors:
                 raise _Malformed(f"tensor {inner!r} is not in the file")
@@ -78,7 +80,12 @@ def _decode(value: Any, tensors: dict[str, torch.Tensor]) -> Any:
             return tuple(_decode(v, tensors) for v in inner)
         pairs = {}
         for pair in inner:
-            if not (isinstance(pair, list) and len(pair) == 2 and isinstance(pair[0], (str, int)) and not isinstance(pair[0], bool)):
+            if not (
+                isinstance(pair, list)
+                and len(pair) == 2
+                and isinstance(pair[0], (str, int))
+                and not isinstance(pair[0], bool)
+            ):
                 raise _Malformed("a __dict__ entry is not a [key, value] pair")
             pairs[pair[0]] = _decode(pair[1], tensors)
         return pairs
@@ -98,7 +105,9 @@ def load_state(path: Path) -> Any:
     except FileNotFoundError:
         raise CheckpointError(f"{path}: missing; the checkpoint is incomplete, use an earlier one") from None
     except (OSError, SafetensorError, ValueError, RuntimeError) as err:
-        raise CheckpointError(f"{corrupt} ({' '.join(str(err).split())}); the checkpoint is corrupt, use an earlier one") from None
+        raise CheckpointError(
+            f"{corrupt} ({' '.join(str(err).split())}); the checkpoint is corrupt, use an earlier one"
+        ) from None
     if METADATA_KEY not in metadata:
         raise CheckpointError(f"{corrupt} (no {METADATA_KEY!r} header); the checkpoint is corrupt, use an earlier one")
     try:

@@ -84,9 +84,13 @@ def compute_norm_stats(datasets: list[EmbodimentDataset], max_samples: int, seed
         grouped.setdefault(d.embodiment.name, []).append(d.statistics_arrays())
     for name, parts in grouped.items():
         if len({tuple(sorted(p)) for p in parts}) > 1:
-            raise ConfigError(f"datasets of embodiment {name!r}: some have an environment state (env_state_key) and some not; bind them alike")
+            raise ConfigError(
+                f"datasets of embodiment {name!r}: some have an environment state (env_state_key) and some not; bind them alike"
+            )
     return {
-        name: EmbodimentStats.from_arrays({key: np.concatenate([p[key] for p in parts]) for key in parts[0]}, max_samples, seed)
+        name: EmbodimentStats.from_arrays(
+            {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}, max_samples, seed
+        )
         for name, parts in grouped.items()
     }
 
@@ -101,7 +105,9 @@ def resolve_weights(source: str) -> Path:
 
         return Path(snapshot_download(source, allow_patterns=["*.safetensors"]))
     except Exception as err:  # offline, gated, unknown id: one fix for the user
-        raise ConfigError(f"init_weights {source!r}: not a local path and the hub download failed ({err}); pass a local model.safetensors") from err
+        raise ConfigError(
+            f"init_weights {source!r}: not a local path and the hub download failed ({err}); pass a local model.safetensors"
+        ) from err
 
 
 def batch_problem(batch: PolicyBatch, per_sample_loss: torch.Tensor) -> str | None:
@@ -190,7 +196,14 @@ def _tokenizer_and_stats(config: TrainConfig, model_config, datasets: list[Embod
     return tokenizer, norm_stats
 
 
-def _describe(config: TrainConfig, datasets: list[EmbodimentDataset], policy: Pi05Policy, trainable: dict, placement: str, start: str) -> None:
+def _describe(
+    config: TrainConfig,
+    datasets: list[EmbodimentDataset],
+    policy: Pi05Policy,
+    trainable: dict,
+    placement: str,
+    start: str,
+) -> None:
     """What is about to run, on stderr: model, data mixture, where (`placement`) and from what (`start`)."""
     total = sum(p.numel() for p in policy.parameters())  # DTensor numel: the full size
     share: dict[str, float] = {}
@@ -208,7 +221,9 @@ def _describe(config: TrainConfig, datasets: list[EmbodimentDataset], policy: Pi
     print("\n".join(lines), file=sys.stderr)
 
 
-def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = None, show_progress: bool = True) -> Path:
+def train(
+    config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = None, show_progress: bool = True
+) -> Path:
     """Runs `config` to `config.steps`; returns the last checkpoint folder."""
     from morphformer.progress import progress_bar
 
@@ -223,7 +238,9 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     run_dir = config.run_dir
     existing = ckpt.list_checkpoints(run_dir)
     if existing and not resume:
-        raise ConfigError(f"{run_dir} already holds checkpoints (latest {existing[-1].name}); pass --resume or a new --output")
+        raise ConfigError(
+            f"{run_dir} already holds checkpoints (latest {existing[-1].name}); pass --resume or a new --output"
+        )
     start_dir = existing[-1] if resume and existing else None
     if start_dir is not None:
         ckpt.check_compatible(start_dir, config)
@@ -244,8 +261,11 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     if config.init_weights and start_dir is None:
         report = load_pretrained(policy, resolve_weights(config.init_weights))
         if accelerator.is_main_process:
-            print(f"init_weights {config.init_weights}: {len(report.loaded)} tensors loaded, "
-                  f"{len(report.newly_initialised)} newly initialised", file=sys.stderr)  # fmt: skip
+            print(
+                f"init_weights {config.init_weights}: {len(report.loaded)} tensors loaded, "
+                f"{len(report.newly_initialised)} newly initialised",
+                file=sys.stderr,
+            )
     for module in frozen_modules(policy, config.finetune):
         module.requires_grad_(False)
     if start_dir is not None:
@@ -254,7 +274,9 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     if fsdp:
         sharding.shard(loss_model, policy, accelerator.device)
     trainable = {name: p for name, p in policy.named_parameters() if p.requires_grad}
-    optimizer = torch.optim.AdamW(trainable.values(), lr=config.lr, betas=config.betas, eps=1e-8, weight_decay=config.weight_decay)
+    optimizer = torch.optim.AdamW(
+        trainable.values(), lr=config.lr, betas=config.betas, eps=1e-8, weight_decay=config.weight_decay
+    )
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: lr_factor(step, config))
     ema = {k: p.detach().clone() for k, p in trainable.items()} if config.ema_decay else None
     step, rng_state = 0, None
@@ -262,8 +284,12 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
         if ema is not None:
             saved = ckpt.load_weights(start_dir, "ema.safetensors")
             if saved.keys() != ema.keys():
-                raise CheckpointError(f"{start_dir}/ema.safetensors does not hold the EMA of this run's trainable weights")
-            ema = {k: sharding.shard_like(saved[k], p) for k, p in trainable.items()}  # the order the update zips against
+                raise CheckpointError(
+                    f"{start_dir}/ema.safetensors does not hold the EMA of this run's trainable weights"
+                )
+            ema = {
+                k: sharding.shard_like(saved[k], p) for k, p in trainable.items()
+            }  # the order the update zips against
         state, rng_state = ckpt.load_training_state(start_dir, rank)
         optimizer.load_state_dict(sharding.shard_optimizer_state(state["optimizer"], list(trainable.values())))
         scheduler.load_state_dict(state["scheduler"])
@@ -281,8 +307,16 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
     loader = make_loader(MixtureDataset(datasets, transform), sampler, step, config.steps, config.num_workers)
     main = accelerator.is_main_process
     if main and show_progress:
-        sharded = " (FSDP: sharded per layer)" if fsdp else (" (fsdp=true: one process, nothing to shard)" if config.fsdp else "")
-        start = f"resuming from {start_dir}" if start_dir else ("no checkpoint to resume: starting at step 0" if resume else "fresh run")
+        sharded = (
+            " (FSDP: sharded per layer)"
+            if fsdp
+            else (" (fsdp=true: one process, nothing to shard)" if config.fsdp else "")
+        )
+        start = (
+            f"resuming from {start_dir}"
+            if start_dir
+            else ("no checkpoint to resume: starting at step 0" if resume else "fresh run")
+        )
         _describe(config, datasets, policy, trainable, f"{world} process(es){sharded}, {accelerator.device}", start)
     if main:  # the run's config in one readable file: `morphformer train --config <run>/config.yaml` reruns it
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -294,7 +328,9 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
         final = ckpt.step_dir(run_dir, at)
         ckpt.write_rank_state(final, rank)
         # Under FSDP every process takes part in gathering the full state; the main process writes it.
-        weights, optimizer_state, ema_state = sharding.full_state([policy.state_dict(), optimizer.state_dict(), ema], keep=main)
+        weights, optimizer_state, ema_state = sharding.full_state(
+            [policy.state_dict(), optimizer.state_dict(), ema], keep=main
+        )
         accelerator.wait_for_everyone()
         if main:
             training_state = {"optimizer": optimizer_state, "scheduler": scheduler.state_dict()}
@@ -308,7 +344,12 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
         return TrainingDivergedError(f"step {step + 1}: {message}; training stopped, {kept}")
 
     progress = progress_bar(
-        total=config.steps, initial=step, disable=not (main and show_progress), desc=config.name, unit="step", dynamic_ncols=True
+        total=config.steps,
+        initial=step,
+        disable=not (main and show_progress),
+        desc=config.name,
+        unit="step",
+        dynamic_ncols=True,
     )
     window_start, window_steps, window_wait = time.perf_counter(), 0, 0.0
     loss_model.train()
@@ -335,16 +376,28 @@ def train(config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = 
             optimizer.zero_grad(set_to_none=True)
             if ema is not None:
                 with torch.no_grad():
-                    torch._foreach_lerp_(list(ema.values()), [p.detach() for p in trainable.values()], 1 - config.ema_decay)
+                    torch._foreach_lerp_(
+                        list(ema.values()), [p.detach() for p in trainable.values()], 1 - config.ema_decay
+                    )
             step += 1
             window_steps += 1
             progress.update(1)
             if step % config.log_interval == 0 or step == config.steps:
                 elapsed = time.perf_counter() - window_start
                 mean_loss = accelerator.reduce(loss.detach(), reduction="mean") if world > 1 else loss.detach()
-                values = {"loss": mean_loss.item(), "lr": scheduler.get_last_lr()[0], "grad_norm": float(grad_norm),
-                          "samples_per_s": window_steps * config.batch_size / elapsed, "data_wait": window_wait / elapsed}  # fmt: skip
-                progress.set_postfix(loss=f"{values['loss']:.4f}", lr=f"{values['lr']:.2e}", sps=f"{values['samples_per_s']:.1f}", refresh=False)
+                values = {
+                    "loss": mean_loss.item(),
+                    "lr": scheduler.get_last_lr()[0],
+                    "grad_norm": float(grad_norm),
+                    "samples_per_s": window_steps * config.batch_size / elapsed,
+                    "data_wait": window_wait / elapsed,
+                }
+                progress.set_postfix(
+                    loss=f"{values['loss']:.4f}",
+                    lr=f"{values['lr']:.2e}",
+                    sps=f"{values['samples_per_s']:.1f}",
+                    refresh=False,
+                )
                 if logger:
                     logger.log(step, values)
                 window_start, window_steps, window_wait = time.perf_counter(), 0, 0.0

@@ -40,14 +40,20 @@ def _tokenizer(config: MorphPi05Config, dataset_meta) -> PromptTokenizer:
 def _model_and_robot(config: MorphPi05Config) -> tuple[Pi05Config, Embodiment]:
     """A saved policy's own model config and robot; else the ones its flags select (a model preset,
     a robot description), then recorded in `config` so that they are saved with it."""
-    flags = dict(horizon=config.chunk_size, num_steps=config.num_inference_steps, max_token_len=config.max_token_len,
-                 morphology=MorphologyConfig(**config.morphology_fields()))  # fmt: skip
+    flags = dict(
+        horizon=config.chunk_size,
+        num_steps=config.num_inference_steps,
+        max_token_len=config.max_token_len,
+        morphology=MorphologyConfig(**config.morphology_fields()),
+    )
     if config.resolved_model:
         model_config = decode(Pi05Config, config.resolved_model, "policy config resolved_model")
         changed = [name for name, value in flags.items() if getattr(model_config, name) != value]
         if changed:  # a saved policy's model is fixed: its flags cannot silently say otherwise
-            raise ValueError(f"--policy flags for {', '.join(changed)} differ from the saved policy's model "
-                             "(resolved_model); a saved policy keeps its model: train a new one to change it")  # fmt: skip
+            raise ValueError(
+                f"--policy flags for {', '.join(changed)} differ from the saved policy's model "
+                "(resolved_model); a saved policy keeps its model: train a new one to change it"
+            )
         return model_config, embodiment_from_dict(config.resolved_embodiment, "policy config resolved_embodiment")
     model_config = get_config(config.model_preset).replace(**flags)
     embodiment = load_embodiment(config.embodiment, axis_frame=model_config.morphology.axis_frame)
@@ -67,8 +73,10 @@ class MorphPi05Policy(PreTrainedPolicy):
         self.model_config, self.embodiment = _model_and_robot(config)
         check_action_dims([self.embodiment], self.model_config.max_action_dim, f"model_preset {config.model_preset!r}")
         if self.tokenizer.vocab_size > self.model_config.vocab_size:
-            raise ValueError(f"--policy.tokenizer={config.tokenizer} has {self.tokenizer.vocab_size} ids but model_preset "
-                             f"{config.model_preset!r} embeds {self.model_config.vocab_size}; use --policy.model_preset=pi05")  # fmt: skip
+            raise ValueError(
+                f"--policy.tokenizer={config.tokenizer} has {self.tokenizer.vocab_size} ids but model_preset "
+                f"{config.model_preset!r} embeds {self.model_config.vocab_size}; use --policy.model_preset=pi05"
+            )
         self.model = Pi05Policy(self.model_config)
         if config.pretrained_pi05:
             from morphformer.model.convert import load_pretrained
@@ -99,9 +107,11 @@ class MorphPi05Policy(PreTrainedPolicy):
         size = self.model_config.vision.image_size
         images = {key: torch.stack([resize_with_pad(im, size) for im in batch[key]]) for key in self.camera_keys}
         obs = Observation(
-            images=images, image_masks={k: torch.ones(b, dtype=torch.bool, device=device) for k in images},
-            tokens=tokens.to(device), token_mask=(tokens != self.tokenizer.pad_id).to(device),
-        )  # fmt: skip
+            images=images,
+            image_masks={k: torch.ones(b, dtype=torch.bool, device=device) for k in images},
+            tokens=tokens.to(device),
+            token_mask=(tokens != self.tokenizer.pad_id).to(device),
+        )
         emb = EmbodimentBatch.from_embodiments([self.embodiment]).repeat(b).to(device)
         return obs, emb
 

@@ -14,5 +14,7 @@ from lerobot_policy_morphformer.configuration_morph_pi05 import MorphPi05Config
 
 def make_morph_pi05_pre_post_processors(
     config: MorphPi05Config, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
-) -> tuple[PolicyProcessorPipeline[dict[str, Any], dict[str, Any]], PolicyProcessorPipeline[PolicyAction, PolicyAction]]:
+) -> tuple[
+    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]], PolicyProcessorPipeline[PolicyAction, PolicyAction]
+]:
     return make_default_pre_post_processors(config, dataset_stats, normalizer_device=config.device)
