@@ -22,6 +22,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 import argparse
+import itertools
 import json
 import tempfile
 import time
@@ -52,7 +53,7 @@ def fit(inputs, targets, steps: int, seed: int):
     x, y = (x - x_mean) / x_std, (y - y_mean) / y_std
     layers = [x.shape[1], WIDTH, WIDTH, WIDTH]
     net = torch.nn.Sequential(
-        *[m for a, b in zip(layers, layers[1:]) for m in (torch.nn.Linear(a, b), torch.nn.GELU())],
+        *[m for a, b in itertools.pairwise(layers) for m in (torch.nn.Linear(a, b), torch.nn.GELU())],
         torch.nn.Linear(WIDTH, y.shape[1]),
     )
     optimizer = torch.optim.AdamW(net.parameters(), 1e-3, weight_decay=1e-4)

@@ -16,7 +16,7 @@ import functools
 import re
 import typing
 from collections.abc import Sequence
-from typing import Any, TypeVar
+from typing import Any
 
 import draccus
 from draccus.parsers.decoding import decode_dataclass
@@ -26,10 +26,8 @@ from morphformer.data.dataset import DatasetSpec
 from morphformer.errors import ConfigError
 from morphformer.model.configuration import GemmaConfig, MorphologyConfig, Pi05Config, SiglipConfig
 
-T = TypeVar("T")
 
-
-def decode(cls: type[T], data: Any, source: str) -> T:
+def decode[T](cls: type[T], data: Any, source: str) -> T:
     """`data` as a `cls`; ConfigError `<source>: <field path>: <problem>` otherwise."""
     try:
         return draccus.decode(cls, data)

@@ -110,5 +110,5 @@ def test_a_dataset_recorded_in_one_mode_is_not_read_as_another(demos):
     from morphformer.errors import DatasetMismatchError
 
     spec = DatasetSpec("local/panda", "panda", root=str(demos["absolute"]), action_space="velocity")
-    with pytest.raises(DatasetMismatchError, match="recorded as 'absolute'.*--action-mode velocity"):
+    with pytest.raises(DatasetMismatchError, match=r"recorded as 'absolute'.*--action-mode velocity"):
         EmbodimentDataset(spec, load_embodiment("panda"), horizon=HORIZON)

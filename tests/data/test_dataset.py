@@ -82,5 +82,5 @@ def test_joint_names_in_another_order_are_a_mismatch(tmp_path, so101):
 
 
 def test_missing_dataset_is_a_clear_error(tmp_path, so101):
-    with pytest.raises(ConfigError, match="no LeRobot dataset at .*nowhere"):
+    with pytest.raises(ConfigError, match=r"no LeRobot dataset at .*nowhere"):
         EmbodimentDataset(DatasetSpec("local/nowhere", "so101", root=str(tmp_path / "nowhere")), so101, horizon=4)

@@ -67,4 +67,4 @@ def test_loader_started_at_step_k_gives_the_batches_of_step_k(mixture):
     full = list(make_loader(dataset, sampler, 0, 6))
     tail = list(make_loader(dataset, sampler, 4, 6))
     assert [b.sample_ids for b in full[4:]] == [b.sample_ids for b in tail]
-    assert all((a.actions == b.actions).all() for a, b in zip(full[4:], tail))
+    assert all((a.actions == b.actions).all() for a, b in zip(full[4:], tail, strict=True))

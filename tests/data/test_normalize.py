@@ -59,5 +59,5 @@ def test_stats_round_trip_through_json(tmp_path):
 
 def test_corrupt_stats_file_is_a_checkpoint_error(tmp_path):
     (tmp_path / "norm_stats.json").write_text("{not json")
-    with pytest.raises(CheckpointError, match="norm_stats.json"):
+    with pytest.raises(CheckpointError, match=r"norm_stats\.json"):
         load_norm_stats(tmp_path)

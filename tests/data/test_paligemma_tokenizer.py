@@ -38,9 +38,9 @@ def test_hub_id_resolves_offline_from_the_local_cache(sentencepiece_model, tmp_p
 def test_training_run_with_the_sentencepiece_tokenizer_serves_its_prompts(sentencepiece_model, tmp_path):
     from morphformer.data.dataset import DatasetSpec
     from morphformer.embodiment import load_embodiment
+    from morphformer.model.configuration import get_config
     from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.train.checkpoint import load_policy
-    from morphformer.model.configuration import get_config
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 

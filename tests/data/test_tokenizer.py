@@ -25,10 +25,10 @@ def test_sentencepiece_tokenizer_has_the_same_interface(sentencepiece_model, tmp
 
 
 def test_missing_sentencepiece_model_is_a_config_error(tmp_path):
-    with pytest.raises(ConfigError, match="tokenizer.model"):
+    with pytest.raises(ConfigError, match=r"tokenizer\.model"):
         SentencePieceTokenizer.from_name(str(tmp_path / "nowhere" / "model"))
 
 
 def test_missing_tokenizer_file_is_a_checkpoint_error(tmp_path):
-    with pytest.raises(CheckpointError, match="tokenizer.json"):
+    with pytest.raises(CheckpointError, match=r"tokenizer\.json"):
         load_tokenizer(tmp_path)

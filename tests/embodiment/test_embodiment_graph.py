@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from urdf_helpers import urdf_text
 
 from morphformer.embodiment import SPD_UNREACHABLE, load_embodiment
 from morphformer.embodiment.errors import KinematicCycleError
 from morphformer.embodiment.graph import adjacency_and_spd, contracted_edges
 from morphformer.embodiment.urdf import read_urdf
 from morphformer.embodiment.xml import parse_xml
-from urdf_helpers import urdf_text
 
 
 def test_fixed_mimic_and_passive_joints_are_contracted(make_urdf):

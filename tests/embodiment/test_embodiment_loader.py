@@ -5,12 +5,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from urdf_helpers import CONTACT
 
 from morphformer.embodiment import DESCRIPTOR_FEATURES, SPD_UNREACHABLE, load_embodiment
 from morphformer.embodiment.descriptors import DEFAULT_CONTACT
 from morphformer.embodiment.errors import UnknownJointError
 from morphformer.embodiment.mjcf import solref_to_stiffness_damping
-from urdf_helpers import CONTACT
 
 PAPER_PANDA_JOINT1 = [0, 1, 0, 0, 1, -2.9671, 2.9671, 6.90776, 1, 1, 0.1, 10.30895]
 
@@ -97,7 +97,7 @@ def test_descriptor_columns_follow_table_1(make_urdf):
         [("p", "prismatic", "base", "finger", '<axis xyz="0 2 0"/><limit lower="-0.5" upper="0.25"/>')],
         contacts={"finger": CONTACT["finger"]},
     )
-    row = dict(zip(DESCRIPTOR_FEATURES, load_embodiment(path).descriptors[0]))
+    row = dict(zip(DESCRIPTOR_FEATURES, load_embodiment(path).descriptors[0], strict=True))
     assert row == pytest.approx(
         {
             "type_pris": 1,

@@ -77,7 +77,8 @@ def test_plots_are_written(tmp_path):
 def test_progress_table_gives_lifted_share_and_closest_approach_per_task():
     def result(task, lifts, distances):
         trials = tuple(
-            TrialResult(i, False, None, 10, lift, d, 0.25) for i, (lift, d) in enumerate(zip(lifts, distances))
+            TrialResult(i, False, None, 10, lift, d, 0.25)
+            for i, (lift, d) in enumerate(zip(lifts, distances, strict=True))
         )
         return TaskResult("panda", task, trials, replan_steps=8)
 

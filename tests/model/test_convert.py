@@ -95,7 +95,7 @@ def test_unreadable_or_absent_file_is_an_error(tmp_path):
     (tmp_path / "model.safetensors").write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="not a readable safetensors"):
         load_pretrained(tiny(), tmp_path / "model.safetensors")
-    with pytest.raises(CheckpointError, match="no .safetensors checkpoint"):
+    with pytest.raises(CheckpointError, match=r"no \.safetensors checkpoint"):
         load_pretrained(tiny(), tmp_path / "missing")
 
 

@@ -12,13 +12,13 @@ import torch
 
 pytest.importorskip("lerobot.policies.pi05.modeling_pi05")
 
-from lerobot.policies.pi05 import modeling_pi05  # noqa: E402
-from lerobot.policies.pi05.configuration_pi05 import PI05Config  # noqa: E402
-from transformers.initialization import no_init_weights  # noqa: E402
+from lerobot.policies.pi05 import modeling_pi05
+from lerobot.policies.pi05.configuration_pi05 import PI05Config
+from transformers.initialization import no_init_weights
 
-from morphformer.model import Observation, Pi05Policy, get_config  # noqa: E402
-from morphformer.model.convert import lerobot_key, load_pretrained  # noqa: E402
-from morphformer.testing.lerobot_peer import lerobot_config, lerobot_sizes  # noqa: E402
+from morphformer.model import Observation, Pi05Policy, get_config
+from morphformer.model.convert import lerobot_key, load_pretrained
+from morphformer.testing.lerobot_peer import lerobot_config, lerobot_sizes
 
 CONFIG = get_config("lerobot_parity")
 B, REAL_DIMS = 2, 7
@@ -86,7 +86,9 @@ def inputs():
     token_mask = torch.ones(B, 6, dtype=torch.bool)
     token_mask[1, 4:] = False
     actions, noise = torch.randn(B, h, 32, generator=g), torch.randn(B, h, 32, generator=g)
-    obs = Observation(dict(zip("ab", images)), dict(zip("ab", image_masks)), tokens, token_mask)
+    obs = Observation(
+        dict(zip("ab", images, strict=True)), dict(zip("ab", image_masks, strict=True)), tokens, token_mask
+    )
     return (images, image_masks, tokens, token_mask), obs, actions, noise
 
 

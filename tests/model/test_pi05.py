@@ -149,14 +149,14 @@ def joint_velocity(
     positions = torch.cat([valid.cumsum(-1) - 1, valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1])], 1)
     rope = rope_cos_sin(positions, c.vlm.head_dim, torch.float32)
     xs, conds = [prefix, suffix], [None, policy.time_condition(time)]
-    for layers, mask in zip(zip(policy.vlm.layers, policy.expert.layers), masks, strict=True):
-        qkv = [layer.qkv(x, cond) for layer, x, cond in zip(layers, xs, conds)]
+    for layers, mask in zip(zip(policy.vlm.layers, policy.expert.layers, strict=True), masks, strict=True):
+        qkv = [layer.qkv(x, cond) for layer, x, cond in zip(layers, xs, conds, strict=True)]
         q, k, v = (torch.cat([t[i] for t in qkv], dim=2) for i in range(3))
         out = F.scaled_dot_product_attention(
             apply_rope(q, *rope), apply_rope(k, *rope), v, attn_mask=mask, enable_gqa=True
         )
         outs = out.transpose(1, 2).flatten(2).split([x.shape[1] for x in xs], dim=1)
-        xs = [layer.finish(x, o, t[3], cond) for layer, x, o, t, cond in zip(layers, xs, outs, qkv, conds)]
+        xs = [layer.finish(x, o, t[3], cond) for layer, x, o, t, cond in zip(layers, xs, outs, qkv, conds, strict=True)]
     return policy.action_out_proj(policy.expert.norm(xs[1], conds[1])[0][:, : c.horizon]).float()
 
 
@@ -178,7 +178,9 @@ def test_prefix_pass_then_suffix_equals_one_joint_attention_over_both(variant):
     torch.testing.assert_close(v_split, v_joint, rtol=1e-5, atol=1e-6)
     assert grads_joint["vlm.layers.0.mlp.up_proj.weight"].abs().sum() > 0  # the VLM trains through the prefix K/V
     for name, grad in grads_joint.items():
-        torch.testing.assert_close(grads_split[name], grad, rtol=1e-4, atol=1e-5, msg=lambda m: f"{name}: {m}")
+        torch.testing.assert_close(
+            grads_split[name], grad, rtol=1e-4, atol=1e-5, msg=lambda m, name=name: f"{name}: {m}"
+        )
 
 
 def test_a_frozen_prefix_keeps_no_activations_for_backward():
@@ -195,7 +197,7 @@ def test_a_frozen_prefix_keeps_no_activations_for_backward():
     for forward in (policy.forward_velocity, lambda *args: joint_velocity(policy, *args)):
         shapes: list[torch.Size] = []
 
-        def pack(t: torch.Tensor) -> torch.Tensor:
+        def pack(t: torch.Tensor, shapes: list[torch.Size] = shapes) -> torch.Tensor:
             shapes.append(t.shape)
             return t
 

@@ -14,14 +14,14 @@ from safetensors.torch import load_file
 
 pytest.importorskip("lerobot.policies.pi05.modeling_pi05")
 
-from lerobot.policies.pi05 import modeling_pi05  # noqa: E402
-from torch import nn  # noqa: E402
+from lerobot.policies.pi05 import modeling_pi05
+from torch import nn
 
-from morphformer.errors import ConfigError  # noqa: E402
-from morphformer.model import Pi05Policy, get_config  # noqa: E402
-from morphformer.model.convert import lerobot_key, load_pretrained  # noqa: E402
-from morphformer.testing.lerobot_peer import lerobot_config, lerobot_sizes  # noqa: E402
-from morphformer.train.trainer import resolve_weights  # noqa: E402
+from morphformer.errors import ConfigError
+from morphformer.model import Pi05Policy, get_config
+from morphformer.model.convert import lerobot_key, load_pretrained
+from morphformer.testing.lerobot_peer import lerobot_config, lerobot_sizes
+from morphformer.train.trainer import resolve_weights
 
 VOCAB = 512
 CONFIG = get_config("lerobot_parity", "kt_mix_film", vocab_size=VOCAB)
@@ -97,7 +97,7 @@ def _offline_hub_snapshot(cache, repo_id: str, files: dict) -> None:
 def test_hub_id_resolves_offline_from_the_local_cache(lerobot_checkpoint, tmp_path, monkeypatch):
     import huggingface_hub.constants
 
-    folder, theirs = lerobot_checkpoint
+    folder, _ = lerobot_checkpoint
     _offline_hub_snapshot(tmp_path, HUB_ID, {n: folder / n for n in ("config.json", "model.safetensors")})
     monkeypatch.setattr(huggingface_hub.constants, "HF_HUB_OFFLINE", True)
     monkeypatch.setattr(huggingface_hub.constants, "HF_HUB_CACHE", str(tmp_path))

@@ -169,7 +169,7 @@ def test_policy_failure_gets_error_reply_and_server_keeps_serving():
 
     with PolicyServer(FailsOnce(), PANDA).running() as address:
         client = WebsocketClientPolicy(*address)
-        with pytest.raises(RuntimeError, match="internal server error .*boom"):
+        with pytest.raises(RuntimeError, match=r"internal server error .*boom"):
             client.infer(droid_request())
         assert client.infer(droid_request())["actions"].shape == (HORIZON, JOINTS)
         client._ws.close()

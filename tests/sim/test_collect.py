@@ -223,7 +223,6 @@ def test_bad_input_is_a_one_line_error_with_status_2(case, tmp_path, capsys):
 
 
 def test_overwrite_replaces_an_existing_dataset(collected, tmp_path):
-    out, _ = collected
     copy = tmp_path / "ds"
     assert main(_collect(copy, episodes=1)) == 0
     assert main(_collect(copy, "--overwrite")) == 0
@@ -261,7 +260,7 @@ def test_killed_collect_leaves_no_loadable_dataset(tmp_path):
     process.send_signal(signal.SIGKILL)
     process.wait(timeout=60)
     assert not out.exists()
-    with pytest.raises(Exception):
+    with pytest.raises(Exception):  # noqa: B017 (what LeRobot raises for a missing dataset varies)
         _load(out)
     # the next collect at the same place sweeps the dead run's staging dir
     assert main(_collect(out, episodes=1)) == 0

@@ -18,7 +18,7 @@ def test_observation_and_action_shapes(toy_arm):
     assert obs["task"] == "put the cube in the bowl"
     assert env.action_space.shape == (toy_arm.num_joints,)
     assert env.observation_space.contains(obs)
-    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    obs, _, _, _, info = env.step(env.action_space.sample())
     assert env.observation_space.contains(obs) and {"success", "is_success", "time_to_success"} <= set(info)
 
 
@@ -59,9 +59,9 @@ def test_seeds_randomise_layout_distractors_and_colours(toy_arm):
     for seed in range(12):
         env.reset(seed=seed)
         layouts.append(env.layout)
-    assert len({l.obj.xy for l in layouts}) == 12
-    assert len({tuple(p.kind.name for p in l.distractors) for l in layouts}) > 1
-    assert len({l.obj.rgba for l in layouts}) == 12 and len({l.obj.scale for l in layouts}) == 12
+    assert len({layout.obj.xy for layout in layouts}) == 12
+    assert len({tuple(p.kind.name for p in layout.distractors) for layout in layouts}) > 1
+    assert len({layout.obj.rgba for layout in layouts}) == 12 and len({layout.obj.scale for layout in layouts}) == 12
 
 
 def test_actions_are_clipped_to_the_joint_limits(toy_arm):
@@ -75,7 +75,7 @@ def test_actions_are_clipped_to_the_joint_limits(toy_arm):
 def test_time_limit_truncates(toy_arm):
     env = make_env(toy_arm, "cube_in_bowl", obs_mode="state", control_hz=10)
     env.reset(seed=0)
-    for step in range(env.max_episode_steps):
+    for step in range(env.max_episode_steps):  # noqa: B007 (read after the loop)
         _, _, terminated, truncated, _ = env.step(env.home_position())
     assert truncated and not terminated and step + 1 == 40
 
@@ -144,7 +144,7 @@ def test_velocity_action_space_bounds_arm_speeds_and_gripper_positions(toy_arm):
 
 def test_velocity_action_moves_the_target_from_the_measured_position(toy_arm):
     env = make_env(toy_arm, "cube_in_bowl", obs_mode="state", action_mode="velocity", control_hz=10)
-    obs, _ = env.reset(seed=0)
+    env.reset(seed=0)
     measured = env.data.qpos[env._qpos_adr].copy()
     env.step(np.array([1.0, -0.5, 0.0, 0.01]))
     np.testing.assert_allclose(env.data.ctrl, np.append(measured[:3] + [0.1, -0.05, 0.0], 0.01))  # gripper absolute

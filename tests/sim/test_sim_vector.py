@@ -14,7 +14,7 @@ def test_vector_env_batches_observations_and_holds_finished_episodes(toy_arm):
     home = np.stack([env.home_position() for env in vec.envs])
     steps = 0
     while not vec.done.all():
-        obs, rewards, terminated, truncated, infos = vec.step(home)
+        obs, _, terminated, truncated, infos = vec.step(home)
         steps += 1
     assert steps == vec.envs[0].max_episode_steps and truncated.all() and not terminated.any()
     times = [env.time for env in vec.envs]

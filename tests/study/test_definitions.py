@@ -65,7 +65,7 @@ def test_the_ablations_change_only_the_field_they_ablate():
 
 def test_multi_embodiment_trains_each_robot_alone_on_the_mixtures_budget():
     jobs = {job.condition.name: job for job in _jobs(STUDIES["multi_embodiment"])}
-    assert [t for t in jobs["mix_baseline"].tasks] == [
+    assert list(jobs["mix_baseline"].tasks) == [
         ("panda", t) for t in ("cube_in_bowl", "can_in_mug", "banana_in_bin")
     ] + [("so101", "orange_on_plate")]
     assert jobs["so101_baseline"].tasks == (("so101", "orange_on_plate"),)

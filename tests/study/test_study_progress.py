@@ -30,11 +30,13 @@ def test_measured_rates_replace_the_estimate_for_their_kind():
 
 def test_off_a_terminal_it_writes_one_plain_line_per_interval():
     stream = io.StringIO()
-    with StudyProgress(
-        "droid_variants", ["kt seed 1"], [{"train": 3000, "trial": 900}], ESTIMATE, stream=stream, interval=0.05
-    ) as progress:
-        with progress.stage(0, "train", lambda: 1200):
-            time.sleep(0.2)
+    with (
+        StudyProgress(
+            "droid_variants", ["kt seed 1"], [{"train": 3000, "trial": 900}], ESTIMATE, stream=stream, interval=0.05
+        ) as progress,
+        progress.stage(0, "train", lambda: 1200),
+    ):
+        time.sleep(0.2)
     lines = stream.getvalue().splitlines()
     assert lines and "\r" not in stream.getvalue()
     assert lines[0].startswith("study droid_variants: kt seed 1 (1/1) train 1200/3000 steps, ETA ")

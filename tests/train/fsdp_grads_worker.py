@@ -10,9 +10,9 @@ import torch
 import torch.distributed as dist
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "model"))
-from test_pi05 import B, actions_and_dims, make_obs, make_policy  # noqa: E402
+from test_pi05 import B, actions_and_dims, make_obs, make_policy
 
-from morphformer.train.fsdp import full_state, shard  # noqa: E402
+from morphformer.train.fsdp import full_state, shard
 
 
 class SummedLoss(torch.nn.Module):

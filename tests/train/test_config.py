@@ -1,5 +1,6 @@
 """Presets are the paper's protocol x variants, complete configs; configs load from presets/files with --field=value overrides."""
 
+import itertools
 import json
 
 import pytest
@@ -37,7 +38,7 @@ def test_every_preset_is_a_complete_config():
     """The registry holds the model itself: size and variant are in the config, not looked up by name."""
     for name, cfg in PRESETS.items():
         assert cfg.name == name and TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
-        protocol, _, variant = name.partition("/")
+        _, _, variant = name.partition("/")
         assert variant_of(cfg.model.morphology) == (variant or "baseline")
     assert PRESETS["sim_panda"].model.env_state_dim == 14 and size_of(PRESETS["sim_panda_rgb"].model) == "small"
 
@@ -65,7 +66,9 @@ def test_morphology_ablations_are_overrides():
         load_config("sim_panda_so101/kt_mix_film", ["--model.morphology.topology=soft"]).model.morphology.topology
         == "soft"
     )
-    with pytest.raises(ConfigError, match="model.morphology: The fields `no_such` are not valid for MorphologyConfig"):
+    with pytest.raises(
+        ConfigError, match=r"model\.morphology: The fields `no_such` are not valid for MorphologyConfig"
+    ):
         load_config("droid_apft/kt", ["--model.morphology.no_such=1"])
     with pytest.raises(ConfigError, match="divisible"):
         load_config("droid_apft/kt", ["--model.morphology.chunks=16", "--model.horizon=8"])
@@ -74,7 +77,7 @@ def test_morphology_ablations_are_overrides():
 def test_old_format_fields_say_what_replaced_them(tmp_path):
     path = tmp_path / "old.yaml"
     path.write_text("preset: sim_tiny\nvariant: kt_mix_film\nmodel_overrides: {horizon: 32}\n")
-    with pytest.raises(ConfigError, match="model_overrides, variant is the old config format.*model: {horizon: 32"):
+    with pytest.raises(ConfigError, match=r"model_overrides, variant is the old config format.*model: \{horizon: 32"):
         load_config(str(path))
     with pytest.raises(ConfigError, match="old config format"):
         load_config("sim_tiny", ["morphology_overrides.chunks=4"])
@@ -108,7 +111,7 @@ def test_yaml_numbers_take_the_field_type(tmp_path):
     cfg = load_config(str(path))
     assert (cfg.lr, cfg.steps, cfg.ema_decay, cfg.model.horizon) == (3e-4, 1000, 0.99, 8) and isinstance(cfg.steps, int)
     assert cfg.model.vision == PRESETS["sim_tiny"].model.vision  # a mapping in a file changes only the fields it names
-    with pytest.raises(ConfigError, match="steps: Couldn't parse '1.5' into an int"):
+    with pytest.raises(ConfigError, match=r"steps: Couldn't parse '1\.5' into an int"):
         load_config("sim_tiny", ["--steps=1.5"])
 
 
@@ -123,7 +126,7 @@ def test_schedule_warms_up_then_decays_to_min_lr():
     cfg = TrainConfig(steps=100, warmup_steps=10, lr=1e-3, min_lr=1e-4)
     factors = [lr_factor(s, cfg) for s in range(101)]
     assert factors[0] < factors[5] < factors[9] < factors[10] == 1.0
-    assert all(a >= b for a, b in zip(factors[10:], factors[11:]))
+    assert all(a >= b for a, b in itertools.pairwise(factors[10:]))
     assert factors[100] == pytest.approx(0.1)
     short = TrainConfig(steps=5, warmup_steps=100)  # a short run of a long preset still warms up and ends
     assert lr_factor(4, short) < 1.0

@@ -12,17 +12,17 @@ from pathlib import Path
 os.environ.setdefault("HF_HUB_OFFLINE", "1")  # before lerobot is imported (outside tests/, no conftest)
 os.environ.setdefault("HF_DATASETS_OFFLINE", "1")
 
-import pytest  # noqa: E402
-import torch  # noqa: E402
-from safetensors.torch import load_file  # noqa: E402
+import pytest
+import torch
+from safetensors.torch import load_file
 
-from morphformer.embodiment import load_embodiment  # noqa: E402
-from morphformer.model.configuration import MorphologyConfig  # noqa: E402
-from morphformer.testing.random_dataset import write_random_dataset  # noqa: E402
+from morphformer.embodiment import load_embodiment
+from morphformer.model.configuration import MorphologyConfig
+from morphformer.testing.random_dataset import write_random_dataset
 
 pytest.importorskip("lerobot_policy_morphformer", reason="pip install -e plugins/lerobot_policy_morphformer")
 
-from lerobot_policy_morphformer import MorphPi05Config  # noqa: E402
+from lerobot_policy_morphformer import MorphPi05Config
 
 TASK = "put the cube in the bowl"
 

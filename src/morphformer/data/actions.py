@@ -42,7 +42,7 @@ class ActionSpace:
     relative: np.ndarray
 
     @classmethod
-    def of(cls, kind: str, embodiment: Embodiment, absolute_joints: tuple[str, ...] | None = None) -> "ActionSpace":
+    def of(cls, kind: str, embodiment: Embodiment, absolute_joints: tuple[str, ...] | None = None) -> ActionSpace:
         if kind not in ACTION_KINDS:
             raise ConfigError(
                 f"action space {kind!r} of embodiment {embodiment.name!r}; choose from {', '.join(ACTION_KINDS)}"

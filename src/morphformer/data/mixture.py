@@ -9,8 +9,8 @@ run sees exactly the batches of an uninterrupted one.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Iterator
 
 import numpy as np
 import torch

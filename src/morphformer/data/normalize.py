@@ -31,7 +31,7 @@ class QuantileStats:
     q99: np.ndarray
 
     @classmethod
-    def from_data(cls, values: np.ndarray, max_samples: int = 100_000, seed: int = 0) -> "QuantileStats":
+    def from_data(cls, values: np.ndarray, max_samples: int = 100_000, seed: int = 0) -> QuantileStats:
         """values: [N, D] -> q01/q99 over N (a seeded subsample of `max_samples` rows when N is larger)."""
         values = np.asarray(values, np.float64).reshape(len(values), -1)
         if len(values) > max_samples:
@@ -62,7 +62,7 @@ class QuantileStats:
         return {"q01": self.q01.tolist(), "q99": self.q99.tolist()}
 
     @classmethod
-    def from_json(cls, data: dict) -> "QuantileStats":
+    def from_json(cls, data: dict) -> QuantileStats:
         return cls(q01=np.asarray(data["q01"], np.float64), q99=np.asarray(data["q99"], np.float64))
 
 
@@ -75,7 +75,7 @@ class EmbodimentStats:
     env_state: QuantileStats | None = None
 
     @classmethod
-    def from_arrays(cls, arrays: dict[str, np.ndarray], max_samples: int = 100_000, seed: int = 0) -> "EmbodimentStats":
+    def from_arrays(cls, arrays: dict[str, np.ndarray], max_samples: int = 100_000, seed: int = 0) -> EmbodimentStats:
         """{"state": [N, J], "action": [M, J], optional "env_state": [N, E]} -> the statistics of each."""
         return cls(**{key: QuantileStats.from_data(values, max_samples, seed) for key, values in arrays.items()})
 

@@ -14,8 +14,9 @@ from __future__ import annotations
 import json
 import re
 import shutil
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable, Protocol
+from typing import Protocol
 
 from morphformer.errors import CheckpointError, ConfigError
 
@@ -49,7 +50,7 @@ class WordTokenizer:
         self.pad_id, self.bos_id, self.eos_id, self.unk_id = (self.ids[t] for t in SPECIAL_TOKENS)
 
     @classmethod
-    def from_tasks(cls, tasks: Iterable[str], state_bins: int = 256) -> "WordTokenizer":
+    def from_tasks(cls, tasks: Iterable[str], state_bins: int = 256) -> WordTokenizer:
         fixed = [*SPECIAL_TOKENS, *PROMPT_PUNCTUATION, *map(str, range(state_bins)), "task", "state", "action", "env"]
         seen = set(fixed)
         words = []
@@ -87,7 +88,7 @@ class SentencePieceTokenizer:
         self.vocab_size = self.processor.get_piece_size()
 
     @classmethod
-    def from_name(cls, name_or_path: str) -> "SentencePieceTokenizer":
+    def from_name(cls, name_or_path: str) -> SentencePieceTokenizer:
         """A `tokenizer.model` path, a folder holding one, or a hub id (e.g. google/paligemma-3b-pt-224)."""
         path = Path(name_or_path).expanduser()
         if path.is_dir():

@@ -84,7 +84,7 @@ class PolicyBatch:
     emb: EmbodimentBatch
     sample_ids: tuple[str, ...] = ()
 
-    def to(self, device: torch.device | str) -> "PolicyBatch":
+    def to(self, device: torch.device | str) -> PolicyBatch:
         actions = None if self.actions is None else self.actions.to(device)
         return PolicyBatch(
             self.obs.to(device), actions, self.action_dim_mask.to(device), self.emb.to(device), self.sample_ids

@@ -148,7 +148,7 @@ def plot_embodiment(emb: Embodiment, out: Path) -> None:
         raise ConfigError(f"--plot {out}: folder {out.parent} does not exist; create it or pick another path")
     graph = nx.Graph()
     graph.add_nodes_from(range(emb.num_joints))
-    graph.add_edges_from((i, k) for i, k in zip(*np.nonzero(np.triu(emb.adjacency, 1))))
+    graph.add_edges_from((i, k) for i, k in zip(*np.nonzero(np.triu(emb.adjacency, 1)), strict=True))
     fig, (ax_graph, ax_mask, ax_spd) = plt.subplots(1, 3, figsize=(16, 5.2))
     reachable = emb.spd != SPD_UNREACHABLE
     far = int(emb.spd.max()) + 2
@@ -159,7 +159,7 @@ def plot_embodiment(emb: Embodiment, out: Path) -> None:
     pos = nx.kamada_kawai_layout(graph, dist=dist)
     # pairs at distance 2 without a common neighbour are joined through a virtual root
     common = emb.adjacency.astype(int) @ emb.adjacency.astype(int)
-    for i, k in zip(*np.nonzero(np.triu((emb.spd == 2) & (common == 0), 1))):
+    for i, k in zip(*np.nonzero(np.triu((emb.spd == 2) & (common == 0), 1)), strict=True):
         (x0, y0), (x1, y1) = pos[i], pos[k]
         ax_graph.plot([x0, x1], [y0, y1], ls="--", color="grey", lw=1)
         ax_graph.plot((x0 + x1) / 2, (y0 + y1) / 2, marker="s", color="grey", ms=5)

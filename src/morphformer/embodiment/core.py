@@ -89,7 +89,7 @@ class Embodiment:
     cameras: tuple[str, ...] = field(default_factory=tuple)
     axis_frame: str = "joint"
 
-    def in_axis_frame(self, axis_frame: str) -> "Embodiment":
+    def in_axis_frame(self, axis_frame: str) -> Embodiment:
         """The same robot with its descriptors' axis columns in `axis_frame` ("joint" or "base")."""
         if axis_frame == self.axis_frame:
             return self
@@ -116,7 +116,7 @@ class Embodiment:
         return np.array([j.upper for j in self.joints])
 
 
-def check_action_dims(embodiments: "list[Embodiment]", action_dims: int, model: str = "the model") -> None:
+def check_action_dims(embodiments: list[Embodiment], action_dims: int, model: str = "the model") -> None:
     """Every robot must fit the model's action slots (one joint per action dim): a clear error at
     the binding of robot and model, instead of a reshape error deep inside the kinematic tokens."""
     from morphformer.errors import TooManyJointsError
@@ -146,13 +146,13 @@ class EmbodimentBatch:
     """
 
     names: tuple[str, ...]
-    joint_mask: "torch.Tensor"
-    adjacency: "torch.Tensor"
-    spd: "torch.Tensor"
-    descriptors: "torch.Tensor"
+    joint_mask: torch.Tensor
+    adjacency: torch.Tensor
+    spd: torch.Tensor
+    descriptors: torch.Tensor
 
     @classmethod
-    def from_embodiments(cls, embodiments: list[Embodiment], max_joints: int | None = None) -> "EmbodimentBatch":
+    def from_embodiments(cls, embodiments: list[Embodiment], max_joints: int | None = None) -> EmbodimentBatch:
         import torch
 
         num = max(e.num_joints for e in embodiments)
@@ -183,12 +183,12 @@ class EmbodimentBatch:
     def max_joints(self) -> int:
         return self.joint_mask.shape[1]
 
-    def to(self, device: "torch.device | str") -> "EmbodimentBatch":
+    def to(self, device: torch.device | str) -> EmbodimentBatch:
         return EmbodimentBatch(
             self.names, *(t.to(device) for t in (self.joint_mask, self.adjacency, self.spd, self.descriptors))
         )
 
-    def repeat(self, b: int) -> "EmbodimentBatch":
+    def repeat(self, b: int) -> EmbodimentBatch:
         """One embodiment's batch (size 1) repeated to batch size b (a mini-batch holds one embodiment)."""
         if len(self.names) != 1:
             raise ValueError("repeat() expects a batch of one embodiment")

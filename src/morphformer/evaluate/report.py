@@ -102,7 +102,7 @@ def markdown_table(results: ResultTable) -> str:
         "| Variant | " + " | ".join(header) + " |",
         "|---|" + "---:|" * len(header),
     ]
-    for r, (name, cells) in enumerate(zip(results, rows)):
+    for r, (name, cells) in enumerate(zip(results, rows, strict=True)):
         texts = []
         for c, (sr, delta) in enumerate(cells):
             if sr is None:
@@ -178,7 +178,7 @@ def latex_table(
     header, rows = _table_cells(results)
     marks = [rank_marks([row[c][0] for row in rows]) for c in range(len(header))]
     lines = latex_table_head(caption, "Variant", header)
-    for r, (name, cells) in enumerate(zip(results, rows)):
+    for r, (name, cells) in enumerate(zip(results, rows, strict=True)):
         texts = []
         for c, (sr, delta) in enumerate(cells):
             if sr is None:
@@ -248,13 +248,13 @@ def learning_curves(curves: Mapping[str, LearningCurve], path: str | Path, metri
             }
             for _, row in curve
         ]
-        for ax, panel in zip(axes[0], panels):
+        for ax, panel in zip(axes[0], panels, strict=True):
             if panel == "Macro":
                 ax.plot(
                     steps, [100 * macro_sr(rates) for rates in per_embodiment], marker="o", label=variant_label(name)
                 )
                 continue
-            points = [(s, rates[panel]) for s, rates in zip(steps, per_embodiment) if panel in rates]
+            points = [(s, rates[panel]) for s, rates in zip(steps, per_embodiment, strict=True) if panel in rates]
             xs = [s for s, _ in points]
             (line,) = ax.plot(xs, [100 * r.sr for _, r in points], marker="o", label=variant_label(name))
             ax.fill_between(
@@ -264,7 +264,7 @@ def learning_curves(curves: Mapping[str, LearningCurve], path: str | Path, metri
                 color=line.get_color(),
                 alpha=0.2,
             )
-    for ax, panel in zip(axes[0], panels):
+    for ax, panel in zip(axes[0], panels, strict=True):
         ax.set_title(f"{panel} {metric}" if panel == "Macro" else f"{panel} (Avg {metric})")
         ax.set_xlabel("training step")
         ax.set_ylabel(f"{metric} (%)")

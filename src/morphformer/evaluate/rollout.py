@@ -213,7 +213,7 @@ def _plan(policy: RobotPolicy, slots: Sequence[_Slot], replan_steps: int) -> Non
         )
     if replan_steps > chunks.shape[1]:
         raise ConfigError(f"--replan-steps {replan_steps} exceeds the policy's action horizon H={chunks.shape[1]}")
-    for slot, chunk in zip(slots, chunks):
+    for slot, chunk in zip(slots, chunks, strict=True):
         slot.plan.extend(chunk[:replan_steps])
 
 

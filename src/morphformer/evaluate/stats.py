@@ -70,7 +70,7 @@ def success_rate(successes: Sequence[bool], times_to_success: Sequence[float | N
     if times_to_success is not None:
         if len(times_to_success) != n:
             raise ConfigError(f"got {n} outcomes but {len(times_to_success)} times-to-success")
-        times = [float(t) for ok, t in zip(successes, times_to_success) if ok and t is not None]
+        times = [float(t) for ok, t in zip(successes, times_to_success, strict=True) if ok and t is not None]
         mean_time = sum(times) / len(times) if times else None
     return SuccessRate(k, n, low, high, mean_time)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import json
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -172,7 +173,7 @@ def describe_layers(layers: list[int]) -> str:
     """[0, 2, 4] -> "layers 0, 2, ..., 4" style labels that stay short for 18 layers."""
     if len(layers) == 1:
         return f"layer {layers[0]}"
-    steps = {b - a for a, b in zip(layers, layers[1:])}
+    steps = {b - a for a, b in itertools.pairwise(layers)}
     if len(layers) > 3 and len(steps) == 1:
         step = steps.pop()
         return (

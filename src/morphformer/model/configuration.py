@@ -170,7 +170,7 @@ class Pi05Config:
         if self.horizon % self.morphology.chunks:
             raise ConfigError(f"horizon {self.horizon} is not divisible by chunks {self.morphology.chunks}")
 
-    def replace(self, **changes) -> "Pi05Config":
+    def replace(self, **changes) -> Pi05Config:
         return dataclasses.replace(self, **changes)
 
     @property

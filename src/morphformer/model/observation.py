@@ -29,7 +29,7 @@ class Observation:
     def batch_size(self) -> int:
         return self.tokens.shape[0]
 
-    def to(self, device: torch.device | str) -> "Observation":
+    def to(self, device: torch.device | str) -> Observation:
         return Observation(
             images={k: v.to(device) for k, v in self.images.items()},
             image_masks={k: v.to(device) for k, v in self.image_masks.items()},

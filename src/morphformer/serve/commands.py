@@ -58,7 +58,7 @@ def listen(host: str, port: int) -> socket.socket:
         raise ConfigError(
             f"cannot listen on {host}:{port} ({reason}); pick another --port (0 picks a free one) "
             "or stop the process that holds it"
-        )
+        ) from err
 
 
 def run(args: argparse.Namespace) -> int:

@@ -92,7 +92,7 @@ def _image(key: str, value: Any) -> np.ndarray:
         )
     if image.dtype == np.uint8:
         return np.array(image)  # a writable copy: decoded arrays are read-only views of the frame
-    if image.dtype.kind == "f" and np.isfinite(image).all() and 0.0 <= image.min() and image.max() <= 1.0:
+    if image.dtype.kind == "f" and np.isfinite(image).all() and image.min() >= 0.0 and image.max() <= 1.0:
         return (image * 255.0).round().astype(np.uint8)
     raise RequestError(f"{key!r} must be uint8, or float in [0, 1]; got {image.dtype}")
 

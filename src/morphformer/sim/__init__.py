@@ -8,9 +8,9 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from morphformer.sim.env import ENV_ID, PickPlaceEnv, make_env  # noqa: E402
-from morphformer.sim.expert import make_expert  # noqa: E402
-from morphformer.sim.success import SuccessCriterion  # noqa: E402
-from morphformer.sim.tasks import TASKS, Task, get_task  # noqa: E402
+from morphformer.sim.env import ENV_ID, PickPlaceEnv, make_env
+from morphformer.sim.expert import make_expert
+from morphformer.sim.success import SuccessCriterion
+from morphformer.sim.tasks import TASKS, Task, get_task
 
 __all__ = ["ENV_ID", "TASKS", "PickPlaceEnv", "SuccessCriterion", "Task", "get_task", "make_env", "make_expert"]

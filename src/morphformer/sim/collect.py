@@ -309,7 +309,7 @@ def rollout(env, seed: int, action_noise: float = 0.0) -> Rollout:
         executed = (
             (action + noise.normal(0.0, 1.0, action.shape) * scale).astype(np.float32) if action_noise else action
         )
-        for key, value in zip(rows, (obs["state"], obs["environment_state"], action, executed)):
+        for key, value in zip(rows, (obs["state"], obs["environment_state"], action, executed), strict=True):
             rows[key].append(np.asarray(value, dtype=np.float32))
         for camera in images:
             images[camera].append(obs["images"][camera])
@@ -383,6 +383,7 @@ def _collect_into(
     # Imported here, not at the top: worker processes load this module and never need torch.
     import datasets
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
     from morphformer.progress import progress_bar
 
     datasets.disable_progress_bars()  # one bar per saved episode otherwise; ours is the progress

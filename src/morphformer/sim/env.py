@@ -21,6 +21,7 @@ import gymnasium
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import ArrayLike
 
 from morphformer.embodiment.core import Embodiment
 from morphformer.errors import SimError
@@ -49,7 +50,7 @@ def resolve_embodiment(embodiment: str | Embodiment) -> Embodiment:
 
 
 class PickPlaceEnv(gymnasium.Env):
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (gymnasium's; __init__ sets each env's own)
 
     def __init__(
         self,
@@ -82,7 +83,7 @@ class PickPlaceEnv(gymnasium.Env):
         self.n_substeps = int(np.ceil(1.0 / (self.control_hz * TIMESTEP) - 1e-9))
         self.timestep = 1.0 / (self.control_hz * self.n_substeps)
         self.metadata = {**self.metadata, "render_fps": self.control_hz}
-        self.max_episode_steps = int(round(self.task.time_limit * self.control_hz))
+        self.max_episode_steps = round(self.task.time_limit * self.control_hz)
         self._base_spec = robot_spec(self.embodiment)
         self._tracker = SuccessTracker(success)
         self._progress = ProgressTracker()
@@ -107,7 +108,7 @@ class PickPlaceEnv(gymnasium.Env):
         }
         if obs_mode == "rgb":
             image = spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
-            obs["images"] = spaces.Dict({name: image for name in CAMERAS})
+            obs["images"] = spaces.Dict(dict.fromkeys(CAMERAS, image))
         else:
             pose = spaces.Box(-np.inf, np.inf, (7,), np.float32)
             obs["object_poses"] = spaces.Dict({"object": pose, "target": pose})
@@ -231,7 +232,7 @@ class PickPlaceEnv(gymnasium.Env):
     def target_region(self) -> tuple[np.ndarray, np.ndarray]:
         return self._region
 
-    def set_object_state(self, pos: np.ndarray, velocity: np.ndarray = np.zeros(3)) -> None:
+    def set_object_state(self, pos: np.ndarray, velocity: ArrayLike = (0.0, 0.0, 0.0)) -> None:
         """Put the object's body at `pos` (world) with linear `velocity` (for tests and demos)."""
         adr = self.model.jnt_qposadr[self.model.body_jntadr[self._object_body]]
         self.data.qpos[adr : adr + 3] = pos

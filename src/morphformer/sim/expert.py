@@ -14,6 +14,7 @@ moves the other to its idle posture.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import mujoco
 import numpy as np
@@ -56,7 +57,9 @@ class DlsIk:
         joints = [self.model.joint(name) for name in arm.joints]
         self.qpos_adr = np.array([self.model.jnt_qposadr[j.id] for j in joints])
         self.dof_adr = np.array([self.model.jnt_dofadr[j.id] for j in joints])
-        ranges = [env.rig.ik_range.get(name, self.model.jnt_range[j.id]) for name, j in zip(arm.joints, joints)]
+        ranges = [
+            env.rig.ik_range.get(name, self.model.jnt_range[j.id]) for name, j in zip(arm.joints, joints, strict=True)
+        ]
         self.lower, self.upper = np.array(ranges, float).T
         self.local = _rotation(np.asarray(arm.approach, float), np.asarray(arm.closing, float))
         moved = {self.model.jnt_bodyid[j.id] for j in joints}
@@ -153,7 +156,7 @@ class PickPlaceExpert:
 
     PHASES = ("approach", "descend", "close", "lift", "carry", "lower", "release", "retreat", "done")
     # phase -> (waypoint: index into _poses(), gripper closed, seconds to wait there)
-    PHASE_POSE = {
+    PHASE_POSE: ClassVar[dict[str, tuple[int, bool, float]]] = {
         "approach": (1, False, 0.0),
         "descend": (0, False, 0.0),
         "close": (0, True, 0.7),

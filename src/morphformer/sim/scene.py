@@ -15,6 +15,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from morphformer.embodiment.core import ContactParams, Embodiment
 from morphformer.errors import SimError
@@ -63,7 +64,7 @@ def robot_spec(embodiment: Embodiment) -> mujoco.MjSpec:
     return spec
 
 
-def look_at_quat(pos: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
+def look_at_quat(pos: np.ndarray, target: np.ndarray, up: ArrayLike = (0.0, 0.0, 1.0)) -> np.ndarray:
     """Quaternion (w, x, y, z) of a MuJoCo camera at `pos` looking at `target` (camera looks
     along its -z axis with +y up)."""
     forward = np.asarray(target, float) - np.asarray(pos, float)

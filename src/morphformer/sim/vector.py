@@ -39,7 +39,7 @@ class VectorEnv:
         self._infos: list[dict[str, Any]] = []
 
     @classmethod
-    def make(cls, num_envs: int, embodiment, task: str, **kwargs: Any) -> "VectorEnv":
+    def make(cls, num_envs: int, embodiment, task: str, **kwargs: Any) -> VectorEnv:
         """`num_envs` copies of `make_env(embodiment, task, **kwargs)`."""
         return cls([make_env(embodiment, task, **kwargs) for _ in range(num_envs)])
 
@@ -50,7 +50,7 @@ class VectorEnv:
     def reset(self, seeds: list[int]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         if len(seeds) != self.num_envs:
             raise ValueError(f"{len(seeds)} seeds for {self.num_envs} envs")
-        results = [env.reset(seed=int(seed)) for env, seed in zip(self.envs, seeds)]
+        results = [env.reset(seed=int(seed)) for env, seed in zip(self.envs, seeds, strict=True)]
         self._last, self._infos = [obs for obs, _ in results], [info for _, info in results]
         self.done[:] = False
         return stack_observations(self._last), list(self._infos)

@@ -64,7 +64,9 @@ def list_table() -> str:
             )
         )
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]) - 1)]
-    lines = ["  ".join(cell.ljust(width) for cell, width in zip(row, widths)) + "  " + row[-1] for row in rows]
+    lines = [
+        "  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=False)) + "  " + row[-1] for row in rows
+    ]
     return (
         "\n".join(lines)
         + "\n\nHours: the whole study on this project's 2-core machine, from measured unit costs (an estimate)."

@@ -137,7 +137,7 @@ def markdown_table(study: Study, rows: Mapping[str, SeedRates]) -> str:
     lines = ["| Condition | " + " | ".join(titles) + " |", "|---|" + "---:|" * len(titles)]
     for name, row in cells.items():
         condition = study.condition(name)
-        texts = [_markdown_cell(cell, mark) for cell, mark in zip(row, marks[name])]
+        texts = [_markdown_cell(cell, mark) for cell, mark in zip(row, marks[name], strict=True)]
         if paper:
             texts.append("–" if condition.paper_sr is None else f"{condition.paper_sr:.1f}")
         lines.append(f"| {condition.label} | " + " | ".join(texts) + " |")
@@ -153,7 +153,9 @@ def latex_table(study: Study, rows: Mapping[str, SeedRates]) -> str:
     lines = latex_table_head(caption, "Condition", header)
     for name, row in cells.items():
         label = study.condition(name).label.translate(LATEX_ESCAPE).replace("pi0.5", r"$\pi_{0.5}$")
-        lines.append(label + " & " + " & ".join(_latex_cell(c, m) for c, m in zip(row, marks[name])) + r" \\")
+        lines.append(
+            label + " & " + " & ".join(_latex_cell(c, m) for c, m in zip(row, marks[name], strict=True)) + r" \\"
+        )
     lines += [r"\bottomrule", r"\end{tabular}", rf"\label{{tab:study_{study.name}}}", r"\end{table}"]
     return "\n".join(lines) + "\n"
 

@@ -140,7 +140,7 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
             raise StudyError(
                 f"condition {condition.name}: not every one of train_tasks {condition.train_tasks} is a task of {condition.preset}"
             )
-    for spec, task in chosen:
+    for spec, _ in chosen:
         if spec.env_state_key is None:
             raise StudyError(
                 f"condition {condition.name}: {condition.preset} reads cameras; studies run the state track (sim_* presets)"
@@ -189,7 +189,7 @@ def data_needs(jobs: Sequence[Job]) -> dict[Task, DataNeed]:
 
     needs: dict[Task, DataNeed] = {}
     for job in jobs:
-        for spec, task in zip(job.config.datasets, job.tasks):
+        for spec, task in zip(job.config.datasets, job.tasks, strict=True):
             need = DataNeed(
                 job.study.budget.demos, "state", COMMAND_MODE[spec.action_space], get_rig(task[0]).action_noise
             )

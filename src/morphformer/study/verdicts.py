@@ -54,8 +54,8 @@ def judge(claim: Claim, left: Mapping[int, SuccessRate], right: Mapping[int, Suc
 def _outcome(op: str, a: SuccessRate, b: SuccessRate, per_seed: tuple[tuple[int, float, float], ...]) -> str:
     if op in _SWAPPED:
         op, a, b = _SWAPPED[op], b, a
-        per_seed = tuple((seed, r, l) for seed, l, r in per_seed)
-    differences = [l - r for _, l, r in per_seed]
+        per_seed = tuple((seed, right, left) for seed, left, right in per_seed)
+    differences = [left - right for _, left, right in per_seed]
     if len(differences) >= 2 and min(differences) < 0 < max(differences):
         return FLIPS
     if a.ci_high < b.ci_low:
@@ -83,7 +83,9 @@ def sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
         return f"{head} ({', '.join(missing)} not run yet)."
     numbers = f"{_rate(verdict.left)} vs {_rate(verdict.right)}"
     if len(verdict.per_seed) >= 2:
-        numbers += "; per seed " + ", ".join(f"{100 * l:.1f} vs {100 * r:.1f}" for _, l, r in verdict.per_seed)
+        numbers += "; per seed " + ", ".join(
+            f"{100 * left:.1f} vs {100 * right:.1f}" for _, left, right in verdict.per_seed
+        )
     return f"{head}. {numbers}."
 
 

@@ -42,7 +42,7 @@ def lerobot_sizes(config: Pi05Config) -> Iterator[None]:
         yield
 
 
-def lerobot_config(config: Pi05Config, **overrides) -> "PI05Config":
+def lerobot_config(config: Pi05Config, **overrides) -> PI05Config:
     """LeRobot's `PI05Config` with `config`'s image size and horizon, on CPU (+ field overrides)."""
     from lerobot.policies.pi05.configuration_pi05 import PI05Config
 

@@ -78,7 +78,7 @@ def write_random_dataset(
             if (episode, t) == nan_action_at:
                 frame["action"][0] = np.nan
             bounds = np.cumsum([0, *(action_splits or {}).values()])
-            for key, lo, hi in zip(action_splits or {}, bounds[:-1], bounds[1:]):
+            for key, lo, hi in zip(action_splits or {}, bounds[:-1], bounds[1:], strict=True):
                 frame[key] = frame["action"][lo:hi]
             if env_state_dims:
                 frame["observation.environment_state"] = rng.normal(size=env_state_dims).astype(np.float32)

@@ -29,9 +29,10 @@ import dataclasses
 import json
 import random
 import shutil
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import draccus
 import numpy as np

@@ -127,7 +127,7 @@ class TrainConfig:
     def run_dir(self) -> Path:
         return Path(self.output_dir or f"runs/train/{self.name.replace('/', '_')}")
 
-    def replace(self, **changes) -> "TrainConfig":
+    def replace(self, **changes) -> TrainConfig:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
@@ -135,7 +135,7 @@ class TrainConfig:
         return draccus.encode(self)
 
     @classmethod
-    def from_dict(cls, data: Any, source: str = "config") -> "TrainConfig":
+    def from_dict(cls, data: Any, source: str = "config") -> TrainConfig:
         """A complete or partial mapping of fields (missing ones take the defaults; a `model` given is
         complete), typed by draccus and checked by each config class."""
         if not isinstance(data, dict):

@@ -101,7 +101,7 @@ def load_state(path: Path) -> Any:
     try:
         with safe_open(str(path), framework="pt") as f:
             metadata = f.metadata() or {}
-            tensors = {key: f.get_tensor(key) for key in f.keys()}
+            tensors = {key: f.get_tensor(key) for key in f.keys()}  # noqa: SIM118 (safe_open is no dict)
     except FileNotFoundError:
         raise CheckpointError(f"{path}: missing; the checkpoint is incomplete, use an earlier one") from None
     except (OSError, SafetensorError, ValueError, RuntimeError) as err:

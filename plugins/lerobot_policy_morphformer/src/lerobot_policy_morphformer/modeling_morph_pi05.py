@@ -101,7 +101,7 @@ class MorphPi05Policy(PreTrainedPolicy):
         tasks = batch.get("task") or [""] * b
         length = self.model_config.max_token_len
         tokens = torch.full((b, length), self.tokenizer.pad_id, dtype=torch.long)
-        for i, (task, s) in enumerate(zip(tasks, state.float().cpu().numpy())):
+        for i, (task, s) in enumerate(zip(tasks, state.float().cpu().numpy(), strict=True)):
             ids = self.tokenizer.encode(build_prompt(task, s, self.model_config.state_bins))[:length]
             tokens[i, : len(ids)] = torch.tensor(ids)
         size = self.model_config.vision.image_size
