@@ -16,7 +16,7 @@ import functools
 import re
 import typing
 from collections.abc import Sequence
-from typing import Any, TypeVar
+from typing import Any
 
 import draccus
 from draccus.parsers.decoding import decode_dataclass
@@ -26,10 +26,8 @@ from morphformer.data.dataset import DatasetSpec
 from morphformer.errors import ConfigError
 from morphformer.model.configuration import GemmaConfig, MorphologyConfig, Pi05Config, SiglipConfig
 
-T = TypeVar("T")
 
-
-def decode(cls: type[T], data: Any, source: str) -> T:
+def decode[T](cls: type[T], data: Any, source: str) -> T:
     """`data` as a `cls`; ConfigError `<source>: <field path>: <problem>` otherwise."""
     try:
         return draccus.decode(cls, data)
@@ -55,8 +53,12 @@ def _reason(err: ParsingError) -> str:
 def _fields_holding(cls: type, kinds: tuple[Any, ...]) -> frozenset[str]:
     """Fields whose type is one of `kinds` (a type or a generic origin such as tuple), alone or in a union."""
     hints = typing.get_type_hints(cls)
-    return frozenset(name for name, kind in hints.items()
-                     if {kind, typing.get_origin(kind), *typing.get_args(kind), *map(typing.get_origin, typing.get_args(kind))} & set(kinds))  # fmt: skip
+    return frozenset(
+        name
+        for name, kind in hints.items()
+        if {kind, typing.get_origin(kind), *typing.get_args(kind), *map(typing.get_origin, typing.get_args(kind))}
+        & set(kinds)
+    )
 
 
 def _mapping_for(cls: type, raw: Any, path: Sequence[str], example: str, text_ok: frozenset[str] = frozenset()) -> dict:
@@ -82,9 +84,12 @@ def register_strict(cls: type, example: str) -> None:
     draccus.decode.register(cls, decode_strictly)
 
 
-for _cls, _example in ((Pi05Config, "Pi05Config fields: horizon, morphology, ..."),
-                       (MorphologyConfig, "MorphologyConfig fields: chunks, topology, ..."),
-                       (SiglipConfig, "SiglipConfig fields"), (GemmaConfig, "GemmaConfig fields")):  # fmt: skip
+for _cls, _example in (
+    (Pi05Config, "Pi05Config fields: horizon, morphology, ..."),
+    (MorphologyConfig, "MorphologyConfig fields: chunks, topology, ..."),
+    (SiglipConfig, "SiglipConfig fields"),
+    (GemmaConfig, "GemmaConfig fields"),
+):
     register_strict(_cls, _example)
 
 

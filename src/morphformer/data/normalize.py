@@ -31,7 +31,7 @@ class QuantileStats:
     q99: np.ndarray
 
     @classmethod
-    def from_data(cls, values: np.ndarray, max_samples: int = 100_000, seed: int = 0) -> "QuantileStats":
+    def from_data(cls, values: np.ndarray, max_samples: int = 100_000, seed: int = 0) -> QuantileStats:
         """values: [N, D] -> q01/q99 over N (a seeded subsample of `max_samples` rows when N is larger)."""
         values = np.asarray(values, np.float64).reshape(len(values), -1)
         if len(values) > max_samples:
@@ -62,7 +62,7 @@ class QuantileStats:
         return {"q01": self.q01.tolist(), "q99": self.q99.tolist()}
 
     @classmethod
-    def from_json(cls, data: dict) -> "QuantileStats":
+    def from_json(cls, data: dict) -> QuantileStats:
         return cls(q01=np.asarray(data["q01"], np.float64), q99=np.asarray(data["q99"], np.float64))
 
 
@@ -75,12 +75,16 @@ class EmbodimentStats:
     env_state: QuantileStats | None = None
 
     @classmethod
-    def from_arrays(cls, arrays: dict[str, np.ndarray], max_samples: int = 100_000, seed: int = 0) -> "EmbodimentStats":
+    def from_arrays(cls, arrays: dict[str, np.ndarray], max_samples: int = 100_000, seed: int = 0) -> EmbodimentStats:
         """{"state": [N, J], "action": [M, J], optional "env_state": [N, E]} -> the statistics of each."""
         return cls(**{key: QuantileStats.from_data(values, max_samples, seed) for key, values in arrays.items()})
 
     def to_json(self) -> dict:
-        return {key: getattr(self, key).to_json() for key in ("state", "action", "env_state") if getattr(self, key) is not None}
+        return {
+            key: getattr(self, key).to_json()
+            for key in ("state", "action", "env_state")
+            if getattr(self, key) is not None
+        }
 
 
 def save_norm_stats(stats: dict[str, EmbodimentStats], directory: Path) -> Path:
@@ -93,6 +97,9 @@ def load_norm_stats(directory: Path) -> dict[str, EmbodimentStats]:
     path = Path(directory) / NORM_STATS_FILE
     try:
         data = json.loads(path.read_text())
-        return {name: EmbodimentStats(**{key: QuantileStats.from_json(v) for key, v in s.items()}) for name, s in data.items()}
+        return {
+            name: EmbodimentStats(**{key: QuantileStats.from_json(v) for key, v in s.items()})
+            for name, s in data.items()
+        }
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise CheckpointError(f"{path}: unreadable normalisation statistics ({err}); re-save the checkpoint") from err

@@ -19,9 +19,19 @@ if TYPE_CHECKING:
 SPD_UNREACHABLE = -1  # marker in `spd` for pairs with no path; the model gives it its own bucket
 
 DESCRIPTOR_FEATURES: tuple[str, ...] = (
-    "type_pris", "type_rev", "ax", "ay", "az", "hard_lower", "hard_upper",
-    "damping_log", "friction_anchor", "lateral_friction", "spinning_friction", "stiffness_log",
-)  # fmt: skip
+    "type_pris",
+    "type_rev",
+    "ax",
+    "ay",
+    "az",
+    "hard_lower",
+    "hard_upper",
+    "damping_log",
+    "friction_anchor",
+    "lateral_friction",
+    "spinning_friction",
+    "stiffness_log",
+)
 
 # Fixed standardisation of s_j, never per batch (docs/design/embodiment.md, "Standardisation"):
 # centred on the built-in robots' typical values, with spreads that keep each feature O(1).
@@ -79,7 +89,7 @@ class Embodiment:
     cameras: tuple[str, ...] = field(default_factory=tuple)
     axis_frame: str = "joint"
 
-    def in_axis_frame(self, axis_frame: str) -> "Embodiment":
+    def in_axis_frame(self, axis_frame: str) -> Embodiment:
         """The same robot with its descriptors' axis columns in `axis_frame` ("joint" or "base")."""
         if axis_frame == self.axis_frame:
             return self
@@ -106,7 +116,7 @@ class Embodiment:
         return np.array([j.upper for j in self.joints])
 
 
-def check_action_dims(embodiments: "list[Embodiment]", action_dims: int, model: str = "the model") -> None:
+def check_action_dims(embodiments: list[Embodiment], action_dims: int, model: str = "the model") -> None:
     """Every robot must fit the model's action slots (one joint per action dim): a clear error at
     the binding of robot and model, instead of a reshape error deep inside the kinematic tokens."""
     from morphformer.errors import TooManyJointsError
@@ -136,13 +146,13 @@ class EmbodimentBatch:
     """
 
     names: tuple[str, ...]
-    joint_mask: "torch.Tensor"
-    adjacency: "torch.Tensor"
-    spd: "torch.Tensor"
-    descriptors: "torch.Tensor"
+    joint_mask: torch.Tensor
+    adjacency: torch.Tensor
+    spd: torch.Tensor
+    descriptors: torch.Tensor
 
     @classmethod
-    def from_embodiments(cls, embodiments: list[Embodiment], max_joints: int | None = None) -> "EmbodimentBatch":
+    def from_embodiments(cls, embodiments: list[Embodiment], max_joints: int | None = None) -> EmbodimentBatch:
         import torch
 
         num = max(e.num_joints for e in embodiments)
@@ -173,12 +183,12 @@ class EmbodimentBatch:
     def max_joints(self) -> int:
         return self.joint_mask.shape[1]
 
-    def to(self, device: "torch.device | str") -> "EmbodimentBatch":
+    def to(self, device: torch.device | str) -> EmbodimentBatch:
         return EmbodimentBatch(
             self.names, *(t.to(device) for t in (self.joint_mask, self.adjacency, self.spd, self.descriptors))
         )
 
-    def repeat(self, b: int) -> "EmbodimentBatch":
+    def repeat(self, b: int) -> EmbodimentBatch:
         """One embodiment's batch (size 1) repeated to batch size b (a mini-batch holds one embodiment)."""
         if len(self.names) != 1:
             raise ValueError("repeat() expects a batch of one embodiment")

@@ -21,6 +21,7 @@ import gymnasium
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import ArrayLike
 
 from morphformer.embodiment.core import Embodiment
 from morphformer.errors import SimError
@@ -49,7 +50,7 @@ def resolve_embodiment(embodiment: str | Embodiment) -> Embodiment:
 
 
 class PickPlaceEnv(gymnasium.Env):
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (gymnasium's; __init__ sets each env's own)
 
     def __init__(
         self,
@@ -82,7 +83,7 @@ class PickPlaceEnv(gymnasium.Env):
         self.n_substeps = int(np.ceil(1.0 / (self.control_hz * TIMESTEP) - 1e-9))
         self.timestep = 1.0 / (self.control_hz * self.n_substeps)
         self.metadata = {**self.metadata, "render_fps": self.control_hz}
-        self.max_episode_steps = int(round(self.task.time_limit * self.control_hz))
+        self.max_episode_steps = round(self.task.time_limit * self.control_hz)
         self._base_spec = robot_spec(self.embodiment)
         self._tracker = SuccessTracker(success)
         self._progress = ProgressTracker()
@@ -107,7 +108,7 @@ class PickPlaceEnv(gymnasium.Env):
         }
         if obs_mode == "rgb":
             image = spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
-            obs["images"] = spaces.Dict({name: image for name in CAMERAS})
+            obs["images"] = spaces.Dict(dict.fromkeys(CAMERAS, image))
         else:
             pose = spaces.Box(-np.inf, np.inf, (7,), np.float32)
             obs["object_poses"] = spaces.Dict({"object": pose, "target": pose})
@@ -157,7 +158,9 @@ class PickPlaceEnv(gymnasium.Env):
             raise SimError("call reset() before step()")
         action = np.asarray(action, np.float64).reshape(-1)
         if action.shape != (self.embodiment.num_joints,):
-            raise SimError(f"action has {action.shape[0]} dims; {self.embodiment.name} takes {self.embodiment.num_joints}")
+            raise SimError(
+                f"action has {action.shape[0]} dims; {self.embodiment.name} takes {self.embodiment.num_joints}"
+            )
         if not np.all(np.isfinite(action)):
             raise SimError(f"action has non-finite values: {action}")
         self.data.ctrl[:] = self.action_to_target(action)
@@ -229,7 +232,7 @@ class PickPlaceEnv(gymnasium.Env):
     def target_region(self) -> tuple[np.ndarray, np.ndarray]:
         return self._region
 
-    def set_object_state(self, pos: np.ndarray, velocity: np.ndarray = np.zeros(3)) -> None:
+    def set_object_state(self, pos: np.ndarray, velocity: ArrayLike = (0.0, 0.0, 0.0)) -> None:
         """Put the object's body at `pos` (world) with linear `velocity` (for tests and demos)."""
         adr = self.model.jnt_qposadr[self.model.body_jntadr[self._object_body]]
         self.data.qpos[adr : adr + 3] = pos
@@ -270,8 +273,10 @@ class PickPlaceEnv(gymnasium.Env):
 
     def _observation(self) -> dict[str, Any]:
         obs: dict[str, Any] = {
-            "state": self.joint_positions(), "environment_state": self.environment_state(), "task": self.task.instruction,
-        }  # fmt: skip
+            "state": self.joint_positions(),
+            "environment_state": self.environment_state(),
+            "task": self.task.instruction,
+        }
         if self.obs_mode == "rgb":
             obs["images"] = {name: self._render_camera(name) for name in CAMERAS}
         else:
@@ -303,7 +308,13 @@ def make_env(
     """A `PickPlaceEnv` for a built-in embodiment/task pair (`morphformer sim list`); control_hz and
     action_mode None take the rig's defaults."""
     return PickPlaceEnv(
-        embodiment, task, obs_mode=obs_mode, image_size=image_size, control_hz=control_hz, action_mode=action_mode, **kwargs
+        embodiment,
+        task,
+        obs_mode=obs_mode,
+        image_size=image_size,
+        control_hz=control_hz,
+        action_mode=action_mode,
+        **kwargs,
     )
 
 

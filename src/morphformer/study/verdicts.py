@@ -43,7 +43,9 @@ class Verdict:
 def judge(claim: Claim, left: Mapping[int, SuccessRate], right: Mapping[int, SuccessRate]) -> Verdict:
     """`left`, `right`: per training seed, the claim's metric of its two conditions."""
     if not left or not right:
-        return Verdict(claim, PENDING, pooled(left.values()) if left else None, pooled(right.values()) if right else None)
+        return Verdict(
+            claim, PENDING, pooled(left.values()) if left else None, pooled(right.values()) if right else None
+        )
     a, b = pooled(left.values()), pooled(right.values())
     per_seed = tuple((seed, left[seed].sr, right[seed].sr) for seed in sorted(set(left) & set(right)))
     return Verdict(claim, _outcome(claim.op, a, b, per_seed), a, b, per_seed)
@@ -52,8 +54,8 @@ def judge(claim: Claim, left: Mapping[int, SuccessRate], right: Mapping[int, Suc
 def _outcome(op: str, a: SuccessRate, b: SuccessRate, per_seed: tuple[tuple[int, float, float], ...]) -> str:
     if op in _SWAPPED:
         op, a, b = _SWAPPED[op], b, a
-        per_seed = tuple((seed, r, l) for seed, l, r in per_seed)
-    differences = [l - r for _, l, r in per_seed]
+        per_seed = tuple((seed, right, left) for seed, left, right in per_seed)
+    differences = [left - right for _, left, right in per_seed]
     if len(differences) >= 2 and min(differences) < 0 < max(differences):
         return FLIPS
     if a.ci_high < b.ci_low:
@@ -67,17 +69,23 @@ def sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
     """One plain line: the claim, its verdict, the numbers it rests on."""
     claim = verdict.claim
     where = "" if claim.metric == "Avg" else f", {claim.metric}"
-    head = f"{labels[claim.left]} {claim.op} {labels[claim.right]}{where} (paper: \"{claim.statement}\"): **{verdict.outcome}**"
+    head = f'{labels[claim.left]} {claim.op} {labels[claim.right]}{where} (paper: "{claim.statement}"): **{verdict.outcome}**'
     if verdict.outcome == FLIPS:
         head += ", the ordering flips between training seeds"
     elif verdict.outcome == NOT_RESOLVED:
-        head += ", the 95 % intervals overlap" if _overlap(verdict) else ", the SR is on the claim's wrong side within the noise"
+        head += (
+            ", the 95 % intervals overlap"
+            if _overlap(verdict)
+            else ", the SR is on the claim's wrong side within the noise"
+        )
     if verdict.left is None or verdict.right is None:
         missing = [labels[n] for n, r in ((claim.left, verdict.left), (claim.right, verdict.right)) if r is None]
         return f"{head} ({', '.join(missing)} not run yet)."
     numbers = f"{_rate(verdict.left)} vs {_rate(verdict.right)}"
     if len(verdict.per_seed) >= 2:
-        numbers += "; per seed " + ", ".join(f"{100 * l:.1f} vs {100 * r:.1f}" for _, l, r in verdict.per_seed)
+        numbers += "; per seed " + ", ".join(
+            f"{100 * left:.1f} vs {100 * right:.1f}" for _, left, right in verdict.per_seed
+        )
     return f"{head}. {numbers}."
 
 
