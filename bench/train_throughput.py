@@ -65,7 +65,7 @@ def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int |
     from morphformer.data.tokenizer import make_tokenizer
     from morphformer.model import Pi05Policy
     from morphformer.model.configuration import size_of
-    from morphformer.train import checkpoint as ckpt
+    from morphformer.train import bindings
     from morphformer.train.presets import PRESETS
     from morphformer.train.trainer import LossModel, compute_norm_stats, frozen_modules, open_datasets
 
@@ -73,10 +73,10 @@ def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int |
     config = config.replace(batch_size=batch_size or config.batch_size)
     model_config = config.model
     config = _datasets(config, root, model_config.vision.image_size)
-    embodiments = ckpt.load_embodiments(config)
+    embodiments = bindings.load_embodiments(config)
     datasets = open_datasets(config, embodiments, model_config.horizon)
     tokenizer = make_tokenizer(config.tokenizer, [t for d in datasets for t in d.tasks], model_config.state_bins)
-    transform = ckpt.make_transform(
+    transform = bindings.make_transform(
         config, model_config, tokenizer, compute_norm_stats(datasets, 10_000, 0), embodiments
     )
     mixture = MixtureDataset(datasets, transform)

@@ -39,8 +39,8 @@ def test_training_run_with_the_sentencepiece_tokenizer_serves_its_prompts(senten
     from morphformer.data.dataset import DatasetSpec
     from morphformer.embodiment import load_embodiment
     from morphformer.model.configuration import get_config
+    from morphformer.policy import load_policy
     from morphformer.testing.random_dataset import write_random_dataset
-    from morphformer.train.checkpoint import load_policy
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 

@@ -87,7 +87,7 @@ def test_droid_subset_is_a_fixed_eighth_of_the_episodes(tmp_path):
 
 
 def _train(datasets, tmp_path):
-    from morphformer.train.checkpoint import load_policy
+    from morphformer.policy import load_policy
     from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 

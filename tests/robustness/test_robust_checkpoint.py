@@ -13,9 +13,10 @@ from robust_helpers import assert_bad_input, run_cli, snapshot
 
 from morphformer.embodiment import BUILTIN_EMBODIMENTS, load_embodiment
 from morphformer.errors import CheckpointError
+from morphformer.policy import load_policy
 from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.train import checkpoint as ckpt
-from morphformer.train.state_io import load_state, save_state
+from morphformer.train.state_io import load_state, rng_state, save_state, set_rng_state
 
 TASK = "put the cube in the bowl"
 SRC = Path(__file__).resolve().parents[2] / "src" / "morphformer"
@@ -127,7 +128,7 @@ def test_legacy_pickled_training_state_is_never_unpickled(run, tmp_path, capsys)
         "retrain with this version",
     )
     with pytest.raises(CheckpointError, match="format 1 predates"):
-        ckpt.load_policy(step)
+        load_policy(step)
     assert not marker.exists() and snapshot(folder) == before
 
 
@@ -180,11 +181,11 @@ def test_state_round_trips_exactly(tmp_path):
 def test_rng_state_is_plain_and_restores_every_generator():
     import random
 
-    state = ckpt._rng_state()
+    state = rng_state()
     assert isinstance(state["numpy"][1], list) and isinstance(state["python"][1], list)
     expected = (torch.rand(2), np.random.rand(2), random.random())
     torch.rand(5), np.random.rand(5), random.random()
-    ckpt.set_rng_state(state)
+    set_rng_state(state)
     got = (torch.rand(2), np.random.rand(2), random.random())
     assert torch.equal(got[0], expected[0]) and np.array_equal(got[1], expected[1]) and got[2] == expected[2]
 
@@ -225,7 +226,7 @@ def test_checkpoint_loads_after_its_robot_description_is_deleted(run, tmp_path):
     shutil.move(robot, moved)
     try:
         assert not robot.exists()
-        policy = ckpt.load_policy(folder)
+        policy = load_policy(folder)
         (emb,) = policy.embodiments.values()
         assert emb.joint_names == load_embodiment("panda").joint_names
         np.testing.assert_array_equal(emb.descriptors, load_embodiment(moved).descriptors)
@@ -261,4 +262,4 @@ def test_corrupt_embodiments_file_is_a_checkpoint_error(run, tmp_path):
     step = ckpt.list_checkpoints(folder)[-1]
     (step / "embodiments.json").write_text('{"x": {"version": 1, "joints": 3}}')
     with pytest.raises(CheckpointError, match="unreadable embodiments"):
-        ckpt.load_policy(step)
+        load_policy(step)

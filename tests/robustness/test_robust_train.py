@@ -10,8 +10,8 @@ from robust_helpers import assert_bad_input, run_cli, snapshot
 
 from morphformer.embodiment import EmbodimentBatch, load_embodiment
 from morphformer.errors import ConfigError
+from morphformer.policy import load_policy
 from morphformer.testing.random_dataset import write_random_dataset
-from morphformer.train.checkpoint import load_policy
 
 TASK = "put the cube in the bowl"
 

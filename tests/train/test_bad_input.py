@@ -6,8 +6,9 @@ from train_helpers import TASK, write_config
 from morphformer.cli import main
 from morphformer.embodiment import load_embodiment
 from morphformer.errors import CheckpointError
+from morphformer.policy import load_policy
 from morphformer.testing.random_dataset import write_random_dataset
-from morphformer.train.checkpoint import list_checkpoints, load_policy
+from morphformer.train.checkpoint import list_checkpoints
 
 
 def _train(capsys, *args):

@@ -14,7 +14,7 @@ import torch
 from safetensors.torch import load_file
 from train_helpers import write_config
 
-from morphformer.train.checkpoint import load_policy
+from morphformer.policy import load_policy
 
 STEPS = 4
 

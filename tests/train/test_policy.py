@@ -6,7 +6,7 @@ import torch
 from train_helpers import TASK, write_config
 
 from morphformer.errors import ConfigError
-from morphformer.train.checkpoint import load_policy
+from morphformer.policy import load_policy
 from morphformer.train.presets import load_config
 from morphformer.train.trainer import train
 

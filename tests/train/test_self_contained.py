@@ -14,8 +14,9 @@ from train_helpers import TASK
 from morphformer.cli import main
 from morphformer.embodiment import BUILTIN_EMBODIMENTS
 from morphformer.model import configuration as model_configuration
+from morphformer.policy import load_policy
 from morphformer.train import presets as train_presets
-from morphformer.train.checkpoint import list_checkpoints, load_policy, saved_config
+from morphformer.train.checkpoint import list_checkpoints, saved_config
 from morphformer.train.config import CONFIG_FILE
 from morphformer.train.presets import load_config
 

@@ -12,9 +12,18 @@ import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from morphformer.evaluate.rollout import Condition, RobotPolicy, RolloutConfig, TaskResult, evaluate_policy
+from morphformer.evaluate.rollout import (
+    Condition,
+    RolloutConfig,
+    TaskResult,
+    evaluate_policy,
+)
 from morphformer.evaluate.stats import SuccessRate
+
+if TYPE_CHECKING:
+    from morphformer.policy import RobotPolicy
 
 
 @dataclass(frozen=True)
@@ -24,7 +33,7 @@ class CheckpointLoader:
     checkpoint_dir: Path
 
     def __call__(self, embodiment: str) -> RobotPolicy:
-        from morphformer.train.checkpoint import load_policy
+        from morphformer.policy import load_policy
 
         return load_policy(self.checkpoint_dir, embodiment=embodiment)
 

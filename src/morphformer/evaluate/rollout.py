@@ -32,16 +32,17 @@ TRIAL_FIELDS = ("seed", "success", "time_to_success", "steps", *PROGRESS_FIELDS)
 LIFT_HEIGHT = 0.03  # m: an object raised this far above its start was picked up, not pushed or tipped
 
 
-class RobotPolicy(Protocol):
-    """What a rollout needs of a policy: action chunks `[b, H, J]` in robot units for a batch
-    of env observations (`{"state", "images", "task"}` dicts). Optional: `command_mode(embodiment)`
+class ChunkPolicy(Protocol):
+    """What a rollout needs of a policy (a trained `morphformer.policy.RobotPolicy`, or a test
+    double): action chunks `[b, H, J]` in robot units for a batch of env observations
+    (`{"state", "images", "task"}` dicts). Optional: `command_mode(embodiment)`
     ("absolute" | "velocity", the env's action mode; default the env's own) and `reads_images`
     (False: the env runs without cameras)."""
 
     def infer_batch(self, observations: Sequence[Mapping[str, Any]]) -> Any: ...
 
 
-PolicyLoader = Callable[[str], RobotPolicy]  # embodiment name -> policy; picklable for workers > 1
+PolicyLoader = Callable[[str], ChunkPolicy]  # embodiment name -> policy; picklable for workers > 1
 
 
 @dataclass(frozen=True)
@@ -204,7 +205,7 @@ def _save_gif(frames: Sequence[np.ndarray], path: Path, fps: int = 15) -> None:
     images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 
-def _plan(policy: RobotPolicy, slots: Sequence[_Slot], replan_steps: int) -> None:
+def _plan(policy: ChunkPolicy, slots: Sequence[_Slot], replan_steps: int) -> None:
     """One batched inference for every slot without planned actions."""
     chunks = np.asarray(policy.infer_batch([slot.obs for slot in slots]), dtype=np.float32)
     if chunks.ndim != 3 or chunks.shape[0] != len(slots):
@@ -218,7 +219,7 @@ def _plan(policy: RobotPolicy, slots: Sequence[_Slot], replan_steps: int) -> Non
 
 
 def run_trials(
-    policy: RobotPolicy,
+    policy: ChunkPolicy,
     make_env: Callable[[], Any],
     seeds: Sequence[int],
     replan_steps: int,
@@ -267,7 +268,7 @@ def run_trials(
     return sorted(results, key=lambda r: r.seed)
 
 
-def _sim_env_factory(embodiment: str, task: str, config: RolloutConfig, policy: RobotPolicy) -> Callable[[], Any]:
+def _sim_env_factory(embodiment: str, task: str, config: RolloutConfig, policy: ChunkPolicy) -> Callable[[], Any]:
     """Envs that take the policy's commands (`command_mode`: joint velocities or position targets) and
     render only for a policy that reads images (a state-track policy runs the env in state mode)."""
     from morphformer.sim import make_env
@@ -288,7 +289,7 @@ def _seed_sampling(seed: int) -> None:
 
 
 def trials_in_process(
-    policy: RobotPolicy, condition: Condition, seeds: Sequence[int], config: RolloutConfig
+    policy: ChunkPolicy, condition: Condition, seeds: Sequence[int], config: RolloutConfig
 ) -> list[TrialResult]:
     """One shard of seeds in this process. Its results depend on the policy, the seeds and the
     config, not on which process runs it or what ran there before (the sampling noise is seeded
@@ -317,7 +318,7 @@ def _worker(
 
 
 def evaluate_policy(
-    policy: RobotPolicy | PolicyLoader,
+    policy: ChunkPolicy | PolicyLoader,
     conditions: Sequence[Condition],
     config: RolloutConfig = RolloutConfig(),
 ) -> dict[Condition, TaskResult]:
@@ -332,7 +333,7 @@ def evaluate_policy(
         raise ConfigError("workers > 1 needs a picklable policy loader (embodiment -> policy), not a policy object")
     seeds = config.seeds()
     if config.workers == 1:
-        policies: dict[str, RobotPolicy] = {}
+        policies: dict[str, ChunkPolicy] = {}
         trials = {}
         for condition in conditions:
             if is_loader and condition[0] not in policies:

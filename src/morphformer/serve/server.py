@@ -214,7 +214,7 @@ def policy_server_for(
     """
     import torch
 
-    from morphformer.train.checkpoint import load_policy
+    from morphformer.policy import load_policy
 
     device = device or ("cuda" if torch.cuda.is_available() else "cpu")
     policy = load_policy(checkpoint, device=device, embodiment=embodiment)

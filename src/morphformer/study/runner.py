@@ -304,7 +304,7 @@ def blocks_to_run(job: Job, done: dict[results.TrialKey, TrialResult]) -> list[B
 
 @functools.lru_cache(maxsize=2)
 def _policy(checkpoint: str, embodiment: str):
-    from morphformer.train.checkpoint import load_policy
+    from morphformer.policy import load_policy
 
     return load_policy(checkpoint, embodiment=embodiment)
 

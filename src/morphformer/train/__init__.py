@@ -1,1 +1,1 @@
-"""Training: `TrainConfig` and presets, the accelerate trainer, checkpoints and `load_policy`."""
+"""Training: `TrainConfig` and presets, the accelerate trainer and checkpoints (the deployable policy: `morphformer.policy`)."""

@@ -13,9 +13,11 @@ format is a `CheckpointError`.
 from __future__ import annotations
 
 import json
+import random
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from morphformer.errors import CheckpointError
@@ -114,3 +116,43 @@ def load_state(path: Path) -> Any:
         return _decode(json.loads(metadata[METADATA_KEY]), tensors)
     except (ValueError, _Malformed, RecursionError) as err:
         raise CheckpointError(f"{corrupt} ({err}); the checkpoint is corrupt, use an earlier one") from None
+
+
+# ---- RNG states, stored the same way -----------------------------------------------------
+
+
+def rng_state() -> dict:
+    """This process's RNG states as tensors and plain lists/ints/floats (no numpy, no pickle)."""
+    kind, keys, pos, has_gauss, cached_gaussian = np.random.get_state()
+    version, internal, gauss_next = random.getstate()
+    return {
+        "torch": torch.get_rng_state(),
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+        "numpy": [str(kind), [int(k) for k in keys], int(pos), int(has_gauss), float(cached_gaussian)],
+        "python": [int(version), [int(i) for i in internal], gauss_next],
+    }
+
+
+def set_rng_state(state: dict) -> None:
+    """Restores `rng_state()`; a malformed state is a CheckpointError (nothing is set)."""
+    try:
+        kind, keys, pos, has_gauss, cached_gaussian = state["numpy"]
+        numpy_state = (str(kind), np.asarray(keys, dtype=np.uint32), int(pos), int(has_gauss), float(cached_gaussian))
+        version, internal, gauss_next = state["python"]
+        python_state = (
+            int(version),
+            tuple(int(i) for i in internal),
+            None if gauss_next is None else float(gauss_next),
+        )
+        torch_state, cuda_state = state["torch"], list(state["cuda"])
+        if not isinstance(torch_state, torch.Tensor) or not all(isinstance(t, torch.Tensor) for t in cuda_state):
+            raise TypeError("torch RNG states are not tensors")
+    except (KeyError, TypeError, ValueError, OverflowError) as err:
+        raise CheckpointError(
+            f"unusable RNG state in the checkpoint ({type(err).__name__}: {err}); the checkpoint is corrupt, use an earlier one"
+        ) from None
+    torch.set_rng_state(torch_state)
+    if cuda_state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(cuda_state)
+    np.random.set_state(numpy_state)
+    random.setstate(python_state)

@@ -34,9 +34,11 @@ from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedErr
 from morphformer.model import Pi05Policy
 from morphformer.model.configuration import size_of, variant_of
 from morphformer.model.convert import load_pretrained
+from morphformer.train import bindings
 from morphformer.train import checkpoint as ckpt
 from morphformer.train import fsdp as sharding
 from morphformer.train.config import CONFIG_FILE, TrainConfig, write_config_file
+from morphformer.train.state_io import set_rng_state
 
 METRICS_FILE = "metrics.jsonl"
 EvalHook = Callable[[int, Path], None]  # (step, checkpoint folder), on the main process
@@ -248,12 +250,12 @@ def train(
     on_gpu = accelerator.device.type == "cuda"
     bf16 = use_bf16(config.mixed_precision, accelerator.device)
     model_config = config.model.replace(gradient_checkpointing=on_gpu and config.gradient_checkpointing)
-    embodiments = ckpt.load_embodiments(config)
+    embodiments = bindings.load_embodiments(config)
     if start_dir is not None:
         ckpt.check_same_embodiments(start_dir, embodiments)
     datasets = open_datasets(config, embodiments, model_config.horizon)
     tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start_dir)
-    transform = ckpt.make_transform(config, model_config, tokenizer, norm_stats, embodiments)
+    transform = bindings.make_transform(config, model_config, tokenizer, norm_stats, embodiments)
     setup = ckpt.RunSetup(config, tokenizer, norm_stats, embodiments)
 
     torch.manual_seed(config.seed)  # identical initial weights on every process
@@ -299,7 +301,7 @@ def train(
     if ema is not None:
         ema = {k: v.to(accelerator.device) for k, v in ema.items()}
     if rng_state is not None:
-        ckpt.set_rng_state(rng_state)
+        set_rng_state(rng_state)
     else:  # fresh run, or resumed on more processes than wrote the checkpoint (then not bit-exact)
         _seed_process(config.seed + step, rank)
 
