@@ -99,7 +99,7 @@ def load_policy(
     meta = read_meta(directory)
     # Self-contained: the model is the saved config's (no preset is looked up) and the robots are
     # the resolved ones in embodiments.json (no description file is read).
-    config = saved_config(directory)
+    config = saved_config(directory, meta)
     model_config = config.model.replace(gradient_checkpointing=False)
     by_key = stored_embodiments(directory)
     if set(by_key) != {spec.embodiment for spec in config.datasets}:

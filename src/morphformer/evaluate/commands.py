@@ -121,7 +121,7 @@ def describe(results: dict[Condition, TaskResult]) -> str:
 def run(args: argparse.Namespace) -> int:
     from morphformer.evaluate.report import report_markdown
     from morphformer.model.configuration import variant_of
-    from morphformer.train.checkpoint import read_meta, saved_config
+    from morphformer.train.checkpoint import saved_config
 
     start = time.perf_counter()
     conditions = task_conditions(args.task, args.embodiment)
@@ -135,15 +135,15 @@ def run(args: argparse.Namespace) -> int:
         videos=args.videos,
     )
     checkpoint = check_checkpoint(args.checkpoint)
-    meta = read_meta(checkpoint)
+    saved = saved_config(checkpoint)
     out = args.out or checkpoint / "eval"
-    image_size = args.image_size or meta["train"]["model"]["vision"]["image_size"]
+    image_size = args.image_size or saved.model.vision.image_size
     config = dataclasses.replace(config, image_size=image_size, video_dir=out / "videos")
     results = evaluate_checkpoint(checkpoint, conditions, config)
     for result in results.values():
         result.save(out)
     # the table's row label: the paper's variant the morphology is, else the run's name
-    variant = variant_of(saved_config(checkpoint).model.morphology) or meta["train"]["name"]
+    variant = variant_of(saved.model.morphology) or saved.name
     summary = {
         **results_summary(results),
         "variant": variant,

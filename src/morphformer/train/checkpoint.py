@@ -225,10 +225,12 @@ def read_meta(directory: Path) -> dict:
     return meta
 
 
-def saved_config(directory: Path) -> TrainConfig:
-    """The complete config a checkpoint was trained with."""
+def saved_config(directory: Path, meta: dict | None = None) -> TrainConfig:
+    """The complete config a checkpoint was trained with (from `meta`, its `read_meta`, when the
+    caller has read it already)."""
+    meta = read_meta(directory) if meta is None else meta
     try:
-        return TrainConfig.from_dict(read_meta(directory)["train"], str(Path(directory) / CONFIG_JSON))
+        return TrainConfig.from_dict(meta["train"], str(Path(directory) / CONFIG_JSON))
     except ConfigError as err:
         raise CheckpointError(f"{err}; the checkpoint is corrupt, use an earlier one") from None
 
