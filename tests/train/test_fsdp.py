@@ -12,7 +12,7 @@ import sys
 import pytest
 import torch
 from safetensors.torch import load_file
-from train_helpers import write_config
+from train_helpers import launch_two_processes, write_config
 
 from morphformer.policy import load_policy
 
@@ -20,31 +20,7 @@ STEPS = 4
 
 
 def _launch(config, out, *extra):
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
-    command = [
-        sys.executable,
-        "-m",
-        "accelerate.commands.launch",
-        "--multi_gpu",
-        "--num_processes",
-        "2",
-        "--num_machines",
-        "1",
-        "--mixed_precision",
-        "no",
-        "--dynamo_backend",
-        "no",
-        "-m",
-        "morphformer.cli",
-        "train",
-        "--config",
-        str(config),
-        "--output",
-        str(out),
-        *extra,
-    ]
-    done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-3000:]
+    done = launch_two_processes(config, out, *extra)
     assert ("(FSDP: sharded per layer)" in done.stderr) == ("fsdp=true" in extra)
     assert ("resuming from" in done.stderr) == ("--resume" in extra)
 

@@ -37,3 +37,18 @@ def cli(*args: str) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
+
+
+def launch_two_processes(config: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    """`morphformer train --config C --output O EXTRA` as 2 CPU processes under
+    `accelerate launch` (on CPU its multi-process launcher is `--multi_gpu`; the processes pick gloo);
+    asserts it exits 0."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
+    launcher = ["-m", "accelerate.commands.launch", "--multi_gpu", "--num_processes", "2", "--num_machines", "1"]
+    options = ["--mixed_precision", "no", "--dynamo_backend", "no"]
+    train = ["-m", "morphformer.cli", "train", "--config", str(config), "--output", str(out), *extra]
+    done = subprocess.run(
+        [sys.executable, *launcher, *options, *train], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    return done
