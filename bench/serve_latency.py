@@ -34,29 +34,10 @@ TASK = "put the cube in the bowl"
 
 
 def one_step_checkpoint(preset: str, root: Path) -> Path:
-    from morphformer.data.dataset import DatasetSpec
-    from morphformer.embodiment import load_embodiment
-    from morphformer.model.configuration import PRESETS, get_config
-    from morphformer.testing.random_dataset import write_random_dataset
-    from morphformer.train.config import TrainConfig
-    from morphformer.train.trainer import train
+    from morphformer.model.configuration import get_config
+    from morphformer.testing.checkpoints import random_checkpoint
 
-    size = PRESETS[preset].vision.image_size
-    write_random_dataset(
-        root / "data", load_embodiment("panda").joint_names, episodes=2, frames=8, image_size=size, tasks=(TASK,)
-    )
-    config = TrainConfig(
-        model=get_config(preset, "kt_mix_film"),
-        steps=1,
-        batch_size=2,
-        warmup_steps=0,
-        save_interval=1,
-        log_interval=1,
-        num_workers=0,
-        output_dir=str(root / "run"),
-        datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),),
-    )
-    return train(config, show_progress=False)
+    return random_checkpoint(root, tasks=(TASK,), model=get_config(preset, "kt_mix_film"))
 
 
 def timed_ms(call) -> tuple[float, object]:

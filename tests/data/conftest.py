@@ -3,9 +3,9 @@ small SentencePiece model trained on pi0.5 prompts (the PaliGemma tokenizer's co
 
 import pytest
 
-from morphformer.data.tokenizer import SENTENCEPIECE_FILE
 from morphformer.embodiment import load_embodiment
 from morphformer.testing.random_dataset import write_random_dataset
+from morphformer.testing.sentencepiece_model import write_sentencepiece_model
 
 
 @pytest.fixture(scope="session")
@@ -33,19 +33,4 @@ def panda_dataset(tmp_path_factory, panda):
 @pytest.fixture(scope="session")
 def sentencepiece_model(tmp_path_factory):
     """A SentencePiece model file with PaliGemma's special ids (pad 0, eos 1, bos 2, unk 3)."""
-    import sentencepiece
-
-    root = tmp_path_factory.mktemp("paligemma_spm")
-    corpus = root / "corpus.txt"
-    corpus.write_text("\n".join(f"Task: put the cube in the bowl, State: {i} {255 - i};\nAction: " for i in range(256)))
-    sentencepiece.SentencePieceTrainer.train(
-        input=str(corpus),
-        model_prefix=str(root / "tokenizer"),
-        vocab_size=96,
-        pad_id=0,
-        eos_id=1,
-        bos_id=2,
-        unk_id=3,
-        minloglevel=2,
-    )
-    return root / SENTENCEPIECE_FILE
+    return write_sentencepiece_model(tmp_path_factory.mktemp("paligemma_spm"), "put the cube in the bowl")

@@ -36,29 +36,21 @@ def test_hub_id_resolves_offline_from_the_local_cache(sentencepiece_model, tmp_p
 
 
 def test_training_run_with_the_sentencepiece_tokenizer_serves_its_prompts(sentencepiece_model, tmp_path):
-    from morphformer.data.dataset import DatasetSpec
     from morphformer.embodiment import load_embodiment
     from morphformer.model.configuration import get_config
     from morphformer.policy import load_policy
-    from morphformer.testing.random_dataset import write_random_dataset
-    from morphformer.train.config import TrainConfig
-    from morphformer.train.trainer import train
+    from morphformer.testing.checkpoints import random_checkpoint
 
     joints = load_embodiment("so101").joint_names
-    write_random_dataset(tmp_path / "data", joints, episodes=1, frames=8, image_size=32, tasks=(TASK,))
-    config = TrainConfig(
+
+    checkpoint = random_checkpoint(
+        tmp_path,
+        ("so101",),
+        tasks=(TASK,),
         model=get_config("tiny", max_token_len=128),
+        episodes=1,
         tokenizer=str(sentencepiece_model),
-        steps=1,
-        batch_size=2,
-        warmup_steps=0,
-        save_interval=1,
-        log_interval=1,
-        num_workers=0,
-        output_dir=str(tmp_path / "run"),
-        datasets=(DatasetSpec("local/so101", "so101", root=str(tmp_path / "data")),),
     )
-    checkpoint = train(config, show_progress=False)
     assert (checkpoint / SENTENCEPIECE_FILE).read_bytes() == sentencepiece_model.read_bytes()
     saved = load_tokenizer(checkpoint)
     assert isinstance(saved, SentencePieceTokenizer) and saved.vocab_size == 96

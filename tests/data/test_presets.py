@@ -88,20 +88,10 @@ def test_droid_subset_is_a_fixed_eighth_of_the_episodes(tmp_path):
 
 def _train(datasets, tmp_path):
     from morphformer.policy import load_policy
-    from morphformer.train.config import TrainConfig
+    from morphformer.testing.checkpoints import smoke_config
     from morphformer.train.trainer import train
 
-    config = TrainConfig(
-        image_slots=PI05_SLOTS,
-        steps=2,
-        batch_size=2,
-        warmup_steps=0,
-        save_interval=2,
-        log_interval=1,
-        num_workers=0,
-        output_dir=str(tmp_path / "run"),
-        datasets=datasets,
-    )
+    config = smoke_config(tmp_path / "run", datasets, steps=2, image_slots=PI05_SLOTS)
     return load_policy(train(config, show_progress=False))
 
 

@@ -11,30 +11,9 @@ from morphformer.evaluate.rollout import RolloutConfig
 
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
-    from morphformer.data.dataset import DatasetSpec
-    from morphformer.embodiment import load_embodiment
-    from morphformer.model.configuration import get_config
-    from morphformer.testing.random_dataset import write_random_dataset
-    from morphformer.train.config import TrainConfig
-    from morphformer.train.trainer import train
+    from morphformer.testing.checkpoints import random_checkpoint
 
-    root = tmp_path_factory.mktemp("ckpt")
-    joints = [j.name for j in load_embodiment("panda").joints]
-    write_random_dataset(
-        root / "data", joints, episodes=2, frames=20, image_size=32, tasks=("put the cube in the bowl",)
-    )
-    config = TrainConfig(
-        model=get_config("tiny", "kt_mix_film"),
-        steps=2,
-        batch_size=2,
-        warmup_steps=0,
-        save_interval=2,
-        log_interval=1,
-        num_workers=0,
-        output_dir=str(root / "run"),
-        datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),),
-    )
-    return train(config, show_progress=False)
+    return random_checkpoint(tmp_path_factory.mktemp("ckpt"), tasks=("put the cube in the bowl",), frames=20, steps=2)
 
 
 def test_eval_reports_sr_with_wilson_ci_and_writes_per_trial_files(checkpoint, tmp_path, capsys):

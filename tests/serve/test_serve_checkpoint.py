@@ -18,29 +18,9 @@ TASK = "put the cube in the bowl"
 
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
-    from morphformer.data.dataset import DatasetSpec
-    from morphformer.embodiment import load_embodiment
-    from morphformer.model.configuration import get_config
-    from morphformer.testing.random_dataset import write_random_dataset
-    from morphformer.train.config import TrainConfig
-    from morphformer.train.trainer import train
+    from morphformer.testing.checkpoints import random_checkpoint
 
-    root = tmp_path_factory.mktemp("serve_ckpt")
-    write_random_dataset(
-        root / "data", load_embodiment("panda").joint_names, episodes=2, frames=12, image_size=32, tasks=(TASK,)
-    )
-    config = TrainConfig(
-        model=get_config("tiny", "kt_mix_film"),
-        steps=1,
-        batch_size=2,
-        warmup_steps=0,
-        save_interval=1,
-        log_interval=1,
-        num_workers=0,
-        output_dir=str(root / "run"),
-        datasets=(DatasetSpec("local/panda", "panda", root=str(root / "data")),),
-    )
-    return train(config, show_progress=False)
+    return random_checkpoint(tmp_path_factory.mktemp("serve_ckpt"), tasks=(TASK,), frames=12)
 
 
 def request(seed: int = 0) -> dict:
@@ -115,8 +95,8 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
     """The DROID runtime's request (exterior_image_1_left, wrist_image_left, joint_position +
     gripper_position, prompt) on a checkpoint trained through the `droid` dataset preset."""
     from morphformer.data.presets import DATASET_PRESETS, PI05_SLOTS, paper_dataset
+    from morphformer.testing.checkpoints import smoke_config
     from morphformer.testing.random_dataset import write_random_dataset
-    from morphformer.train.config import TrainConfig
     from morphformer.train.trainer import train
 
     preset = DATASET_PRESETS["droid"]
@@ -131,16 +111,8 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
         fps=preset.fps,
         action_splits=preset.action_splits,
     )
-    config = TrainConfig(
-        image_slots=PI05_SLOTS,
-        steps=1,
-        batch_size=2,
-        warmup_steps=0,
-        save_interval=1,
-        log_interval=1,
-        num_workers=0,
-        output_dir=str(tmp_path / "run"),
-        datasets=(paper_dataset("droid", root=str(data), episode_fraction=1.0),),
+    config = smoke_config(
+        tmp_path / "run", (paper_dataset("droid", root=str(data), episode_fraction=1.0),), image_slots=PI05_SLOTS
     )
     server = policy_server_for(str(train(config, show_progress=False)), device="cpu")
     assert server.embodiments["panda"].spec.cameras == ("exterior_1_left", "wrist_left")
@@ -161,29 +133,11 @@ def test_droid_client_keys_drive_a_droid_preset_checkpoint(tmp_path):
 
 
 def test_a_checkpoint_of_two_robots_is_served_by_one_server(tmp_path):
-    from morphformer.data.dataset import DatasetSpec
-    from morphformer.embodiment import load_embodiment
-    from morphformer.testing.random_dataset import write_random_dataset
-    from morphformer.train.config import TrainConfig
-    from morphformer.train.trainer import train
+    from morphformer.model.configuration import get_config
+    from morphformer.testing.checkpoints import random_checkpoint
 
-    datasets = []
-    for name in ("panda", "so101"):
-        write_random_dataset(
-            tmp_path / name, load_embodiment(name).joint_names, episodes=2, frames=8, image_size=16, tasks=(TASK,)
-        )
-        datasets.append(DatasetSpec(f"local/{name}", name, root=str(tmp_path / name)))
-    config = TrainConfig(
-        steps=1,
-        batch_size=2,
-        warmup_steps=0,
-        save_interval=1,
-        log_interval=1,
-        num_workers=0,
-        output_dir=str(tmp_path / "run"),
-        datasets=tuple(datasets),
-    )
-    server = policy_server_for(str(train(config, show_progress=False)), device="cpu")
+    checkpoint = random_checkpoint(tmp_path, ("panda", "so101"), tasks=(TASK,), model=get_config("tiny"))
+    server = policy_server_for(str(checkpoint), device="cpu")
     assert set(server.embodiments) == {"panda", "so101"}
     so101 = {**request(), "observation/state": np.zeros(6, np.float32), "embodiment": "so101"}
     with server.running() as address:

@@ -133,25 +133,13 @@ def test_apft_trains_only_the_action_policy_and_pretrained_pi05_weights_load(tmp
 
 def test_the_paligemma_sentencepiece_tokenizer_is_a_policy_flag(tmp_path):
     """--policy.tokenizer=<tokenizer.model or hub id>: prompts are SentencePiece ids, as pretrained pi0.5 expects."""
-    import sentencepiece
     from lerobot_policy_morphformer.modeling_morph_pi05 import MorphPi05Policy
 
     from morphformer.data.tokenizer import SentencePieceTokenizer
     from morphformer.data.transforms import build_prompt
+    from morphformer.testing.sentencepiece_model import write_sentencepiece_model
 
-    corpus = tmp_path / "corpus.txt"
-    corpus.write_text("\n".join(f"Task: pick the orange, State: {i} {255 - i};\nAction: " for i in range(256)))
-    sentencepiece.SentencePieceTrainer.train(
-        input=str(corpus),
-        model_prefix=str(tmp_path / "tokenizer"),
-        vocab_size=96,
-        pad_id=0,
-        eos_id=1,
-        bos_id=2,
-        unk_id=3,
-        minloglevel=2,
-    )
-    model_file = tmp_path / "tokenizer.model"
+    model_file = write_sentencepiece_model(tmp_path, "pick the orange")
     policy = MorphPi05Policy(_so101_config(tokenizer=str(model_file)))
     assert policy.config.prompt_words == []  # no word vocabulary is built
     batch = {
