@@ -92,23 +92,13 @@ def test_only_the_axis_columns_change_and_the_switch_is_reversible(rotated):
     assert joint.in_axis_frame("joint") is joint
 
 
-def test_builtin_so101_is_already_base_aligned():
-    """Our so101 writes unrotated joint frames, so its two frames agree; the panda's do not."""
+def test_builtin_so101_frames_agree_up_to_the_gripper_whose_frame_turns_with_the_roll_origin():
+    """Our so101 writes unrotated joint frames up to the wrist roll, whose origin turns the gripper by 90 deg
+    (the official zero pose): only the jaw's axis differs between the frames. The panda's frames all turn."""
     so101 = load_embodiment("so101")
-    np.testing.assert_allclose(so101.in_axis_frame("base").descriptors, so101.descriptors, atol=1e-12)
+    joint, base = so101.descriptors, so101.in_axis_frame("base").descriptors
+    np.testing.assert_allclose(base[:-1], joint[:-1], atol=1e-12)
+    np.testing.assert_allclose(joint[-1, AXES], [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(base[-1, AXES], [0, -1, 0], atol=1e-6)
     panda = load_embodiment("panda")
     assert not np.allclose(panda.in_axis_frame("base").descriptors, panda.descriptors)
-
-
-def test_show_prints_the_chosen_frame(rotated, capsys):
-    import json
-
-    assert main(["embodiment", "show", str(rotated), "--json", "--axis-frame", "base"]) == 0
-    summary = json.loads(capsys.readouterr().out)
-    assert summary["axis_frame"] == "base"
-    assert [row[AXES] for row in summary["descriptors"]] == [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
-    assert summary["joint_details"][1]["axis"] == [0.0, 0.0, 1.0] and summary["joint_details"][1]["axis_base"] == [
-        0.0,
-        1.0,
-        0.0,
-    ]

@@ -157,8 +157,9 @@ def test_builtin_so101_jaw_holds_3_to_5cm_cubes(cube, pull):
         frame = data.xmat[robot.body("gripper").id].reshape(3, 3)
         return data.xpos[robot.body("gripper").id] + frame @ np.array([0.045, cube / 2 + 0.001, 0.0]), frame
 
-    # gentle jaw gain, as a position-controlled STS3215 servo squeezes
-    model, data = _grasp_scene("so101", "gripper", 1.5, 1.2, cube, against_the_fixed_jaw)
+    # gentle jaw gain, as a position-controlled STS3215 servo squeezes; opened as the sim opens it (1.5 rad: at
+    # 1.2 the jaw would start 1.4 cm inside a 5 cm cube, and how that resolves depends on the wrist's roll)
+    model, data = _grasp_scene("so101", "gripper", 1.5, 1.5, cube, against_the_fixed_jaw)
     frame = data.xmat[model.body("gripper").id].reshape(3, 3)
     direction = frame[:, 0] if pull == "out_past_the_tips" else frame[:, 1]
     assert _cube_slip_when_pulled(model, data, direction.copy()) < 0.05

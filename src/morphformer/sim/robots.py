@@ -134,7 +134,8 @@ RIGS: dict[str, RobotRig] = {
     ),
     "so101": RobotRig(
         base_pos=(0.0, 0.0, 0.0),
-        home={"shoulder_lift": -0.3, "elbow_flex": 0.3, "wrist_flex": 1.2, "gripper": 0.2},
+        # wrist_roll pi/2: the jaws side by side, the moving one on the left (at the official zero it is on top)
+        home={"shoulder_lift": -0.3, "elbow_flex": 0.3, "wrist_flex": 1.2, "wrist_roll": 1.5708, "gripper": 0.2},
         # TCP 2 cm off the fixed jaw's face: the fruit (r 1.9 cm) is grasped lying against it, so the
         # closing revolute jaw does not sweep it out towards the tips (3 cm: 92 % expert successes)
         arms=(

@@ -175,7 +175,7 @@
     <parent link="base"/>
     <child link="shoulder"/>
     <origin xyz="0 0 0.0624" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="0 0 -1"/>
     <limit lower="-1.91986" upper="1.91986" effort="3" velocity="4.8"/>
   </joint>
   <joint name="shoulder_lift" type="revolute">
@@ -202,8 +202,8 @@
   <joint name="wrist_roll" type="revolute">
     <parent link="wrist"/>
     <child link="gripper"/>
-    <origin xyz="0.0611 0 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <origin xyz="0.0611 0 0" rpy="1.570796 0 0"/>
+    <axis xyz="-1 0 0"/>
     <limit lower="-2.74385" upper="2.84121" effort="3" velocity="4.8"/>
   </joint>
   <joint name="gripper" type="revolute">
