@@ -18,16 +18,16 @@ def test_list_shows_every_study_with_its_conditions_and_estimated_hours(capsys):
             int(cells[1]) == len(STUDIES[name].conditions)
             and int(cells[3]) == len(STUDIES[name].conditions) * STUDIES[name].seeds
         )
-        assert cells[4] == "uncalibrated" and float(cells[5]) > 0
+        assert cells[4] == ("calibrated" if STUDIES[name].budget.calibrated else "uncalibrated") and float(cells[5]) > 0
 
 
 def test_an_uncalibrated_study_is_refused_unless_allowed(tmp_path, capsys):
     out = tmp_path / "results"
-    assert main(["study", "run", "droid_variants", "--out", str(out), "--work", str(tmp_path / "work")]) == 2
+    assert not STUDIES["g1_variants"].budget.calibrated
+    assert main(["study", "run", "g1_variants", "--out", str(out), "--work", str(tmp_path / "work")]) == 2
     err = capsys.readouterr().err
     assert (
-        err.startswith("error: study droid_variants: its budget is not calibrated yet")
-        and "--allow-uncalibrated" in err
+        err.startswith("error: study g1_variants: its budget is not calibrated yet") and "--allow-uncalibrated" in err
     )
     assert len(err.strip().splitlines()) == 1 and not out.exists() and not (tmp_path / "work").exists()
 

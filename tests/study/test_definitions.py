@@ -41,11 +41,13 @@ def test_every_condition_is_a_valid_config_and_no_two_train_the_same_model(name)
         )
 
 
-def test_the_headline_studies_train_two_seeds_and_none_is_calibrated_yet():
+def test_the_headline_studies_train_two_seeds_and_a_calibrated_budget_says_how_it_was_chosen():
     assert STUDIES["droid_variants"].seeds >= 2 and STUDIES["multi_embodiment"].seeds >= 2
-    assert not any(
-        study.budget.calibrated for study in STUDIES.values()
-    )  # the regime is not frozen (docs/design/learning.md)
+    for study in STUDIES.values():
+        if study.budget.calibrated:  # docs/design/study.md: on the reference alone, its SR within 30-70 %
+            assert "baseline alone" in study.budget.note and "%" in study.budget.note, study.name
+        else:
+            assert study.budget.note, study.name
 
 
 def test_the_ablations_change_only_the_field_they_ablate():

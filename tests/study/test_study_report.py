@@ -66,7 +66,7 @@ def test_markdown_and_latex_mark_the_best_bold_and_the_second_underlined():
     assert r"a\_table" in latex and r"\label{tab:study_tiny}" in latex
 
 
-def _write_seed(out, condition, seed, successes, trials=10):
+def _write_seed(out, condition, seed, successes, trials=10, calibrated=True):
     outcomes = tuple(TrialResult(s, s < successes, 1.0 if s < successes else None, 5) for s in range(trials))
     result = TaskResult(*CUBE, outcomes, 8)
     header = {
@@ -75,7 +75,7 @@ def _write_seed(out, condition, seed, successes, trials=10):
         "seed": seed,
         "trials": trials,
         "curve_trials": None,
-        "budget_calibrated": True,
+        "budget_calibrated": calibrated,
     }
     results.write_summary(results.seed_dir(out, condition, seed) / results.SUMMARY_FILE, header, [(10, {CUBE: result})])
 
@@ -90,6 +90,18 @@ def test_a_partial_study_is_reported_as_far_as_it_got(tmp_path):
     assert "- KT: 5 trials per task, not the budget's 10" in text
     assert 'KT > pi0.5 (paper: "KT > baseline"): **reproduced**' in text
     assert (tmp_path / "table.tex").is_file()
+
+
+def test_the_baselines_calibration_run_is_kept_and_said_so_and_any_other_early_run_is_flagged(tmp_path):
+    _write_seed(tmp_path, "baseline", 0, 2, calibrated=False)  # chose the budget, on the baseline alone
+    _write_seed(tmp_path, "baseline", 1, 3)
+    _write_seed(tmp_path, "kt", 0, 9, calibrated=False)  # a variant run before the budget was frozen
+    _write_seed(tmp_path, "kt", 1, 8)
+    text = write_report(STUDY, tmp_path).read_text()
+    assert "\n\npi0.5, seed 0: the calibration run that chose this budget (on it alone), kept as its result.\n" in text
+    assert "- KT: run before the budget was calibrated (--allow-uncalibrated)" in text
+    assert "- pi0.5: run before" not in text
+    assert STUDY.reference.name == "baseline"
 
 
 def test_a_corrupt_summary_is_one_error_naming_the_file_and_the_fix(tmp_path):

@@ -144,6 +144,11 @@ class Study:
         if self.seeds < 1:
             raise StudyError(f"study {self.name}: seeds must be >= 1, got {self.seeds}")
 
+    @property
+    def reference(self) -> Condition:
+        """The condition the budget is calibrated on, alone: the first (the baseline where there is one)."""
+        return self.conditions[0]
+
     def condition(self, name: str) -> Condition:
         return next(c for c in self.conditions if c.name == name)
 
@@ -182,7 +187,14 @@ DROID_VARIANTS = Study(
     name="droid_variants",
     title="Single-embodiment results on DROID (paper Table: KT, masks, FiLM)",
     conditions=_variants("sim_panda", _DROID_ROWS),
-    budget=PLACEHOLDER,
+    budget=Budget(
+        demos=100,
+        train_steps=4500,
+        trials=300,
+        calibrated=True,
+        note="Chosen on the baseline alone (seed 0, 300 trials per task, 100 demos): Avg 20.6 % at 3000 steps, "
+        "53.2 % at 4500, 69.7 % at 6000 (2026-12-17/18).",
+    ),
     seeds=2,
     claims=(
         Claim("kt", ">", "baseline", "KT > baseline"),

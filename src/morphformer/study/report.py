@@ -229,9 +229,26 @@ def _partial(study: Study, summaries: Mapping[str, Mapping[int, dict]]) -> list[
             notes.append(
                 f"{condition.label}: {', '.join(map(str, short))} trials per task, not the budget's {study.budget.trials}"
             )
-        if study.budget.calibrated and not all(s.get("budget_calibrated") for s in seeds.values()):
+        if condition != study.reference and _uncalibrated_seeds(study, seeds):
             notes.append(f"{condition.label}: run before the budget was calibrated (--allow-uncalibrated)")
     return notes
+
+
+def _uncalibrated_seeds(study: Study, seeds: Mapping[int, dict]) -> list[int]:
+    """Seeds made before the study's (now calibrated) budget was marked calibrated."""
+    return sorted(k for k, s in seeds.items() if not s.get("budget_calibrated")) if study.budget.calibrated else []
+
+
+def _calibration_note(study: Study, summaries: Mapping[str, Mapping[int, dict]]) -> list[str]:
+    """The reference's seeds that chose the budget: made before it was marked, part of the study all the same."""
+    made_before = _uncalibrated_seeds(study, summaries.get(study.reference.name, {}))
+    if not made_before:
+        return []
+    which = ", ".join(map(str, made_before))
+    return [
+        f"{study.reference.label}, seed {which}: the calibration run that chose this budget (on it alone), kept as its result.",
+        "",
+    ]
 
 
 def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], curve_files: Sequence[Path]) -> str:
@@ -254,6 +271,7 @@ def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], c
         + "; **bold** best, <ins>underline</ins> second.",
         "",
         markdown_table(study, rows),
+        *_calibration_note(study, summaries),
     ]
     if partial:
         lines += ["Partial:", "", *(f"- {note}" for note in partial), ""]
