@@ -102,3 +102,17 @@ def test_builtin_so101_frames_agree_up_to_the_gripper_whose_frame_turns_with_the
     np.testing.assert_allclose(base[-1, AXES], [0, -1, 0], atol=1e-6)
     panda = load_embodiment("panda")
     assert not np.allclose(panda.in_axis_frame("base").descriptors, panda.descriptors)
+
+
+def test_show_prints_the_chosen_frame(rotated, capsys):
+    import json
+
+    assert main(["embodiment", "show", str(rotated), "--json", "--axis-frame", "base"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["axis_frame"] == "base"
+    assert [row[AXES] for row in summary["descriptors"]] == [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
+    assert summary["joint_details"][1]["axis"] == [0.0, 0.0, 1.0] and summary["joint_details"][1]["axis_base"] == [
+        0.0,
+        1.0,
+        0.0,
+    ]
