@@ -153,9 +153,9 @@ class Study:
         return next(c for c in self.conditions if c.name == name)
 
 
-# The budget is not chosen yet: the regime (tasks, experts, model, steps) is being tuned so that the
-# baseline learns (docs/design/learning.md). These placeholders are the sim presets' own numbers and
-# the paper's trial count; each study's budget is set on its baseline alone, then marked calibrated.
+# For the studies whose budget is not chosen yet: the sim presets' own numbers and the paper's trial
+# count. Each study's budget is set on its reference condition alone, then marked calibrated
+# (docs/design/study.md, "Budget and calibration"; droid_variants is, below).
 _PLACEHOLDER = "placeholder (the quickstart's 6000 steps, 100 demos per task): not chosen on the baseline yet"
 PLACEHOLDER = Budget(demos=100, train_steps=6000, trials=300, note=_PLACEHOLDER)
 PLACEHOLDER_CURVES = Budget(
