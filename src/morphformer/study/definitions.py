@@ -155,12 +155,9 @@ class Study:
 
 # For the studies whose budget is not chosen yet: the sim presets' own numbers and the paper's trial
 # count. Each study's budget is set on its reference condition alone, then marked calibrated
-# (docs/design/study.md, "Budget and calibration"; droid_variants is, below).
+# (docs/design/study.md, "Budget and calibration"; droid_variants and multi_embodiment are, below).
 _PLACEHOLDER = "placeholder (the quickstart's 6000 steps, 100 demos per task): not chosen on the baseline yet"
 PLACEHOLDER = Budget(demos=100, train_steps=6000, trials=300, note=_PLACEHOLDER)
-PLACEHOLDER_CURVES = Budget(
-    demos=100, train_steps=6000, trials=300, curve_points=4, curve_trials=100, note=_PLACEHOLDER
-)
 
 
 def _variants(protocol: str, rows: tuple[tuple[str, str, float | None], ...], **fields) -> tuple[Condition, ...]:
@@ -228,7 +225,16 @@ MULTI_EMBODIMENT = Study(
             train_tasks=("orange_on_plate",),
         ),
     ),
-    budget=PLACEHOLDER_CURVES,
+    budget=Budget(
+        demos=100,
+        train_steps=6000,
+        trials=300,
+        curve_points=4,
+        curve_trials=100,
+        calibrated=True,
+        note="Chosen on the baseline alone (mix_baseline seed 0, 2026-12-18): Macro 59.1 % at 6000 steps "
+        "(Panda 41.0 / 59.3 / 68.3 %, SO-101 62.0 %, 300 trials per task), rising from 0 % at 1500 steps.",
+    ),
     seeds=2,
     paper_metric="Macro",
     claims=(  # the paper claims Macro SR; Macro has no Wilson interval, so each robot's pooled SR is tested
