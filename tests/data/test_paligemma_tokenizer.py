@@ -42,7 +42,6 @@ def test_training_run_with_the_sentencepiece_tokenizer_serves_its_prompts(senten
     from morphformer.testing.checkpoints import random_checkpoint
 
     joints = load_embodiment("so101").joint_names
-
     checkpoint = random_checkpoint(
         tmp_path,
         ("so101",),

@@ -1,7 +1,4 @@
-"""Tiny trained checkpoints for tests and benchmarks: a step or two of training on random data.
-
-Each caller used to spell out the same short `TrainConfig` and dataset writing; this is that recipe once.
-"""
+"""Tiny trained checkpoints for tests and benchmarks: a step or two of training on random data."""
 
 from __future__ import annotations
 
