@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from morphformer.errors import StudyError
-from morphformer.study.definitions import STUDIES, Budget, Claim, Condition, Study, get_study
+from morphformer.study.definitions import STUDIES, Budget, Claim, Comparison, Condition, Study, get_study
 from morphformer.study.runner import RunOptions, data_needs, plan
 
 HEADLINE_TABLES_FIRST = [
@@ -83,11 +83,28 @@ def test_datasets_are_recorded_in_the_action_mode_their_binding_reads():
     assert {need.obs_mode for need in needs.values()} == {"state"}
 
 
+def test_multi_embodiment_measures_each_robots_transfer_for_both_variants():
+    study = STUDIES["multi_embodiment"]
+    pairs = {(c.left, c.right, c.metric) for c in study.comparisons}
+    assert pairs == {
+        ("mix_baseline", "panda_baseline", "panda"),
+        ("mix_baseline", "so101_baseline", "so101"),
+        ("mix_kt_mix_film", "panda_kt_mix_film", "panda"),
+        ("mix_kt_mix_film", "so101_kt_mix_film", "so101"),
+    }
+    assert [(c.op, c.metric) for c in study.claims] == [
+        (">", "panda"),
+        (">=", "so101"),
+    ]  # appendix: comparable on SO101
+
+
 def test_a_claim_must_name_conditions_of_its_study():
     rows = (Condition("a", "sim_panda/baseline", "A"), Condition("b", "sim_panda/kt", "B"))
     budget = Budget(demos=1, train_steps=4, trials=1)
     with pytest.raises(StudyError, match="names 'c', not one of its conditions"):
         Study("s", "t", rows, budget, claims=(Claim("a", ">", "c", "A > C"),))
+    with pytest.raises(StudyError, match="comparison d > a names 'd'"):
+        Study("s", "t", rows, budget, comparisons=(Comparison("d", "a", "D against A"),))
     with pytest.raises(StudyError, match="operator"):
         Claim("a", "=>", "b", "A => B")
     with pytest.raises(StudyError, match="not a multiple of curve_points 3"):

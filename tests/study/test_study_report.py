@@ -9,7 +9,7 @@ from morphformer.errors import StudyError
 from morphformer.evaluate.rollout import TaskResult, TrialResult
 from morphformer.evaluate.stats import SuccessRate, wilson_interval
 from morphformer.study import results
-from morphformer.study.definitions import Budget, Claim, Condition, Study
+from morphformer.study.definitions import Budget, Claim, Comparison, Condition, Study
 from morphformer.study.report import Cell, latex_table, markdown_table, table_cells, write_report
 
 CUBE, CAN, ORANGE = ("panda", "cube_in_bowl"), ("panda", "can_in_mug"), ("so101", "orange_on_plate")
@@ -23,6 +23,7 @@ STUDY = Study(
     ),
     budget=Budget(demos=1, train_steps=10, trials=10, calibrated=True),
     claims=(Claim("kt", ">", "baseline", "KT > baseline"),),
+    comparisons=(Comparison("kt_mix", "kt", "Mix-Mask added"),),
     seeds=2,
 )
 
@@ -89,6 +90,10 @@ def test_a_partial_study_is_reported_as_far_as_it_got(tmp_path):
     assert "- pi0.5: 1 of 2 training seeds" in text and "- KT + Mix-Mask: not run yet" in text
     assert "- KT: 5 trials per task, not the budget's 10" in text
     assert 'KT > pi0.5 (paper: "KT > baseline"): **reproduced**' in text
+    assert (
+        "## Measured beyond the paper\n\n- KT + Mix-Mask against KT (Mix-Mask added): **no results yet** (KT + Mix-Mask not run yet)."
+        in text
+    )
     assert (tmp_path / "table.tex").is_file()
 
 

@@ -2,7 +2,16 @@
 
 from morphformer.evaluate.stats import SuccessRate, wilson_interval
 from morphformer.study.definitions import Claim
-from morphformer.study.verdicts import CONTRADICTED, FLIPS, NOT_RESOLVED, PENDING, REPRODUCED, judge, sentence
+from morphformer.study.verdicts import (
+    CONTRADICTED,
+    FLIPS,
+    NOT_RESOLVED,
+    PENDING,
+    REPRODUCED,
+    difference_sentence,
+    judge,
+    sentence,
+)
 
 
 def rate(successes, trials=300):
@@ -69,3 +78,18 @@ def test_the_sentence_states_the_verdict_and_its_numbers():
     )
     assert "the 95 % intervals overlap" in sentence(judge(KT_OVER_BASELINE, {0: rate(111)}, {0: rate(108)}), labels)
     assert "(KT not run yet)" in sentence(judge(KT_OVER_BASELINE, {}, {0: rate(59)}), labels)
+
+
+def test_a_comparison_is_worded_as_a_difference_not_a_verdict_on_a_claim():
+    labels = {"mix": "Mixture", "alone": "Panda alone"}
+    transfer = Claim("mix", ">", "alone", "transfer if higher, interference if lower", metric="panda")
+    lower = difference_sentence(judge(transfer, {0: rate(59)}, {0: rate(108)}), labels)
+    assert lower.startswith(
+        "Mixture against Panda alone, panda (transfer if higher, interference if lower): **lower**."
+    )
+    assert "**higher**" in difference_sentence(judge(transfer, {0: rate(108)}, {0: rate(59)}), labels)
+    assert "**not resolved, the 95 % intervals overlap**" in difference_sentence(
+        judge(transfer, {0: rate(111)}, {0: rate(108)}), labels
+    )
+    flips = difference_sentence(judge(transfer, {0: rate(200), 1: rate(50)}, {0: rate(40), 1: rate(60)}), labels)
+    assert "flips between training seeds" in flips and "per seed 66.7 vs 13.3" in flips

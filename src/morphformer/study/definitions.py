@@ -57,6 +57,25 @@ class Claim:
 
 
 @dataclass(frozen=True)
+class Comparison:
+    """A difference the study measures that the paper does not claim: `left` against `right` on
+    `metric`, reported as higher, lower, not resolved, or flipping between seeds (verdicts.py).
+    `question` says what the difference means, e.g. "transfer if higher, interference if lower"."""
+
+    left: str
+    right: str
+    question: str
+    metric: str = AVG
+
+    def __str__(self) -> str:
+        return str(self.as_claim())
+
+    def as_claim(self) -> Claim:
+        """`left > right`: judged by the same rule as a claim, then worded as a difference."""
+        return Claim(self.left, ">", self.right, self.question, self.metric)
+
+
+@dataclass(frozen=True)
 class Condition:
     """One row: `preset` (train/presets.py `<protocol>/<variant>`) with `overrides` (as
     `morphformer train` takes them, e.g. `--model.morphology.chunks=4`), trained on the preset's
@@ -124,6 +143,7 @@ class Study:
     conditions: tuple[Condition, ...]
     budget: Budget
     claims: tuple[Claim, ...] = ()
+    comparisons: tuple[Comparison, ...] = ()  # measured beyond the paper's claims
     seeds: int = 1  # training seeds 0 .. seeds-1
     overrides: tuple[str, ...] = ()  # for every condition, before its own
     evaluation: Evaluation = Evaluation()
@@ -135,12 +155,13 @@ class Study:
             raise StudyError(f"study {self.name}: no conditions")
         if len(set(names)) != len(names):
             raise StudyError(f"study {self.name}: condition names repeat ({', '.join(names)})")
-        for claim in self.claims:
-            for side in (claim.left, claim.right):
-                if side not in names:
-                    raise StudyError(
-                        f"study {self.name}: claim {claim} names {side!r}, not one of its conditions ({', '.join(names)})"
-                    )
+        for what, pairs in (("claim", self.claims), ("comparison", self.comparisons)):
+            for pair in pairs:
+                for side in (pair.left, pair.right):
+                    if side not in names:
+                        raise StudyError(
+                            f"study {self.name}: {what} {pair} names {side!r}, not one of its conditions ({', '.join(names)})"
+                        )
         if self.seeds < 1:
             raise StudyError(f"study {self.name}: seeds must be >= 1, got {self.seeds}")
 
@@ -237,15 +258,21 @@ MULTI_EMBODIMENT = Study(
     ),
     seeds=2,
     paper_metric="Macro",
-    claims=(  # the paper claims Macro SR; Macro has no Wilson interval, so each robot's pooled SR is tested
+    # The main text claims Macro SR, "ours above pi0.5 throughout training"; Macro has no Wilson
+    # interval, so the claims are the appendix's per robot: better on DROID, comparable on SO101.
+    claims=(
         Claim(
-            "mix_kt_mix_film", ">", "mix_baseline", "ours above pi0.5 throughout training (Macro SR)", metric="panda"
+            "mix_kt_mix_film", ">", "mix_baseline", "improves performance on DROID throughout training", metric="panda"
         ),
-        Claim(
-            "mix_kt_mix_film", ">", "mix_baseline", "ours above pi0.5 throughout training (Macro SR)", metric="so101"
-        ),
+        Claim("mix_kt_mix_film", ">=", "mix_baseline", "comparable performance on SO101", metric="so101"),
+    ),
+    comparisons=tuple(
+        Comparison(f"mix_{variant}", f"{robot}_{variant}", "transfer if higher, interference if lower", robot)
+        for variant in ("baseline", "kt_mix_film")
+        for robot in ("panda", "so101")
     ),
 )
+
 
 _G1_ROWS = (
     ("baseline", "pi0.5", 24.7),

@@ -18,9 +18,9 @@ from morphformer.evaluate.report import LATEX_ESCAPE, condition_label, latex_tab
 from morphformer.evaluate.rollout import Condition
 from morphformer.evaluate.stats import SuccessRate, macro_sr, pooled
 from morphformer.files import write_atomic
-from morphformer.study.definitions import AVG, Study
+from morphformer.study.definitions import AVG, Claim, Study
 from morphformer.study.results import SUMMARY_FILE, Curve, read_curve, read_summary
-from morphformer.study.verdicts import Verdict, judge, sentence
+from morphformer.study.verdicts import Verdict, difference_sentence, judge, sentence
 
 SeedRates = Mapping[int, Mapping[Condition, SuccessRate]]  # training seed -> per-task SR (one step)
 REPORT_FILE = "report.md"
@@ -170,13 +170,16 @@ def final_rates(
     }
 
 
-def verdicts(study: Study, rows: Mapping[str, SeedRates]) -> list[Verdict]:
+def verdicts(study: Study, rows: Mapping[str, SeedRates], claims: Sequence[Claim] | None = None) -> list[Verdict]:
+    """A verdict per claim (default: the study's claims) from the per-seed final rates."""
+
     def by_seed(name: str, metric: str) -> dict[int, SuccessRate]:
         rates = {seed: metric_rate(r, metric) for seed, r in rows.get(name, {}).items()}
         return {seed: rate for seed, rate in rates.items() if rate is not None}
 
     return [
-        judge(claim, by_seed(claim.left, claim.metric), by_seed(claim.right, claim.metric)) for claim in study.claims
+        judge(claim, by_seed(claim.left, claim.metric), by_seed(claim.right, claim.metric))
+        for claim in (study.claims if claims is None else claims)
     ]
 
 
@@ -280,6 +283,14 @@ def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], c
         lines += ["## Verdicts", "", *(f"- {sentence(v, labels)}" for v in verdicts(study, rows)), ""]
     else:
         lines += ["No ordering is claimed for this study: the table is the result.", ""]
+    if study.comparisons:
+        differences = verdicts(study, rows, [c.as_claim() for c in study.comparisons])
+        lines += [
+            "## Measured beyond the paper",
+            "",
+            *(f"- {difference_sentence(v, labels)}" for v in differences),
+            "",
+        ]
     if curve_files:
         lines += ["## Learning curves", "", *(f"![{path.stem}]({path.name})" for path in curve_files), ""]
     return "\n".join(lines)

@@ -68,8 +68,7 @@ def _outcome(op: str, a: SuccessRate, b: SuccessRate, per_seed: tuple[tuple[int,
 def sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
     """One plain line: the claim, its verdict, the numbers it rests on."""
     claim = verdict.claim
-    where = "" if claim.metric == "Avg" else f", {claim.metric}"
-    head = f'{labels[claim.left]} {claim.op} {labels[claim.right]}{where} (paper: "{claim.statement}"): **{verdict.outcome}**'
+    head = f'{labels[claim.left]} {claim.op} {labels[claim.right]}{_where(claim)} (paper: "{claim.statement}"): **{verdict.outcome}**'
     if verdict.outcome == FLIPS:
         head += ", the ordering flips between training seeds"
     elif verdict.outcome == NOT_RESOLVED:
@@ -78,6 +77,31 @@ def sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
             if _overlap(verdict)
             else ", the SR is on the claim's wrong side within the noise"
         )
+    return _with_numbers(head, verdict, labels)
+
+
+_DIFFERENCES = {
+    REPRODUCED: "higher",
+    CONTRADICTED: "lower",
+    NOT_RESOLVED: "not resolved, the 95 % intervals overlap",
+    FLIPS: "not resolved, the difference flips between training seeds",
+    PENDING: PENDING,
+}
+
+
+def difference_sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
+    """One plain line for a comparison (a `left > right` verdict): is left higher, lower, or neither."""
+    claim = verdict.claim
+    head = f"{labels[claim.left]} against {labels[claim.right]}{_where(claim)} ({claim.statement}): **{_DIFFERENCES[verdict.outcome]}**"
+    return _with_numbers(head, verdict, labels)
+
+
+def _where(claim: Claim) -> str:
+    return "" if claim.metric == "Avg" else f", {claim.metric}"
+
+
+def _with_numbers(head: str, verdict: Verdict, labels: Mapping[str, str]) -> str:
+    claim = verdict.claim
     if verdict.left is None or verdict.right is None:
         missing = [labels[n] for n, r in ((claim.left, verdict.left), (claim.right, verdict.right)) if r is None]
         return f"{head} ({', '.join(missing)} not run yet)."
