@@ -56,6 +56,13 @@ def test_an_ordering_that_flips_between_seeds_is_not_reproduced_even_when_the_po
     assert [seed for seed, _, _ in verdict.per_seed] == [0, 1]
 
 
+def test_no_worse_than_is_judged_on_the_pooled_rates_even_when_the_seeds_disagree():
+    comparable = Claim("ours", ">=", "baseline", "comparable performance on SO101")
+    left, right = {0: rate(140), 1: rate(200)}, {0: rate(186), 1: rate(150)}  # 340/600 vs 336/600
+    assert judge(comparable, left, right).outcome == REPRODUCED
+    assert judge(comparable, {0: rate(60), 1: rate(110)}, {0: rate(180), 1: rate(100)}).outcome == CONTRADICTED
+
+
 def test_seeds_that_agree_keep_the_pooled_verdict():
     verdict = judge(KT_OVER_BASELINE, {0: rate(110), 1: rate(100)}, {0: rate(60), 1: rate(55)})
     assert verdict.outcome == REPRODUCED

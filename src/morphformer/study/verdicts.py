@@ -6,9 +6,10 @@ For `a > b` (`a < b` is `b > a`), with a and b pooled over seeds and the claim's
 - not resolved: the intervals overlap.
 `a >= b` reads "a no worse than b": contradicted when a's interval lies wholly below b's,
 reproduced when a's SR is at least b's otherwise, not resolved when it is lower within the noise.
-With two or more training seeds, an ordering whose per-seed SRs point both ways (a above b for
-one seed, below for another) is not reproduced, whatever the pooled intervals say: a small model
-trained from scratch varies between seeds, and pooling would hide it.
+With two or more training seeds, a strict ordering whose per-seed SRs point both ways (a above b
+for one seed, below for another) is not reproduced, whatever the pooled intervals say: a small
+model trained from scratch varies between seeds, and pooling would hide it. `>=` is exempt: seeds
+that disagree are what "comparable" predicts, so it is judged on the pooled SRs alone.
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def _outcome(op: str, a: SuccessRate, b: SuccessRate, per_seed: tuple[tuple[int,
         op, a, b = _SWAPPED[op], b, a
         per_seed = tuple((seed, right, left) for seed, left, right in per_seed)
     differences = [left - right for _, left, right in per_seed]
-    if len(differences) >= 2 and min(differences) < 0 < max(differences):
+    if op == ">" and len(differences) >= 2 and min(differences) < 0 < max(differences):
         return FLIPS
     if a.ci_high < b.ci_low:
         return CONTRADICTED
