@@ -286,15 +286,15 @@ G1_VARIANTS = Study(
     name="g1_variants",
     title="Single-embodiment results on Unitree G1 Dex1 (16-DoF bimanual)",
     conditions=_variants("sim_g1", _G1_ROWS),
-    # Being calibrated: the long G1 run (200 demos) was at 38 % after 10k steps, so 6000 steps of 100
-    # demos may land below 30 %; the curve's points show where the baseline crosses the band.
     budget=Budget(
         demos=100,
         train_steps=9000,
         trials=300,
         curve_points=3,
         curve_trials=100,
-        note="being calibrated on the baseline alone (9000 steps, 100 demos per task, a curve at 3000 / 6000)",
+        calibrated=True,
+        note="Chosen on the baseline alone (baseline seed 0, 2026-12-18): 46.7 % at 9000 steps (300 trials), "
+        "rising from 9.0 % at 3000 and 37.0 % at 6000 steps (100 trials each).",
     ),
     claims=(
         *_best("kt_mix_film", ("baseline", "kt", "kt_full", "kt_mix", "kt_film"), "KT + Mix + FiLM best"),
