@@ -23,12 +23,10 @@ def test_list_shows_every_study_with_its_conditions_and_estimated_hours(capsys):
 
 def test_an_uncalibrated_study_is_refused_unless_allowed(tmp_path, capsys):
     out = tmp_path / "results"
-    assert not STUDIES["g1_variants"].budget.calibrated
-    assert main(["study", "run", "g1_variants", "--out", str(out), "--work", str(tmp_path / "work")]) == 2
+    name = next(name for name, study in STUDIES.items() if not study.budget.calibrated)
+    assert main(["study", "run", name, "--out", str(out), "--work", str(tmp_path / "work")]) == 2
     err = capsys.readouterr().err
-    assert (
-        err.startswith("error: study g1_variants: its budget is not calibrated yet") and "--allow-uncalibrated" in err
-    )
+    assert err.startswith(f"error: study {name}: its budget is not calibrated yet") and "--allow-uncalibrated" in err
     assert len(err.strip().splitlines()) == 1 and not out.exists() and not (tmp_path / "work").exists()
 
 
