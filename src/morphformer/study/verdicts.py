@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from morphformer.evaluate.stats import SuccessRate, pooled
-from morphformer.study.definitions import Claim
+from morphformer.study.definitions import AVG, Claim
 
 REPRODUCED = "reproduced"
 CONTRADICTED = "contradicted"
@@ -98,7 +98,7 @@ def difference_sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
 
 
 def _where(claim: Claim) -> str:
-    return "" if claim.metric == "Avg" else f", {claim.metric}"
+    return "" if claim.metric == AVG else f", {claim.metric}"
 
 
 def _with_numbers(head: str, verdict: Verdict, labels: Mapping[str, str]) -> str:
