@@ -2,9 +2,10 @@
 `error:` line with exit status 2."""
 
 import json
+from dataclasses import replace
 
 from morphformer.cli import main
-from morphformer.study.definitions import STUDIES
+from morphformer.study.definitions import PLACEHOLDER, STUDIES
 
 
 def test_list_shows_every_study_with_its_conditions_and_estimated_hours(capsys):
@@ -21,9 +22,10 @@ def test_list_shows_every_study_with_its_conditions_and_estimated_hours(capsys):
         assert cells[4] == ("calibrated" if STUDIES[name].budget.calibrated else "uncalibrated") and float(cells[5]) > 0
 
 
-def test_an_uncalibrated_study_is_refused_unless_allowed(tmp_path, capsys):
+def test_an_uncalibrated_study_is_refused_unless_allowed(tmp_path, capsys, monkeypatch):
     out = tmp_path / "results"
-    name = next(name for name, study in STUDIES.items() if not study.budget.calibrated)
+    name = "chunks_placeholder"  # a new study starts at the placeholder budget
+    monkeypatch.setitem(STUDIES, name, replace(STUDIES["chunks"], name=name, budget=PLACEHOLDER))
     assert main(["study", "run", name, "--out", str(out), "--work", str(tmp_path / "work")]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: study {name}: its budget is not calibrated yet") and "--allow-uncalibrated" in err

@@ -114,3 +114,30 @@ def test_a_claim_must_name_conditions_of_its_study():
 def test_an_unknown_study_names_the_known_ones():
     with pytest.raises(StudyError, match="unknown study 'droid'; choose from droid_variants, multi_embodiment"):
         get_study("droid")
+
+
+# Each ablation's row that trains exactly a row of the headline study whose budget it takes (the
+# row its budget note quotes).
+BORROWED_BUDGETS = {
+    "chunks": ("g1", "droid_variants", "kt_mix_film"),
+    "akt": ("m0", "droid_variants", "kt_mix"),
+    "bias_init": ("soft_hard", "droid_variants", "kt_soft"),
+    "encoders": ("kt_linear", "droid_variants", "kt"),
+    "film_axis_frame": ("axes_joint", "multi_embodiment", "mix_kt_mix_film"),
+}
+
+
+@pytest.mark.parametrize("name", BORROWED_BUDGETS)
+def test_an_ablation_takes_its_headline_studys_budget_and_one_of_its_rows_is_that_studys_row(name):
+    own_row, headline, row = BORROWED_BUDGETS[name]
+    ablation, source = STUDIES[name], STUDIES[headline]
+    assert (ablation.budget.demos, ablation.budget.train_steps, ablation.budget.trials) == (
+        source.budget.demos,
+        source.budget.train_steps,
+        source.budget.trials,
+    )
+    assert ablation.budget.calibrated and ablation.budget.curve_steps() == (source.budget.train_steps,)
+    assert headline in ablation.budget.note and source.condition(row).label in ablation.budget.note
+    mine = next(job for job in _jobs(ablation) if job.condition.name == own_row)
+    theirs = next(job for job in _jobs(source) if job.condition.name == row)
+    assert mine.config.model == theirs.config.model and mine.config.datasets == theirs.config.datasets

@@ -19,7 +19,7 @@ seeds and evaluation settings, so rows differ only in what the condition names.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from morphformer.errors import StudyError
@@ -174,9 +174,9 @@ class Study:
         return next(c for c in self.conditions if c.name == name)
 
 
-# For the studies whose budget is not chosen yet: the sim presets' own numbers and the paper's trial
-# count. Each study's budget is set on its reference condition alone, then marked calibrated
-# (docs/design/study.md, "Budget and calibration"; droid_variants and multi_embodiment are, below).
+# A study whose budget is not chosen yet gets the sim presets' own numbers and the paper's trial
+# count; its budget is then set on its reference condition alone and marked calibrated
+# (docs/design/study.md, "Budget and calibration"). Every study below is calibrated.
 _PLACEHOLDER = "placeholder (the quickstart's 6000 steps, 100 demos per task): not chosen on the baseline yet"
 PLACEHOLDER = Budget(demos=100, train_steps=6000, trials=300, note=_PLACEHOLDER)
 
@@ -302,6 +302,21 @@ G1_VARIANTS = Study(
     ),
 )
 
+
+# The ablations change one field of a row of droid_variants (sim_panda) or multi_embodiment
+# (sim_panda_so101), so they take that study's budget, chosen on its pi0.5 baseline alone; a budget
+# calibrated on an ablation's own reference row would be chosen on a variant. `same_row` says which
+# of the ablation's rows trains exactly a row of the headline study and what that scored there
+# (inside 30-70 %, so gains and losses have room). No curve: the paper's ablations are tables.
+def _headline_budget(study: Study, same_row: str) -> Budget:
+    return replace(
+        study.budget,
+        curve_points=1,
+        curve_trials=0,
+        note=f"{study.name}'s budget, chosen on its baseline alone; {same_row} in {study.name} ({study.seeds} seeds).",
+    )
+
+
 # G is swept with KT + Mix + FiLM; the paper's chunk table is KT alone (its G=1 row is the KT row),
 # so the paper's numbers are not this table's and are left out.
 CHUNKS = Study(
@@ -311,7 +326,7 @@ CHUNKS = Study(
         Condition(f"g{g}", "sim_panda/kt_mix_film", f"G = {g}", overrides=(f"--model.morphology.chunks={g}",))
         for g in (1, 2, 4, 8, 16)
     ),
-    budget=PLACEHOLDER,
+    budget=_headline_budget(DROID_VARIANTS, "G = 1 is its KT + Mix-Mask + FiLM row, 56.2 % Avg"),
     claims=_best("g1", ("g2", "g4", "g8", "g16"), "G = 1 best; larger chunks reduce SR"),
 )
 
@@ -326,7 +341,7 @@ AKT = Study(
         )
         for m, paper in ((0, 37.0), (1, 47.3), (2, None), (4, None))
     ),
-    budget=PLACEHOLDER,
+    budget=_headline_budget(DROID_VARIANTS, "M = 0 is its KT + Mix-Mask row, 54.0 % Avg"),
     claims=(Claim("m1", ">", "m0", "AKT improves SR, especially with Mix-Mask"),),
 )
 
@@ -347,7 +362,7 @@ BIAS_INIT = Study(
         ),
         Condition("kt_mix", "sim_panda/kt_mix", "KT + Mix-Mask", paper_sr=36.9),
     ),
-    budget=PLACEHOLDER,
+    budget=_headline_budget(DROID_VARIANTS, "the hard init is its KT + Soft-Mask row, 53.3 % Avg"),
     claims=(
         *_best("soft_mix", ("soft_zero", "soft_hard", "soft_linear"), "Mix init best among Soft-Mask inits"),
         *(
@@ -375,7 +390,7 @@ ENCODERS = Study(
             ("kt_mix", "KT + Mix-Mask", "lin_swiglu_lin", 36.9),
         )
     ),
-    budget=PLACEHOLDER,
+    budget=_headline_budget(DROID_VARIANTS, "KT, linear is its KT row, 56.7 % Avg"),
     claims=(
         Claim("kt_lin_swiglu_lin", ">", "kt_linear", "lin_swiglu_lin above linear"),
         Claim("kt_mix_lin_swiglu_lin", ">", "kt_mix_linear", "lin_swiglu_lin above linear"),
@@ -395,7 +410,9 @@ FILM_AXIS_FRAME = Study(
         )
         for frame in ("joint", "base")
     ),
-    budget=PLACEHOLDER,
+    budget=_headline_budget(
+        MULTI_EMBODIMENT, "the joint frame is its KT + Mix + FiLM, Panda:SO-101 8:2 row, 53.2 % Macro"
+    ),
 )
 
 # The headline tables first: `study list` shows them in this order.
