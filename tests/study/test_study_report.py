@@ -67,7 +67,7 @@ def test_markdown_and_latex_mark_the_best_bold_and_the_second_underlined():
     assert r"a\_table" in latex and r"\label{tab:study_tiny}" in latex
 
 
-def _write_seed(out, condition, seed, successes, trials=10, calibrated=True):
+def _write_seed(out, condition, seed, successes, trials=10, calibrated=True, machine=None):
     outcomes = tuple(TrialResult(s, s < successes, 1.0 if s < successes else None, 5) for s in range(trials))
     result = TaskResult(*CUBE, outcomes, 8)
     header = {
@@ -77,6 +77,7 @@ def _write_seed(out, condition, seed, successes, trials=10, calibrated=True):
         "trials": trials,
         "curve_trials": None,
         "budget_calibrated": calibrated,
+        **({"machine": machine} if machine else {}),
     }
     results.write_summary(results.seed_dir(out, condition, seed) / results.SUMMARY_FILE, header, [(10, {CUBE: result})])
 
@@ -107,6 +108,23 @@ def test_the_baselines_calibration_run_is_kept_and_said_so_and_any_other_early_r
     assert "- KT: run before the budget was calibrated (--allow-uncalibrated)" in text
     assert "- pi0.5: run before" not in text
     assert STUDY.reference.name == "baseline"
+
+
+def test_the_report_says_which_machine_each_run_was_made_on(tmp_path):
+    here = results.machine()
+    assert set(here) == {"cpu", "cores", "python", "torch", "mujoco"} and here["cpu"] and here["cores"] >= 1
+    _write_seed(tmp_path / "one", "baseline", 0, 2, machine=here)
+    _write_seed(tmp_path / "one", "kt", 0, 3, machine=here)
+    text = write_report(STUDY, tmp_path / "one").read_text()
+    assert (
+        f"\n\nRun on {here['cpu']} ({here['cores']} cores; torch {here['torch']}, MuJoCo {here['mujoco']}).\n" in text
+    )
+    _write_seed(tmp_path / "two", "baseline", 0, 2, machine={**here, "cpu": "Another CPU"})
+    _write_seed(tmp_path / "two", "kt", 0, 3)  # a summary from before results recorded the machine
+    text = write_report(STUDY, tmp_path / "two").read_text()
+    assert "Run on several machines, whose results are not comparable trial for trial:" in text
+    assert "\n- Another CPU (" in text and ": pi0.5 seed 0\n" in text
+    assert "\n- a machine not recorded (run before results recorded it): KT seed 0\n" in text
 
 
 def test_a_corrupt_summary_is_one_error_naming_the_file_and_the_fix(tmp_path):

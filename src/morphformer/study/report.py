@@ -254,6 +254,30 @@ def _calibration_note(study: Study, summaries: Mapping[str, Mapping[int, dict]])
     ]
 
 
+def _machine_note(study: Study, summaries: Mapping[str, Mapping[int, dict]]) -> list[str]:
+    """Where the runs were made: the same config scores differently on another CPU, so a table whose
+    rows come from several machines says which row ran where."""
+    where: dict[str, list[str]] = {}
+    labels = {c.name: c.label for c in study.conditions}
+    for name, seeds in summaries.items():
+        for seed, summary in sorted(seeds.items()):
+            made = summary.get("machine")
+            key = (
+                f"{made['cpu']} ({made['cores']} cores; torch {made['torch']}, MuJoCo {made['mujoco']})"
+                if made
+                else "a machine not recorded (run before results recorded it)"
+            )
+            where.setdefault(key, []).append(f"{labels.get(name, name)} seed {seed}")
+    if len(where) == 1:
+        return [f"Run on {next(iter(where))}.", ""]
+    return [
+        "Run on several machines, whose results are not comparable trial for trial:",
+        "",
+        *(f"- {key}: {', '.join(runs)}" for key, runs in where.items()),
+        "",
+    ]
+
+
 def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], curve_files: Sequence[Path]) -> str:
     rows = final_rates(summaries, study)
     budget = study.budget
@@ -275,6 +299,7 @@ def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], c
         "",
         markdown_table(study, rows),
         *_calibration_note(study, summaries),
+        *_machine_note(study, summaries),
     ]
     if partial:
         lines += ["Partial:", "", *(f"- {note}" for note in partial), ""]

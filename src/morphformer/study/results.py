@@ -4,8 +4,9 @@
   demos, evaluation settings). A later run with another configuration is refused, never mixed in.
 - `trials.csv`: one row per trial, `step, embodiment, task, seed, success, ...` (TRIAL_FIELDS), for
   every evaluated checkpoint step. Rewritten whole after each finished block of trials.
-- `summary.json`: per evaluated step and task, SR with its Wilson interval (TaskResult.summary());
-  written last, so it marks the condition and seed as finished. Built from trials.csv only.
+- `summary.json`: per evaluated step and task, SR with its Wilson interval (TaskResult.summary()),
+  and the machine it was written on (`machine()`); written last, so it marks the condition and seed
+  as finished. Built from trials.csv only.
 
 Every file is written to a temporary name and renamed (atomic on POSIX): a kill leaves the old file
 or the new one, never half of one.
@@ -16,6 +17,8 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+import platform
 from collections.abc import Mapping
 from dataclasses import asdict, fields
 from pathlib import Path
@@ -89,6 +92,27 @@ def task_results(
 
 
 # ---- condition.json and summary.json -------------------------------------------------------
+
+
+def machine() -> dict[str, Any]:
+    """The CPU, core count and library versions a run was made with: one config gives different
+    successes on another CPU (MuJoCo's contacts and float rounding differ), so results say where."""
+    import mujoco
+    import torch
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as info:
+            cpu = next((line.split(":", 1)[1].strip() for line in info if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "mujoco": mujoco.__version__,
+    }
 
 
 def check_condition(path: Path, made_with: dict[str, Any]) -> None:

@@ -377,6 +377,7 @@ def _summary_header(job: Job) -> dict:
         "trials": job.points[-1][1],
         "curve_trials": job.points[0][1] if len(job.points) > 1 else None,
         "budget_calibrated": job.study.budget.calibrated,
+        "machine": results.machine(),
     }
 
 
