@@ -80,7 +80,10 @@ def test_a_demo_round_trips_through_the_normalised_batch_and_replays_to_success(
     obs, _ = env.reset(seed=SEED)
     info = {"success": False}
     for start in range(0, len(dataset), HORIZON):
-        np.testing.assert_allclose(obs["state"], dataset[start]["state"], atol=1e-5)  # the replay is on the demo's path
+        # The replay is on the demo's path. Not bit-exact: velocities stored as float32 integrate to
+        # targets that differ by ~1e-7, which the contacts amplify by CPU (9e-5 rad seen on an AMD EPYC);
+        # a wrong conversion is off by far more than 1e-3 rad.
+        np.testing.assert_allclose(obs["state"], dataset[start]["state"], atol=1e-3)
         item = transform({**dataset[start], "images": {}}, "panda")
         assert item["env_state"].shape == (14,) and item["actions"].shape == (HORIZON, 32)
         output = item["actions"][None, :, : panda.num_joints].numpy()  # what a perfect model predicts
