@@ -29,6 +29,27 @@ def test_word_tokenizer_knows_every_prompt_word():
     assert tokenizer.encode("Task: fly away")[-1] == tokenizer.unk_id
 
 
+def test_environment_state_goes_into_the_prompt_as_bins_when_asked():
+    prompt = build_prompt("stack", np.array([0.0]), env_state_norm=np.array([-1.0, 1.0]))
+    assert prompt == "Task: stack, State: 128, Env: 0 255;\nAction: "
+    stats = {
+        "arm": EmbodimentStats(
+            QuantileStats(-np.ones(2), np.ones(2)),
+            QuantileStats(-np.ones(2), np.ones(2)),
+            QuantileStats(-np.ones(3), np.ones(3)),
+        )
+    }
+    kwargs = dict(image_size=16, image_slots=(), max_token_len=48)
+    in_prompt = PolicyTransform(WordTokenizer.from_tasks(["stack"]), stats, env_state_in_prompt=True, **kwargs)
+    sample = {"state": np.zeros(2), "environment_state": np.array([-1.0, 0.0, 1.0]), "task": "stack"}
+    item = in_prompt(sample, "arm")
+    assert "env_state" not in item and in_prompt.tokenizer.unk_id not in item["tokens"].tolist()
+    without = PolicyTransform(WordTokenizer.from_tasks(["stack"]), stats, **kwargs)(sample, "arm")
+    assert item["token_mask"].sum() == without["token_mask"].sum() + 6  # ",", "env", ":" and 3 bins
+    with pytest.raises(DatasetMismatchError, match="environment state"):
+        in_prompt({"state": np.zeros(2), "task": "stack"}, "arm")
+
+
 def test_images_are_resized_with_padding_to_minus_one_one():
     wide = np.full((20, 40, 3), 255, np.uint8)
     out = resize_with_pad(wide, 32)

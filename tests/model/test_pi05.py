@@ -9,6 +9,7 @@ from model_helpers import every_row
 
 from morphformer.embodiment import load_embodiment
 from morphformer.embodiment.core import EmbodimentBatch
+from morphformer.errors import ConfigError
 from morphformer.model import (
     MorphologyConfig,
     Observation,
@@ -378,3 +379,9 @@ def test_a_state_track_model_calls_no_vision_tower_and_reads_its_continuous_stat
         assert not torch.allclose(policy.forward_velocity(moved_robot, x_t, time), v)
     with pytest.raises(ValueError, match="env_state"):
         policy.forward_velocity(dataclasses.replace(obs, env_state=None), x_t, time)
+
+
+def test_the_environment_state_is_read_one_way_only():
+    get_config("tiny", env_state_in_prompt=True)  # the prompt alone is fine
+    with pytest.raises(ConfigError, match="one way"):
+        get_config("tiny", env_state_dim=14, env_state_in_prompt=True)
