@@ -1,4 +1,4 @@
-"""The eight studies as data: each condition builds a valid training config, conditions differ in
+"""The nine studies as data: each condition builds a valid training config, conditions differ in
 what they name only, and the claims refer to the study's own rows."""
 
 from pathlib import Path
@@ -18,6 +18,7 @@ HEADLINE_TABLES_FIRST = [
     "bias_init",
     "encoders",
     "film_axis_frame",
+    "env_state_input",
 ]
 
 
@@ -25,7 +26,7 @@ def _jobs(study):
     return plan(study, RunOptions(out=Path("results"), work=Path("runs"), seeds=1, trials=study.budget.trials))
 
 
-def test_there_are_eight_studies_headline_tables_first():
+def test_there_are_nine_studies_headline_tables_first():
     assert list(STUDIES) == HEADLINE_TABLES_FIRST
 
 
@@ -63,6 +64,10 @@ def test_the_ablations_change_only_the_field_they_ablate():
     ]
     frames = [job.config.model.morphology.axis_frame for job in _jobs(STUDIES["film_axis_frame"])]
     assert frames == ["joint", "base"]
+    inputs = {job.condition.name: job.config.model for job in _jobs(STUDIES["env_state_input"])}
+    assert (inputs["token"].env_state_dim, inputs["token"].env_state_in_prompt) == (14, False)
+    assert (inputs["prompt"].env_state_dim, inputs["prompt"].env_state_in_prompt) == (0, True)
+    assert inputs["token"].morphology == inputs["prompt"].morphology == type(inputs["token"].morphology)()
 
 
 def test_multi_embodiment_trains_each_robot_alone_on_the_mixtures_budget():
@@ -124,6 +129,7 @@ BORROWED_BUDGETS = {
     "bias_init": ("soft_hard", "droid_variants", "kt_soft"),
     "encoders": ("kt_linear", "droid_variants", "kt"),
     "film_axis_frame": ("axes_joint", "multi_embodiment", "mix_kt_mix_film"),
+    "env_state_input": ("token", "multi_embodiment", "mix_baseline"),
 }
 
 

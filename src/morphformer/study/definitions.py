@@ -15,6 +15,7 @@ seeds and evaluation settings, so rows differ only in what the condition names.
 | bias_init         | 5    | 1     | Soft-Mask init zero / hard / mix / linear, and KT + Mix     |
 | encoders          | 4    | 1     | linear vs lin_swiglu_lin KT encoder, KT and KT + Mix        |
 | film_axis_frame   | 2    | 1     | FiLM axes in joint vs base frame, on the mixture (not in the paper) |
+| env_state_input   | 2    | 2     | the state track's object poses as a token vs prompt bins, baseline (not in the paper) |
 """
 
 from __future__ import annotations
@@ -415,10 +416,45 @@ FILM_AXIS_FRAME = Study(
     ),
 )
 
+# The benchmark's own question (issue: "measure both and pick the one that learns"), on the baseline
+# alone: the object and target poses as one continuous prefix token (the regime) or discretised
+# into the prompt as pi0.5 writes the state. Two seeds, as the headline tables, since it is a regime
+# choice.
+ENV_STATE_INPUT = Study(
+    name="env_state_input",
+    title="The environment state as a continuous token vs prompt bins, pi0.5 baseline, Panda:SO-101 8:2 "
+    "(not in the paper)",
+    conditions=(
+        Condition("token", "sim_panda_so101/baseline", "pi0.5, poses as a continuous token"),
+        Condition(
+            "prompt",
+            "sim_panda_so101/baseline",
+            "pi0.5, poses as prompt bins",
+            overrides=("--model.env_state_dim=0", "--model.env_state_in_prompt=true"),
+        ),
+    ),
+    budget=_headline_budget(MULTI_EMBODIMENT, "the token is its pi0.5, Panda:SO-101 8:2 row, 56.6 % Macro"),
+    seeds=2,
+    comparisons=tuple(
+        Comparison("prompt", "token", "prompt bins read the poses better if higher, the token if lower", metric)
+        for metric in (AVG, "panda", "so101")
+    ),
+)
+
 # The headline tables first: `study list` shows them in this order.
 STUDIES: dict[str, Study] = {
     s.name: s
-    for s in (DROID_VARIANTS, MULTI_EMBODIMENT, G1_VARIANTS, CHUNKS, AKT, BIAS_INIT, ENCODERS, FILM_AXIS_FRAME)
+    for s in (
+        DROID_VARIANTS,
+        MULTI_EMBODIMENT,
+        G1_VARIANTS,
+        CHUNKS,
+        AKT,
+        BIAS_INIT,
+        ENCODERS,
+        FILM_AXIS_FRAME,
+        ENV_STATE_INPUT,
+    )
 }
 
 
