@@ -131,7 +131,7 @@ seed: 0
 save_interval: 5000
 log_interval: 50
 eval_interval: 0
-keep_checkpoints: 0
+keep_checkpoints: 3
 num_workers: 0
 norm_max_samples: 100000
 gradient_checkpointing: true
