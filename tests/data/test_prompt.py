@@ -29,27 +29,6 @@ def test_word_tokenizer_knows_every_prompt_word():
     assert tokenizer.encode("Task: fly away")[-1] == tokenizer.unk_id
 
 
-def test_environment_state_goes_into_the_prompt_as_bins_when_asked():
-    prompt = build_prompt("stack", np.array([0.0]), env_state_norm=np.array([-1.0, 1.0]))
-    assert prompt == "Task: stack, State: 128, Env: 0 255;\nAction: "
-    stats = {
-        "arm": EmbodimentStats(
-            QuantileStats(-np.ones(2), np.ones(2)),
-            QuantileStats(-np.ones(2), np.ones(2)),
-            QuantileStats(-np.ones(3), np.ones(3)),
-        )
-    }
-    kwargs = dict(image_size=16, image_slots=(), max_token_len=48)
-    in_prompt = PolicyTransform(WordTokenizer.from_tasks(["stack"]), stats, env_state_in_prompt=True, **kwargs)
-    sample = {"state": np.zeros(2), "environment_state": np.array([-1.0, 0.0, 1.0]), "task": "stack"}
-    item = in_prompt(sample, "arm")
-    assert "env_state" not in item and in_prompt.tokenizer.unk_id not in item["tokens"].tolist()
-    without = PolicyTransform(WordTokenizer.from_tasks(["stack"]), stats, **kwargs)(sample, "arm")
-    assert item["token_mask"].sum() == without["token_mask"].sum() + 6  # ",", "env", ":" and 3 bins
-    with pytest.raises(DatasetMismatchError, match="environment state"):
-        in_prompt({"state": np.zeros(2), "task": "stack"}, "arm")
-
-
 def test_images_are_resized_with_padding_to_minus_one_one():
     wide = np.full((20, 40, 3), 255, np.uint8)
     out = resize_with_pad(wide, 32)
@@ -58,11 +37,13 @@ def test_images_are_resized_with_padding_to_minus_one_one():
     assert out[:, 0].max() == -1.0 and out[:, -1].max() == -1.0  # black padding rows top and bottom
 
 
-def _transform(num_joints=6, max_token_len=48):
+def _transform(num_joints=6, max_token_len=48, env_dim=0, **options):
+    env_stats = QuantileStats(-np.ones(env_dim), np.ones(env_dim)) if env_dim else None
     stats = {
         "arm": EmbodimentStats(
             QuantileStats(-np.ones(num_joints), np.ones(num_joints)),
             QuantileStats(-2 * np.ones(num_joints), 2 * np.ones(num_joints)),
+            env_stats,
         )
     }
     return PolicyTransform(
@@ -71,6 +52,7 @@ def _transform(num_joints=6, max_token_len=48):
         image_size=16,
         image_slots=("scene", "wrist"),
         max_token_len=max_token_len,
+        **options,
     )
 
 
@@ -89,6 +71,19 @@ def test_sample_is_padded_to_32_dims_with_a_mask(so101):
     assert item["tokens"].shape == (48,)
     batch = collate([item, item], EmbodimentBatch.from_embodiments([so101]))
     assert batch.emb.joint_mask.shape == (2, 6)
+
+
+def test_environment_state_goes_into_the_prompt_as_bins_when_asked():
+    prompt = build_prompt("stack", np.array([0.0]), env_state_norm=np.array([-1.0, 1.0]))
+    assert prompt == "Task: stack, State: 128, Env: 0 255;\nAction: "
+    in_prompt = _transform(num_joints=2, env_dim=3, env_state_in_prompt=True)
+    sample = {"state": np.zeros(2), "environment_state": np.array([-1.0, 0.0, 1.0]), "task": "stack"}
+    item = in_prompt(sample, "arm")
+    assert "env_state" not in item and in_prompt.tokenizer.unk_id not in item["tokens"].tolist()
+    without = _transform(num_joints=2, env_dim=3)(sample, "arm")
+    assert item["token_mask"].sum() == without["token_mask"].sum() + 6  # ",", "env", ":" and 3 bins
+    with pytest.raises(DatasetMismatchError, match="environment state"):
+        in_prompt({"state": np.zeros(2), "task": "stack"}, "arm")
 
 
 def test_collate_cuts_prompts_to_the_batch_longest(so101):

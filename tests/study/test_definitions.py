@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 from morphformer.errors import StudyError
+from morphformer.model import MorphologyConfig
 from morphformer.study.definitions import STUDIES, Budget, Claim, Comparison, Condition, Study, get_study
 from morphformer.study.runner import RunOptions, data_needs, plan
 
@@ -67,7 +68,8 @@ def test_the_ablations_change_only_the_field_they_ablate():
     inputs = {job.condition.name: job.config.model for job in _jobs(STUDIES["env_state_input"])}
     assert (inputs["token"].env_state_dim, inputs["token"].env_state_in_prompt) == (14, False)
     assert (inputs["prompt"].env_state_dim, inputs["prompt"].env_state_in_prompt) == (0, True)
-    assert inputs["token"].morphology == inputs["prompt"].morphology == type(inputs["token"].morphology)()
+    assert inputs["prompt"].replace(env_state_dim=14, env_state_in_prompt=False) == inputs["token"]
+    assert inputs["token"].morphology == MorphologyConfig()  # the baseline
 
 
 def test_multi_embodiment_trains_each_robot_alone_on_the_mixtures_budget():
