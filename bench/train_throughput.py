@@ -97,7 +97,7 @@ def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int |
     optimizer = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=config.lr)
 
     def train_step(batch) -> None:
-        model(batch).mean().backward()
+        model(batch)["loss"].mean().backward()
         torch.nn.utils.clip_grad_norm_(policy.parameters(), config.grad_clip)
         optimizer.step()
         optimizer.zero_grad(set_to_none=True)

@@ -86,6 +86,19 @@ def test_environment_state_goes_into_the_prompt_as_bins_when_asked():
         in_prompt({"state": np.zeros(2), "task": "stack"}, "arm")
 
 
+def test_a_localization_target_is_the_padded_env_state_where_a_sample_has_one_and_optional_at_inference():
+    transform = _transform(num_joints=2, env_dim=3, localization_dim=5)
+    sample = {"state": np.zeros(2), "environment_state": np.array([-1.0, 0.0, 1.0]), "task": "stack"}
+    item = transform(sample, "arm")
+    assert item["env_state"].tolist() == [-1.0, 0.0, 1.0, 0.0, 0.0]
+    inference = transform({"state": np.zeros(2), "task": "stack"}, "arm")
+    assert (
+        "env_state" not in inference and inference["token_mask"].sum() == item["token_mask"].sum()
+    )  # not in the prompt
+    with pytest.raises(DatasetMismatchError, match="localization_dim=2"):
+        _transform(num_joints=2, env_dim=3, localization_dim=2)(sample, "arm")
+
+
 def test_collate_cuts_prompts_to_the_batch_longest(so101):
     transform = _transform()
     short, long = ({"state": np.zeros(6), "images": {}, "task": task} for task in ("stack", "stack stack stack"))

@@ -385,3 +385,46 @@ def test_the_environment_state_is_read_one_way_only():
     get_config("tiny", env_state_in_prompt=True)  # the prompt alone is fine
     with pytest.raises(ConfigError, match="one way"):
         get_config("tiny", env_state_dim=14, env_state_in_prompt=True)
+
+
+def test_localization_adds_the_image_tokens_env_state_error_to_the_loss_and_sampling_never_reads_it():
+    policy = make_policy(localization_dim=14, localization_weight=0.5)
+    actions, dims = actions_and_dims(policy)
+    g = torch.Generator().manual_seed(4)
+    obs = dataclasses.replace(make_obs(policy), env_state=torch.randn(B, 14, generator=g))
+    noise, time = torch.randn(B, policy.config.horizon, 32, generator=g), torch.tensor([0.3, 0.8])
+    with torch.no_grad():
+        losses = policy.compute_losses(obs, actions, dims, noise=noise, time=time)
+        torch.testing.assert_close(losses["loss"], losses["flow"] + 0.5 * losses["localization"])
+        x_t = time[:, None, None] * noise + (1 - time[:, None, None]) * actions
+        expected_flow = (policy.forward_velocity(obs, x_t, time) - (noise - actions)).square().mean(dim=(1, 2))
+        torch.testing.assert_close(losses["flow"], expected_flow)
+        loss = losses["loss"]
+        moved = dataclasses.replace(obs, env_state=obs.env_state + 1.0)
+        assert (policy.compute_loss(moved, actions, dims, noise=noise, time=time) != loss).all()
+        torch.manual_seed(5)
+        sampled = policy.sample_actions(obs)
+        torch.manual_seed(5)
+        torch.testing.assert_close(policy.sample_actions(dataclasses.replace(obs, env_state=None)), sampled)
+    with pytest.raises(ValueError, match="environment state"):
+        policy.compute_loss(dataclasses.replace(obs, env_state=None), actions, dims)
+
+
+def test_the_localization_head_reads_only_valid_image_tokens_and_trains_the_vision_tower():
+    policy = make_policy(localization_dim=14)
+    obs = dataclasses.replace(make_obs(policy), env_state=torch.zeros(B, 14))
+    prefix, valid = policy.embed_prefix(obs)
+    n = 2 * policy.config.image_tokens
+    hidden = prefix.clone()
+    hidden[1, n // 2 : n] += 3.0  # sample 1's wrist camera is masked out
+    head = policy.localization
+    torch.testing.assert_close(head(hidden[:, :n], valid[:, :n])[1], head(prefix[:, :n], valid[:, :n])[1])
+    policy.localization_loss(obs, prefix, valid).sum().backward()
+    assert policy.vision.patch_embedding.weight.grad.abs().sum() > 0
+    assert policy.vlm.layers[0].self_attn.q_proj.weight.grad is None  # the head sits before the VLM
+
+
+def test_a_model_that_localises_the_objects_may_not_also_read_them():
+    for reads in ({"env_state_dim": 14}, {"env_state_in_prompt": True}):
+        with pytest.raises(ConfigError, match="handed the answer"):
+            get_config("tiny", localization_dim=14, **reads)

@@ -106,6 +106,7 @@ class PolicyTransform:
     action_spaces: dict[str, ActionSpace] = field(default_factory=dict)  # embodiment -> its actions (absent: absolute)
     env_state_dim: int = 0  # E of the model's environment-state token (0: none)
     env_state_in_prompt: bool = False  # the environment state discretised into the prompt instead
+    localization_dim: int = 0  # E of the model's localisation target: the environment state, where a sample has one
 
     def slot_of(self, embodiment: str, camera: str) -> str | None:
         """The image slot of a camera (`scene` or `observation.images.scene`); None = not used.
@@ -139,8 +140,8 @@ class PolicyTransform:
         state_norm = stats.state.normalize(state)
         out["state"] = _zero_padded(state_norm, self.max_dim)
         env_norm = self._env_state(sample, embodiment, stats)
-        if self.env_state_dim:
-            out["env_state"] = _zero_padded(env_norm, self.env_state_dim)
+        if env_norm is not None and (self.env_state_dim or self.localization_dim):
+            out["env_state"] = _zero_padded(env_norm, self.env_state_dim or self.localization_dim)
         prompt_env = env_norm if self.env_state_in_prompt else None
         ids = self.tokenizer.encode(build_prompt(sample["task"], state_norm, self.state_bins, prompt_env))
         if len(ids) > self.max_token_len:
@@ -166,19 +167,24 @@ class PolicyTransform:
         return out
 
     def _env_state(self, sample: dict, embodiment: str, stats: EmbodimentStats) -> np.ndarray | None:
-        """[E] normalised environment state, or None when the model reads none."""
-        if not (self.env_state_dim or self.env_state_in_prompt):
+        """[E] normalised environment state, or None when the model uses none. A localisation
+        target only (`localization_dim`) may be absent: inference needs none."""
+        width = self.env_state_dim or self.localization_dim
+        if not (width or self.env_state_in_prompt):
             return None
         if sample.get("environment_state") is None or stats.env_state is None:
+            if not (self.env_state_dim or self.env_state_in_prompt):
+                return None
             raise DatasetMismatchError(
                 f"the model reads the environment state (object and target poses) but the sample of {embodiment!r} has "
                 "none; bind its datasets with env_state_key=observation.environment_state (or send 'environment_state')"
             )
         env = np.asarray(sample["environment_state"], np.float64).reshape(-1)
-        if env.shape != (stats.env_state.dim,) or (self.env_state_dim and env.shape[0] > self.env_state_dim):
+        if env.shape != (stats.env_state.dim,) or (width and env.shape[0] > width):
+            field = "env_state_dim" if self.env_state_dim else "localization_dim"
             raise DatasetMismatchError(
                 f"environment state of shape {env.shape} for embodiment {embodiment!r}: expected ({stats.env_state.dim},)"
-                + (f", at most the model's env_state_dim={self.env_state_dim}" if self.env_state_dim else "")
+                + (f", at most the model's {field}={width}" if width else "")
             )
         return stats.env_state.normalize(env)
 

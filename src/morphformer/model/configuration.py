@@ -143,11 +143,16 @@ class Pi05Config:
     env_state_dim: int = 0  # E > 0: the environment state [E] (object and target poses) as one prefix token
     state_token: bool = False  # the normalised robot state [32] as one prefix token (besides the prompt)
     env_state_in_prompt: bool = False  # the environment state discretised into the prompt (`Env: ...`) instead
+    # E > 0: co-train a head that predicts the normalised environment state [E] from the image tokens
+    # (object localisation, as PaliGemma is pretrained on; the rgb track's stand-in for a pretrained
+    # vision tower). A training target only: the policy never reads the environment state.
+    localization_dim: int = 0
+    localization_weight: float = 1.0  # its MSE's weight beside the flow-matching loss
     gradient_checkpointing: bool = False  # recompute each layer in backward (GPU training of full size)
     morphology: MorphologyConfig = field(default_factory=MorphologyConfig)
 
     def __post_init__(self) -> None:
-        check_fields(self, zero_ok=("env_state_dim",))
+        check_fields(self, zero_ok=("env_state_dim", "localization_dim"))
         for name, kind in (
             ("vision", SiglipConfig),
             ("vlm", GemmaConfig),
@@ -167,6 +172,11 @@ class Pi05Config:
             )
         if self.env_state_dim and self.env_state_in_prompt:
             raise ConfigError("the environment state goes in one way: env_state_dim (a token) or env_state_in_prompt")
+        if self.localization_dim and (self.env_state_dim or self.env_state_in_prompt):
+            raise ConfigError(
+                "localization_dim trains the image tokens to predict the environment state; a model that also "
+                "reads it (env_state_dim or env_state_in_prompt) would be handed the answer"
+            )
         if self.horizon % self.morphology.chunks:
             raise ConfigError(f"horizon {self.horizon} is not divisible by chunks {self.morphology.chunks}")
 

@@ -112,6 +112,22 @@ class ContinuousToken(nn.Module):
         return self.fc_out(F.silu(self.fc_in(x)))[:, None]
 
 
+class LocalizationHead(nn.Module):
+    """Image tokens [b, N, w] (valid [b, N]) -> the environment state [b, E]. Learned queries each
+    attend over the valid tokens of all cameras (so any camera count works); their pooled tokens
+    -> Linear. An image-free row pools uniformly over the padding."""
+
+    def __init__(self, width: int, out_dim: int, num_queries: int = 4):
+        super().__init__()
+        self.queries = nn.Parameter(torch.randn(num_queries, width) * width**-0.5)
+        self.out = nn.Linear(num_queries * width, out_dim)
+
+    def forward(self, tokens: Tensor, valid: Tensor) -> Tensor:
+        scores = torch.einsum("qw,bnw->bqn", self.queries.to(tokens.dtype), tokens) * tokens.shape[-1] ** -0.5
+        scores = scores.masked_fill(~valid[:, None], torch.finfo(scores.dtype).min)
+        return self.out((scores.softmax(-1) @ tokens).flatten(1))
+
+
 class Pi05Policy(nn.Module):
     """pi0.5 with optional morphology modules. See the module docstring for the sequence layout."""
 
@@ -129,6 +145,9 @@ class Pi05Policy(nn.Module):
         self.time_mlp_out = nn.Linear(expert_width, expert_width)
         self.state_proj = ContinuousToken(config.max_state_dim, config.vlm.width) if config.state_token else None
         self.env_state_proj = ContinuousToken(config.env_state_dim, config.vlm.width) if config.env_state_dim else None
+        self.localization = (
+            LocalizationHead(config.vlm.width, config.localization_dim) if config.localization_dim else None
+        )
         self.morphology = None
         if config.morphology.enabled:
             e = config.expert
@@ -237,10 +256,14 @@ class Pi05Policy(nn.Module):
         The prefix attends to itself only, so this one pass serves training and sampling alike;
         with the VLM frozen (AP-FT) it builds no autograd graph."""
         prefix, prefix_valid = self.embed_prefix(obs)
+        return self.prefix_kv(prefix, prefix_valid), prefix_valid
+
+    def prefix_kv(self, prefix: Tensor, prefix_valid: Tensor) -> KVCache:
+        """The VLM's layers over the embedded prefix [b, P, w_vlm] -> per-layer K/V."""
         masks = [prefix_mask(prefix_valid, prefix.dtype)] * self.config.vlm.depth
         positions = prefix_valid.cumsum(-1) - 1
         _, cache = self.run_layers(self.vlm, prefix, None, masks, positions, 0, rows=slice(0, 0))  # only K/V are read
-        return cache, prefix_valid
+        return cache
 
     def velocity(
         self,
@@ -265,7 +288,8 @@ class Pi05Policy(nn.Module):
     def forward_velocity(
         self, obs: Observation, x_t: Tensor, time: Tensor, emb: EmbodimentBatch | None = None
     ) -> Tensor:
-        """The training forward: the prefix pass, then the suffix over its K/V -> v_t [b, H, 32] float32."""
+        """One forward, the prefix pass then the suffix over its K/V -> v_t [b, H, 32] float32
+        (`compute_loss` runs the same two passes, keeping the embedded prefix for localisation)."""
         cache, prefix_valid = self.prefix_cache(obs)
         return self.velocity(cache, prefix_valid, self.suffix_masks(prefix_valid, emb), x_t, time, emb)
 
@@ -280,10 +304,24 @@ class Pi05Policy(nn.Module):
         noise: Tensor | None = None,
         time: Tensor | None = None,
     ) -> Tensor:
-        """actions [b, H, 32] (zero-padded), action_dim_mask [b, 32] bool -> loss [b].
+        """The training loss [b] (`compute_losses`'s "loss")."""
+        return self.compute_losses(obs, actions, action_dim_mask, emb, noise, time)["loss"]
 
-        x_t = t * noise + (1 - t) * actions, target u = noise - actions; MSE averaged over all 32 dims
-        (openpi; padded targets are 0) or over the real action dims of each sample
+    def compute_losses(
+        self,
+        obs: Observation,
+        actions: Tensor,
+        action_dim_mask: Tensor,
+        emb: EmbodimentBatch | None = None,
+        noise: Tensor | None = None,
+        time: Tensor | None = None,
+    ) -> dict[str, Tensor]:
+        """actions [b, H, 32] (zero-padded), action_dim_mask [b, 32] bool -> per-sample losses [b]:
+        "loss", what training minimises, and with `localization_dim` its two parts, "flow" and
+        "localization" (`localization_loss`; loss = flow + localization_weight * localization).
+
+        x_t = t * noise + (1 - t) * actions, target u = noise - actions; the flow MSE averages over all
+        32 dims (openpi; padded targets are 0) or over the real action dims of each sample
         (`loss_over_real_dims`, LeRobot).
         """
         actions = actions.float()
@@ -291,11 +329,36 @@ class Pi05Policy(nn.Module):
         time = sample_time(actions.shape[0], actions.device) if time is None else time
         t = time[:, None, None]
         x_t = t * noise + (1 - t) * actions
-        error = (self.forward_velocity(obs, x_t, time, emb) - (noise - actions)).square()  # [b, H, 32]
-        if not self.config.loss_over_real_dims:
-            return error.mean(dim=(1, 2))
-        dims = action_dim_mask.to(error.dtype)[:, None, :]
-        return (error * dims).sum(dim=(1, 2)) / (dims.sum(dim=(1, 2)) * error.shape[1])
+        prefix, prefix_valid = self.embed_prefix(obs)
+        cache = self.prefix_kv(prefix, prefix_valid)
+        v_t = self.velocity(cache, prefix_valid, self.suffix_masks(prefix_valid, emb), x_t, time, emb)
+        error = (v_t - (noise - actions)).square()  # [b, H, 32]
+        if self.config.loss_over_real_dims:
+            dims = action_dim_mask.to(error.dtype)[:, None, :]
+            flow = (error * dims).sum(dim=(1, 2)) / (dims.sum(dim=(1, 2)) * error.shape[1])
+        else:
+            flow = error.mean(dim=(1, 2))
+        if self.localization is None:
+            return {"loss": flow}
+        localization = self.localization_loss(obs, prefix, prefix_valid)
+        return {
+            "loss": flow + self.config.localization_weight * localization,
+            "flow": flow,
+            "localization": localization,
+        }
+
+    def localization_loss(self, obs: Observation, prefix: Tensor, prefix_valid: Tensor) -> Tensor:
+        """The localisation head over the prefix's image tokens (its first rows) -> MSE [b] against
+        the normalised environment state `obs.env_state` [b, E]; 0 for a row without a camera."""
+        num_image_tokens = len(obs.images) * self.config.image_tokens
+        if not num_image_tokens or obs.env_state is None:
+            raise ValueError(
+                "localization_dim trains on the image tokens against the environment state: the batch needs "
+                "cameras and an environment state (bind the datasets with env_state_key=observation.environment_state)"
+            )
+        valid = prefix_valid[:, :num_image_tokens]
+        predicted = self.localization(prefix[:, :num_image_tokens], valid).float()
+        return (predicted - obs.env_state.float()).square().mean(-1) * valid.any(-1)
 
     @torch.no_grad()
     def sample_actions(

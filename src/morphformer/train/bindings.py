@@ -55,6 +55,7 @@ def make_transform(
         action_spaces={name: ActionSpace.of(kind, by_name[name], joints) for name, (kind, joints) in spaces.items()},
         env_state_dim=model_config.env_state_dim,
         env_state_in_prompt=model_config.env_state_in_prompt,
+        localization_dim=model_config.localization_dim,
     )
 
 

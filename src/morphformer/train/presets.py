@@ -68,7 +68,7 @@ def sim_dataset(embodiment: str, task: str, weight: float = 1.0, track: str = "s
         root=f"data/{name}",
         weight=weight,
         action_space=SIM_ACTION_SPACE[embodiment],
-        env_state_key=ENV_STATE_KEY if track == "state" else None,
+        env_state_key=ENV_STATE_KEY,
     )
 
 

@@ -52,8 +52,9 @@ class LossModel(nn.Module):
         super().__init__()
         self.policy = policy
 
-    def forward(self, batch: PolicyBatch) -> torch.Tensor:
-        return self.policy.compute_loss(batch.obs, batch.actions, batch.action_dim_mask, batch.emb)  # [b]
+    def forward(self, batch: PolicyBatch) -> dict[str, torch.Tensor]:
+        """-> per-sample losses [b] by name (`Pi05Policy.compute_losses`): "loss" and its parts."""
+        return self.policy.compute_losses(batch.obs, batch.actions, batch.action_dim_mask, batch.emb)
 
 
 def frozen_modules(policy: Pi05Policy, finetune: str) -> list[nn.Module]:
@@ -75,6 +76,12 @@ def lr_factor(step: int, config: TrainConfig) -> float:
 def open_datasets(config: TrainConfig, embodiments: dict, horizon: int) -> list[EmbodimentDataset]:
     if not config.datasets:
         raise ConfigError("the config has no datasets; add at least one (repo_id, embodiment, root)")
+    unbound = [spec.label for spec in config.datasets if not spec.env_state_key]
+    if config.model.localization_dim and unbound:
+        raise ConfigError(
+            f"model.localization_dim trains against the environment state, but {', '.join(unbound)} bind none; "
+            "set env_state_key: observation.environment_state on each (morphformer collect records it)"
+        )
     return [EmbodimentDataset(spec, embodiments[spec.embodiment], horizon) for spec in config.datasets]
 
 
@@ -361,7 +368,8 @@ def train(
             window_wait += time.perf_counter() - waited_from  # time the step sat waiting for data
             batch = batch.to(accelerator.device)
             with torch.autocast(accelerator.device.type, dtype=torch.bfloat16, enabled=bf16):
-                per_sample = loss_model(batch)
+                losses = loss_model(batch)
+            per_sample = losses["loss"]
             problem = batch_problem(batch, per_sample)
             if world > 1:  # every process stops at the same step, or the others hang in all-reduce
                 flag = accelerator.reduce(torch.tensor([float(problem is not None)], device=accelerator.device), "sum")
@@ -386,9 +394,12 @@ def train(
             progress.update(1)
             if step % config.log_interval == 0 or step == config.steps:
                 elapsed = time.perf_counter() - window_start
-                mean_loss = accelerator.reduce(loss.detach(), reduction="mean") if world > 1 else loss.detach()
+                means = {name: part.detach().mean() for name, part in losses.items()}
+                if world > 1:
+                    means = {name: accelerator.reduce(value, reduction="mean") for name, value in means.items()}
                 values = {
-                    "loss": mean_loss.item(),
+                    "loss": means.pop("loss").item(),
+                    **{f"{name}_loss": value.item() for name, value in means.items()},
                     "lr": scheduler.get_last_lr()[0],
                     "grad_norm": float(grad_norm),
                     "samples_per_s": window_steps * config.batch_size / elapsed,
