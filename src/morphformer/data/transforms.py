@@ -202,6 +202,15 @@ def _zero_padded(vector: np.ndarray, width: int) -> torch.Tensor:
     return out
 
 
+def random_shift(images: torch.Tensor, pad: int, generator: torch.Generator | None = None) -> torch.Tensor:
+    """images [b, 3, S, S] -> each padded by `pad` pixels (edges replicated) and cropped back to S x S
+    at its own random offset in [0, 2 pad] (DrQ's augmentation)."""
+    size = images.shape[-1]
+    padded = F.pad(images, (pad, pad, pad, pad), mode="replicate")
+    offsets = torch.randint(0, 2 * pad + 1, (images.shape[0], 2), generator=generator).tolist()
+    return torch.stack([p[:, y : y + size, x : x + size] for p, (y, x) in zip(padded, offsets, strict=True)])
+
+
 def collate(items: list[dict], emb: EmbodimentBatch, sample_ids: tuple[str, ...] = ()) -> PolicyBatch:
     """Per-sample dicts of one embodiment (`emb` of batch size 1) -> a `PolicyBatch`. The prompts are
     cut to the batch's longest: padding is masked out of attention anyway, and on the state track it

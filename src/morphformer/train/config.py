@@ -65,6 +65,9 @@ class TrainConfig:
     eval_interval: int = 0  # 0 = no periodic evaluation (a caller's `on_eval` hook runs it)
     keep_checkpoints: int = 3  # most recent step_* folders kept (0 = all)
     num_workers: int = 2
+    # Random-shift augmentation of the training images (DrQ, Diffusion Policy): each camera image is
+    # padded by this many pixels (edges replicated) and cropped back at a random offset. 0: none.
+    image_shift: int = 0
     norm_max_samples: int = 100_000  # frames sampled for the q01/q99 statistics
     # used only on a GPU; the trainer sets `model.gradient_checkpointing` from it
     gradient_checkpointing: bool = True
@@ -164,6 +167,7 @@ INT_MINIMUM = {
     "eval_interval": 0,
     "keep_checkpoints": 0,
     "num_workers": 0,
+    "image_shift": 0,
 }
 
 

@@ -12,6 +12,7 @@ bit for bit on CPU.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -29,7 +30,7 @@ from morphformer.data.dataset import EmbodimentDataset
 from morphformer.data.mixture import MixtureDataset, make_loader, make_sampler
 from morphformer.data.normalize import EmbodimentStats, load_norm_stats
 from morphformer.data.tokenizer import load_tokenizer, make_tokenizer
-from morphformer.data.transforms import PolicyBatch
+from morphformer.data.transforms import PolicyBatch, random_shift
 from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedError
 from morphformer.model import Pi05Policy
 from morphformer.model.configuration import size_of, variant_of
@@ -55,6 +56,13 @@ class LossModel(nn.Module):
     def forward(self, batch: PolicyBatch) -> dict[str, torch.Tensor]:
         """-> per-sample losses [b] by name (`Pi05Policy.compute_losses`): "loss" and its parts."""
         return self.policy.compute_losses(batch.obs, batch.actions, batch.action_dim_mask, batch.emb)
+
+
+def shifted_images(batch: PolicyBatch, pad: int) -> PolicyBatch:
+    """The batch with each camera image randomly shifted by up to `pad` pixels (`random_shift`; the
+    global RNG, so that a resumed run draws what the uninterrupted one would)."""
+    images = {slot: random_shift(image, pad) for slot, image in batch.obs.images.items()}
+    return dataclasses.replace(batch, obs=dataclasses.replace(batch.obs, images=images))
 
 
 def frozen_modules(policy: Pi05Policy, finetune: str) -> list[nn.Module]:
@@ -367,6 +375,8 @@ def train(
         for batch in loader:
             window_wait += time.perf_counter() - waited_from  # time the step sat waiting for data
             batch = batch.to(accelerator.device)
+            if config.image_shift:
+                batch = shifted_images(batch, config.image_shift)
             with torch.autocast(accelerator.device.type, dtype=torch.bfloat16, enabled=bf16):
                 losses = loss_model(batch)
             per_sample = losses["loss"]
