@@ -1,15 +1,16 @@
 """Can a vision tower trained from scratch find the objects? A probe of the image track's perception.
 
-Renders the first frame of `--scenes` layouts of a task (both cameras; seeds from 1,000,000 like
+Renders the first frame of `--scenes` layouts of each task (both cameras; seeds from 1,000,000 like
 the collected demonstrations) and of `--heldout` evaluation layouts (seeds 0..), then trains
 the model's own SigLIP tower at `--image-size` / `--patch-size` (the `small` preset's width and
 depth) with the model's `LocalizationHead` to regress the object's and the target's xy, from
 scratch (MSE on standardised targets, AdamW 1e-3, batch 32). Prints the median xy error in cm on
 the held-out layouts. The policy's localisation co-training (`model.localization_dim`) sees
 the same tokens, so a size at which this probe cannot find the object is too small for the policy.
+`--save FILE` writes the trained tower (`vision.*`), which `--init_vision=FILE` starts a policy from.
 
-    OMP_NUM_THREADS=1 python bench/localization_probe.py --embodiment panda --task cube_in_bowl \
-        [--image-size 64] [--patch-size 8] [--scenes 2000] [--heldout 200] [--steps 1500] [--json]
+    OMP_NUM_THREADS=1 python bench/localization_probe.py [--tasks panda:cube_in_bowl,so101:orange_on_plate] \
+        [--image-size 64] [--patch-size 8] [--scenes 2000] [--heldout 200] [--steps 1500] [--save F] [--json]
 """
 
 from __future__ import annotations
@@ -53,24 +54,32 @@ def render_scenes(embodiment: str, task: str, image_size: int, seeds: range) -> 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--embodiment", default="panda")
-    parser.add_argument("--task", default="cube_in_bowl")
+    parser.add_argument("--tasks", default="panda:cube_in_bowl", help="embodiment:task, comma-separated")
     parser.add_argument("--image-size", type=int, default=64)
     parser.add_argument("--patch-size", type=int, default=8)
     parser.add_argument("--scenes", type=int, default=2000)
     parser.add_argument("--heldout", type=int, default=200)
     parser.add_argument("--steps", type=int, default=1500)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--save", default="", help="write the trained tower's vision.* tensors here (safetensors)")
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     args = parser.parse_args(argv)
     if args.image_size % args.patch_size:
         parser.error(f"--image-size {args.image_size} is not a multiple of --patch-size {args.patch_size}")
     torch.manual_seed(args.seed)
     started = time.perf_counter()
-    train_x, train_y = render_scenes(
-        args.embodiment, args.task, args.image_size, range(COLLECTION_SEED, COLLECTION_SEED + args.scenes)
-    )
-    test_x, test_y = render_scenes(args.embodiment, args.task, args.image_size, range(args.heldout))
+    tasks = [tuple(pair.split(":")) for pair in args.tasks.split(",")]
+    train_x, train_y, test_x, test_y, test_task = [], [], [], [], []
+    for i, (embodiment, task) in enumerate(tasks):
+        x, y = render_scenes(embodiment, task, args.image_size, range(COLLECTION_SEED, COLLECTION_SEED + args.scenes))
+        train_x.append(x)
+        train_y.append(y)
+        x, y = render_scenes(embodiment, task, args.image_size, range(args.heldout))
+        test_x.append(x)
+        test_y.append(y)
+        test_task += [i] * len(y)
+    train_x, test_x = torch.cat(train_x), torch.cat(test_x)
+    train_y, test_y, test_task = np.concatenate(train_y), np.concatenate(test_y), np.array(test_task)
     mean, std = train_y.mean(0), train_y.std(0) + 1e-6
     vision = dataclasses.replace(get_config("small").vision, image_size=args.image_size, patch_size=args.patch_size)
     tower, head = SiglipVisionTower(vision), LocalizationHead(vision.width, 4)
@@ -91,26 +100,35 @@ def main(argv: list[str] | None = None) -> dict:
     with torch.no_grad():
         predicted = torch.cat([predict(chunk) for chunk in test_x.split(64)]).numpy() * std + mean
     error_cm = np.abs(predicted - test_y) * 100
+    if args.save:
+        from safetensors.torch import save_file
+
+        save_file({f"vision.{k}": v.contiguous() for k, v in tower.state_dict().items()}, args.save)
+    per_task = {
+        f"{e}/{t}": {
+            "object_xy_cm": round(float(np.median(np.linalg.norm(error_cm[test_task == i, 0:2], axis=1))), 2),
+            "target_xy_cm": round(float(np.median(np.linalg.norm(error_cm[test_task == i, 2:4], axis=1))), 2),
+        }
+        for i, (e, t) in enumerate(tasks)
+    }
     result = {
-        "embodiment": args.embodiment,
-        "task": args.task,
+        "tasks": per_task,
         "image_size": args.image_size,
         "patch_size": args.patch_size,
         "scenes": args.scenes,
         "steps": args.steps,
-        "object_xy_cm": round(float(np.median(np.linalg.norm(error_cm[:, 0:2], axis=1))), 2),
-        "target_xy_cm": round(float(np.median(np.linalg.norm(error_cm[:, 2:4], axis=1))), 2),
         "final_loss": round(loss.item(), 4),
         "seconds": round(time.perf_counter() - started),
     }
     if args.json:
         print(json.dumps(result))
     else:
-        print(
-            f"{args.embodiment}/{args.task} at {args.image_size} px, patch {args.patch_size}: held-out median xy error "
-            f"object {result['object_xy_cm']} cm, target {result['target_xy_cm']} cm "
-            f"({args.scenes} scenes, {args.steps} steps, {result['seconds']} s)"
-        )
+        for name, errors in per_task.items():
+            print(
+                f"{name} at {args.image_size} px, patch {args.patch_size}: held-out median xy error "
+                f"object {errors['object_xy_cm']} cm, target {errors['target_xy_cm']} cm"
+            )
+        print(f"({args.scenes} scenes per task, {args.steps} steps, {result['seconds']} s)")
     return result
 
 

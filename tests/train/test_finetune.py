@@ -1,5 +1,6 @@
 """AP-FT trains the action policy and morphology modules; the VLM (SigLIP + projector + Gemma) stays frozen."""
 
+import pytest
 import torch
 from safetensors.torch import load_file
 from train_helpers import write_config
@@ -90,3 +91,31 @@ def test_apft_split_of_the_full_model_is_the_papers():
     frozen = {id(p) for m in frozen_modules(policy, "apft") for p in m.parameters()}
     assert sum(p.numel() for p in policy.parameters() if id(p) in frozen) == 2_923_335_408
     assert sum(p.numel() for p in policy.parameters() if id(p) not in frozen) == 430_098_464
+
+
+def test_init_vision_loads_only_the_tower_and_refuses_another_size(tmp_path, datasets):
+    from safetensors.torch import save_file
+
+    from morphformer.errors import CheckpointError
+
+    tower = {
+        f"vision.{k}": torch.full_like(v, 0.5)
+        for k, v in Pi05Policy(load_config("sim_tiny").model).vision.state_dict().items()
+    }
+    save_file(tower, str(tmp_path / "tower.safetensors"))
+    path = write_config(tmp_path / "c.yaml", datasets, steps=1, save_interval=1, warmup_steps=0)
+    config = load_config(
+        str(path),
+        ["--finetune=apft", f"--init_vision={tmp_path / 'tower.safetensors'}", f"--output_dir={tmp_path / 'run'}"],
+    )
+    final = load_file(str(train(config, show_progress=False) / "model.safetensors"))
+    assert all(torch.equal(final[k], v) for k, v in tower.items())  # frozen under AP-FT: exactly as loaded
+    torch.manual_seed(config.seed)
+    key = "vlm.layers.0.self_attn.q_proj.weight"  # frozen too, and as the seed made it: only the tower was loaded
+    assert torch.equal(final[key], Pi05Policy(config.model).state_dict()[key])
+    save_file(
+        {k: v[..., :1].contiguous() if v.ndim else v for k, v in tower.items()}, str(tmp_path / "small.safetensors")
+    )
+    bad = config.replace(init_vision=str(tmp_path / "small.safetensors"), output_dir=str(tmp_path / "bad"))
+    with pytest.raises(CheckpointError, match="not this model's vision tower"):
+        train(bad, show_progress=False)

@@ -47,6 +47,9 @@ class TrainConfig:
     init_weights: str = (
         ""  # pretrained pi0.5 weights for a fresh run: safetensors file/dir or hub id ("" = random init)
     )
+    # A vision tower for a fresh run, loaded after init_weights: the `vision.*` tensors of a
+    # safetensors file (e.g. `bench/localization_probe.py --save`); "" = none.
+    init_vision: str = ""
     tokenizer: str = "word"  # "word" (built from the tasks) or a PaliGemma SentencePiece path / hub id
     image_slots: tuple[str, ...] = ("scene", "wrist")
     finetune: Finetune = "full"  # apft: VLM (SigLIP + projector + Gemma) frozen
@@ -154,7 +157,7 @@ class TrainConfig:
 
 
 # Field rules (TrainConfig.__post_init__); the table in docs/design/robustness.md lists them.
-STRING_FIELDS = ("name", "init_weights", "tokenizer", "output_dir")
+STRING_FIELDS = ("name", "init_weights", "init_vision", "tokenizer", "output_dir")
 BOOL_FIELDS = ("gradient_checkpointing", "fsdp", "wandb")
 INT_MINIMUM = {
     "batch_size": 1,

@@ -34,7 +34,7 @@ from morphformer.data.transforms import PolicyBatch, random_shift
 from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedError
 from morphformer.model import Pi05Policy
 from morphformer.model.configuration import size_of, variant_of
-from morphformer.model.convert import load_pretrained
+from morphformer.model.convert import load_pretrained, read_safetensors
 from morphformer.train import bindings
 from morphformer.train import checkpoint as ckpt
 from morphformer.train import fsdp as sharding
@@ -56,6 +56,21 @@ class LossModel(nn.Module):
     def forward(self, batch: PolicyBatch) -> dict[str, torch.Tensor]:
         """-> per-sample losses [b] by name (`Pi05Policy.compute_losses`): "loss" and its parts."""
         return self.policy.compute_losses(batch.obs, batch.actions, batch.action_dim_mask, batch.emb)
+
+
+def load_vision(policy: Pi05Policy, path: str) -> None:
+    """The `vision.*` tensors of a safetensors file -> `policy.vision`; all of the tower, in its shapes."""
+    tower = {k.removeprefix("vision."): v for k, v in read_safetensors(path).items() if k.startswith("vision.")}
+    expected = policy.vision.state_dict()
+    wrong = sorted(set(expected) ^ set(tower)) + [
+        k for k in tower if k in expected and tower[k].shape != expected[k].shape
+    ]
+    if wrong:
+        raise CheckpointError(
+            f"init_vision {path}: not this model's vision tower ({len(wrong)} keys missing, extra or of another "
+            f"shape, e.g. vision.{wrong[0]}); it must hold vision.* of a tower of model.vision's size"
+        )
+    policy.vision.load_state_dict(tower)
 
 
 def shifted_images(batch: PolicyBatch, pad: int) -> PolicyBatch:
@@ -283,6 +298,8 @@ def train(
                 f"{len(report.newly_initialised)} newly initialised",
                 file=sys.stderr,
             )
+    if config.init_vision and start_dir is None:
+        load_vision(policy, config.init_vision)
     for module in frozen_modules(policy, config.finetune):
         module.requires_grad_(False)
     if start_dir is not None:
