@@ -29,6 +29,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from morphformer.data.transforms import resize_with_pad
 from morphformer.model.configuration import get_config
 from morphformer.model.pi05 import LocalizationHead
 from morphformer.model.siglip import SiglipVisionTower
@@ -39,17 +40,18 @@ BATCH = 32
 
 
 def render_scenes(embodiment: str, task: str, image_size: int, seeds: range) -> tuple[torch.Tensor, np.ndarray]:
-    """-> images [n, cameras, 3, S, S] in [-1, 1], targets [n, 4] (object xy, target xy in m)."""
+    """-> images [n, cameras, 3, S, S] in [-1, 1] (the policy's own conversion), targets [n, 4] (object xy, target xy in m)."""
     env = make_env(embodiment, task, obs_mode="rgb", image_size=image_size)
     images, targets = [], []
     for seed in seeds:
         obs, _ = env.reset(seed=seed)
-        frames = np.stack([obs["images"][camera] for camera in sorted(obs["images"])])
-        images.append(torch.from_numpy(frames).permute(0, 3, 1, 2))
+        images.append(
+            torch.stack([resize_with_pad(obs["images"][camera], image_size) for camera in sorted(obs["images"])])
+        )
         env_state = obs["environment_state"]
         targets.append(np.concatenate([env_state[0:2], env_state[7:9]]))
     env.close()
-    return torch.stack(images).float() / 127.5 - 1, np.stack(targets).astype(np.float32)
+    return torch.stack(images), np.stack(targets).astype(np.float32)
 
 
 def main(argv: list[str] | None = None) -> dict:

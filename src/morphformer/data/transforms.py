@@ -169,11 +169,12 @@ class PolicyTransform:
     def _env_state(self, sample: dict, embodiment: str, stats: EmbodimentStats) -> np.ndarray | None:
         """[E] normalised environment state, or None when the model uses none. A localisation
         target only (`localization_dim`) may be absent: inference needs none."""
+        reads = self.env_state_dim or self.env_state_in_prompt
         width = self.env_state_dim or self.localization_dim
-        if not (width or self.env_state_in_prompt):
+        if not (reads or width):
             return None
         if sample.get("environment_state") is None or stats.env_state is None:
-            if not (self.env_state_dim or self.env_state_in_prompt):
+            if not reads:
                 return None
             raise DatasetMismatchError(
                 f"the model reads the environment state (object and target poses) but the sample of {embodiment!r} has "

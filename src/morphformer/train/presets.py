@@ -60,7 +60,9 @@ ENV_STATE_KEY = "observation.environment_state"  # the object's and the target's
 def sim_dataset(embodiment: str, task: str, weight: float = 1.0, track: str = "state") -> DatasetSpec:
     """The state track reads `data/E_T` (`morphformer collect --embodiment E --task T --obs-mode state
     --out data/E_T`): its environment state. The rgb track reads `data/E_T_rgb` (collected with
-    `--obs-mode rgb`): its cameras. Two folders, as a state-mode dataset has no camera columns."""
+    `--obs-mode rgb`): its cameras. Two folders, as a state-mode dataset has no camera columns. Both
+    bind the environment state: the rgb track's model uses it only with `localization_dim`, as a
+    training target."""
     name = f"{embodiment}_{task}" + ("_rgb" if track == "rgb" else "")
     return DatasetSpec(
         f"local/{name}",
