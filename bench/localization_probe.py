@@ -7,10 +7,14 @@ depth) with the model's `LocalizationHead` to regress the object's and the targe
 scratch (MSE on standardised targets, AdamW 1e-3, batch 32). Prints the median xy error in cm on
 the held-out layouts. The policy's localisation co-training (`model.localization_dim`) sees
 the same tokens, so a size at which this probe cannot find the object is too small for the policy.
-`--save FILE` writes the trained tower (`vision.*`), which `--init_vision=FILE` starts a policy from.
+`--frames ROOT,...` adds every `--frame-stride`-th frame of recorded image datasets (`morphformer
+collect --obs rgb`, with their environment state), where the arm is in view and the object moves
+with it; their last 10 % of episodes are held out and reported too. `--save FILE` writes the
+trained tower (`vision.*`), which `--init_vision=FILE` starts a policy from.
 
     OMP_NUM_THREADS=1 python bench/localization_probe.py [--tasks panda:cube_in_bowl,so101:orange_on_plate] \
-        [--image-size 64] [--patch-size 8] [--scenes 2000] [--heldout 200] [--steps 1500] [--save F] [--json]
+        [--image-size 64] [--patch-size 8] [--scenes 2000] [--heldout 200] [--steps 1500] \
+        [--frames data/panda_cube_in_bowl_rgb] [--frame-stride 4] [--save F] [--json]
 """
 
 from __future__ import annotations
@@ -37,6 +41,12 @@ from morphformer.sim.env import make_env
 
 COLLECTION_SEED = 1_000_000
 BATCH = 32
+HELDOUT_EPISODES = 0.1  # of a --frames dataset, its last episodes
+
+
+def xy_targets(env_state: np.ndarray) -> np.ndarray:
+    """environment state [..., 14] (object pose, target pose) -> [..., 4] object xy, target xy."""
+    return np.concatenate([env_state[..., 0:2], env_state[..., 7:9]], axis=-1)
 
 
 def render_scenes(embodiment: str, task: str, image_size: int, seeds: range) -> tuple[torch.Tensor, np.ndarray]:
@@ -48,10 +58,28 @@ def render_scenes(embodiment: str, task: str, image_size: int, seeds: range) -> 
         images.append(
             torch.stack([resize_with_pad(obs["images"][camera], image_size) for camera in sorted(obs["images"])])
         )
-        env_state = obs["environment_state"]
-        targets.append(np.concatenate([env_state[0:2], env_state[7:9]]))
+        targets.append(xy_targets(obs["environment_state"]))
     env.close()
     return torch.stack(images), np.stack(targets).astype(np.float32)
+
+
+def recorded_frames(root: str, image_size: int, stride: int) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
+    """Every `stride`-th frame of a LeRobot image dataset -> images [n, cameras, 3, S, S], targets
+    [n, 4], held_out [n] bool (the frame's episode is among the last HELDOUT_EPISODES)."""
+    from pathlib import Path
+
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    dataset = LeRobotDataset(Path(root).name, root=root)
+    cameras = sorted(key for key in dataset.meta.camera_keys)
+    first_heldout = round(dataset.meta.total_episodes * (1 - HELDOUT_EPISODES))
+    images, targets, held_out = [], [], []
+    for index in range(0, len(dataset), stride):
+        frame = dataset[index]
+        images.append(torch.stack([resize_with_pad(frame[camera], image_size) for camera in cameras]))
+        targets.append(xy_targets(frame["observation.environment_state"].numpy()))
+        held_out.append(int(frame["episode_index"]) >= first_heldout)
+    return torch.stack(images), np.stack(targets).astype(np.float32), np.array(held_out)
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -62,6 +90,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--scenes", type=int, default=2000)
     parser.add_argument("--heldout", type=int, default=200)
     parser.add_argument("--steps", type=int, default=1500)
+    parser.add_argument("--frames", default="", help="recorded image datasets (roots, comma-separated) to train on too")
+    parser.add_argument("--frame-stride", type=int, default=4)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--save", default="", help="write the trained tower's vision.* tensors here (safetensors)")
     parser.add_argument("--json", action="store_true", help="print one JSON line")
@@ -80,6 +110,12 @@ def main(argv: list[str] | None = None) -> dict:
         test_x.append(x)
         test_y.append(y)
         test_task += [i] * len(y)
+    frame_sets = {}  # dataset root -> its held-out frames
+    for root in filter(None, args.frames.split(",")):
+        x, y, held_out = recorded_frames(root, args.image_size, args.frame_stride)
+        train_x.append(x[~held_out])
+        train_y.append(y[~held_out])
+        frame_sets[root] = (x[held_out], y[held_out])
     train_x, test_x = torch.cat(train_x), torch.cat(test_x)
     train_y, test_y, test_task = np.concatenate(train_y), np.concatenate(test_y), np.array(test_task)
     mean, std = train_y.mean(0), train_y.std(0) + 1e-6
@@ -99,22 +135,29 @@ def main(argv: list[str] | None = None) -> dict:
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
-    with torch.no_grad():
-        predicted = torch.cat([predict(chunk) for chunk in test_x.split(64)]).numpy() * std + mean
-    error_cm = np.abs(predicted - test_y) * 100
+
+    def median_errors_cm(images: torch.Tensor, truth: np.ndarray) -> dict[str, float]:
+        with torch.no_grad():
+            predicted = torch.cat([predict(chunk) for chunk in images.split(64)]).numpy() * std + mean
+        error = np.linalg.norm((predicted - truth).reshape(len(truth), 2, 2), axis=-1) * 100
+        return {
+            "object_xy_cm": round(float(np.median(error[:, 0])), 2),
+            "target_xy_cm": round(float(np.median(error[:, 1])), 2),
+        }
+
     if args.save:
         from safetensors.torch import save_file
 
         save_file({f"vision.{k}": v.contiguous() for k, v in tower.state_dict().items()}, args.save)
     per_task = {
-        f"{e}/{t}": {
-            "object_xy_cm": round(float(np.median(np.linalg.norm(error_cm[test_task == i, 0:2], axis=1))), 2),
-            "target_xy_cm": round(float(np.median(np.linalg.norm(error_cm[test_task == i, 2:4], axis=1))), 2),
-        }
+        f"{e}/{t}": median_errors_cm(test_x[torch.from_numpy(test_task == i)], test_y[test_task == i])
         for i, (e, t) in enumerate(tasks)
     }
+    per_dataset = {root: median_errors_cm(x, y) for root, (x, y) in frame_sets.items()}
     result = {
         "tasks": per_task,
+        "recorded_frames": per_dataset,
+        "frame_stride": args.frame_stride,
         "image_size": args.image_size,
         "patch_size": args.patch_size,
         "scenes": args.scenes,
@@ -128,6 +171,11 @@ def main(argv: list[str] | None = None) -> dict:
         for name, errors in per_task.items():
             print(
                 f"{name} at {args.image_size} px, patch {args.patch_size}: held-out median xy error "
+                f"object {errors['object_xy_cm']} cm, target {errors['target_xy_cm']} cm"
+            )
+        for root, errors in per_dataset.items():
+            print(
+                f"{root}, held-out episodes' frames: median xy error "
                 f"object {errors['object_xy_cm']} cm, target {errors['target_xy_cm']} cm"
             )
         print(f"({args.scenes} scenes per task, {args.steps} steps, {result['seconds']} s)")

@@ -91,7 +91,7 @@ def measure(preset: str, steps: int, workers: int, root: Path, batch_size: int |
 
     torch.manual_seed(0)
     policy = Pi05Policy(model_config)
-    for module in frozen_modules(policy, config.finetune):
+    for module in frozen_modules(policy, config.finetune, config.freeze_vision):
         module.requires_grad_(False)
     model = LossModel(policy).train()
     optimizer = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=config.lr)

@@ -119,3 +119,24 @@ def test_init_vision_loads_only_the_tower_and_refuses_another_size(tmp_path, dat
     bad = config.replace(init_vision=str(tmp_path / "small.safetensors"), output_dir=str(tmp_path / "bad"))
     with pytest.raises(CheckpointError, match="not this model's vision tower"):
         train(bad, show_progress=False)
+
+
+def test_freeze_vision_keeps_the_loaded_tower_and_trains_the_rest(tmp_path, datasets):
+    from safetensors.torch import save_file
+
+    tower = {
+        f"vision.{k}": torch.full_like(v, 0.5)
+        for k, v in Pi05Policy(load_config("sim_tiny").model).vision.state_dict().items()
+    }
+    save_file(tower, str(tmp_path / "tower.safetensors"))
+    path = write_config(tmp_path / "c.yaml", datasets, steps=2, save_interval=2, warmup_steps=0, lr=1e-2)
+    config = load_config(
+        str(path),
+        ["--freeze_vision=true", f"--init_vision={tmp_path / 'tower.safetensors'}", f"--output_dir={tmp_path / 'run'}"],
+    )
+    final = load_file(str(train(config, show_progress=False) / "model.safetensors"))
+    assert all(torch.equal(final[k], v) for k, v in tower.items())
+    torch.manual_seed(config.seed)
+    initial = Pi05Policy(config.model).state_dict()
+    changed = {k for k in final if not k.startswith("vision.") and not torch.equal(final[k], initial[k])}
+    assert any(k.startswith("projector.") for k in changed) and any(k.startswith("vlm.") for k in changed)

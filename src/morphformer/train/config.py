@@ -53,6 +53,9 @@ class TrainConfig:
     tokenizer: str = "word"  # "word" (built from the tasks) or a PaliGemma SentencePiece path / hub id
     image_slots: tuple[str, ...] = ("scene", "wrist")
     finetune: Finetune = "full"  # apft: VLM (SigLIP + projector + Gemma) frozen
+    # The SigLIP tower alone is not trained (LeRobot pi0's freeze_vision_encoder): with init_weights
+    # or init_vision it keeps the features it was given. apft freezes it anyway.
+    freeze_vision: bool = False
     batch_size: int = 8  # global, split over processes
     steps: int = 1000
     lr: float = 2.5e-5  # peak
@@ -158,7 +161,7 @@ class TrainConfig:
 
 # Field rules (TrainConfig.__post_init__); the table in docs/design/robustness.md lists them.
 STRING_FIELDS = ("name", "init_weights", "init_vision", "tokenizer", "output_dir")
-BOOL_FIELDS = ("gradient_checkpointing", "fsdp", "wandb")
+BOOL_FIELDS = ("freeze_vision", "gradient_checkpointing", "fsdp", "wandb")
 INT_MINIMUM = {
     "batch_size": 1,
     "steps": 1,

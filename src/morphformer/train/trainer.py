@@ -80,10 +80,12 @@ def shifted_images(batch: PolicyBatch, pad: int) -> PolicyBatch:
     return dataclasses.replace(batch, obs=dataclasses.replace(batch.obs, images=images))
 
 
-def frozen_modules(policy: Pi05Policy, finetune: str) -> list[nn.Module]:
+def frozen_modules(policy: Pi05Policy, finetune: str, freeze_vision: bool = False) -> list[nn.Module]:
     """AP-FT freezes the VLM (SigLIP + projector + Gemma); the expert, action/time projections and
-    morphology modules train. Full-FT freezes nothing."""
-    return [policy.vision, policy.projector, policy.vlm] if finetune == "apft" else []
+    morphology modules train. Full-FT freezes nothing but, with `freeze_vision`, the SigLIP tower."""
+    if finetune == "apft":
+        return [policy.vision, policy.projector, policy.vlm]
+    return [policy.vision] if freeze_vision else []
 
 
 def lr_factor(step: int, config: TrainConfig) -> float:
@@ -300,7 +302,9 @@ def train(
             )
     if config.init_vision and start_dir is None:
         load_vision(policy, config.init_vision)
-    for module in frozen_modules(policy, config.finetune):
+    if config.freeze_vision and not (config.init_weights or config.init_vision) and accelerator.is_main_process:
+        print("freeze_vision without init_weights or init_vision: the tower stays at its random init", file=sys.stderr)
+    for module in frozen_modules(policy, config.finetune, config.freeze_vision):
         module.requires_grad_(False)
     if start_dir is not None:
         ckpt.load_into(policy, ckpt.load_weights(start_dir), start_dir)
