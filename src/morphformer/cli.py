@@ -22,6 +22,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("morphformer.sim.commands", "list simulated tasks and render their cameras"),
     "collect": ("morphformer.sim.collect", "record scripted-expert demonstrations as a LeRobotDataset"),
     "train": ("morphformer.train.commands", "train a policy from a preset or config file"),
+    "pretrain-vision": (
+        "morphformer.train.pretrain_vision",
+        "pretrain the vision tower to find the objects in rendered sim layouts (the image track)",
+    ),
     "eval": ("morphformer.evaluate.commands", "evaluate a checkpoint in simulation (success rate, Wilson CI)"),
     "report": (
         "morphformer.evaluate.report_command",

@@ -48,7 +48,7 @@ class TrainConfig:
         ""  # pretrained pi0.5 weights for a fresh run: safetensors file/dir or hub id ("" = random init)
     )
     # A vision tower for a fresh run, loaded after init_weights: the `vision.*` tensors of a
-    # safetensors file (e.g. `bench/localization_probe.py --save`); "" = none.
+    # safetensors file (e.g. written by `morphformer pretrain-vision`); "" = none.
     init_vision: str = ""
     tokenizer: str = "word"  # "word" (built from the tasks) or a PaliGemma SentencePiece path / hub id
     image_slots: tuple[str, ...] = ("scene", "wrist")
