@@ -96,7 +96,7 @@ def test_apft_split_of_the_full_model_is_the_papers():
 def test_init_vision_loads_only_the_tower_and_refuses_another_size(tmp_path, datasets):
     from safetensors.torch import save_file
 
-    from morphformer.errors import CheckpointError
+    from morphformer.errors import CheckpointError, ConfigError
 
     tower = {
         f"vision.{k}": torch.full_like(v, 0.5)
@@ -119,6 +119,10 @@ def test_init_vision_loads_only_the_tower_and_refuses_another_size(tmp_path, dat
     bad = config.replace(init_vision=str(tmp_path / "small.safetensors"), output_dir=str(tmp_path / "bad"))
     with pytest.raises(CheckpointError, match="not this model's vision tower"):
         train(bad, show_progress=False)
+    missing = config.replace(init_vision=str(tmp_path / "none.safetensors"), output_dir=str(tmp_path / "missing"))
+    with pytest.raises(ConfigError, match="morphformer pretrain-vision"):
+        train(missing, show_progress=False)
+    assert not (tmp_path / "bad").exists() and not (tmp_path / "missing").exists()  # refused before writing
 
 
 def test_freeze_vision_keeps_the_loaded_tower_and_trains_the_rest(tmp_path, datasets):

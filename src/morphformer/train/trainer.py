@@ -60,6 +60,11 @@ class LossModel(nn.Module):
 
 def load_vision(policy: Pi05Policy, path: str) -> None:
     """The `vision.*` tensors of a safetensors file -> `policy.vision`; all of the tower, in its shapes."""
+    if not Path(path).is_file():
+        raise ConfigError(
+            f"init_vision {path}: no such file; write a tower there with "
+            f"`morphformer pretrain-vision --config <this run's config> --out {path}`"
+        )
     tower = {k.removeprefix("vision."): v for k, v in read_safetensors(path).items() if k.startswith("vision.")}
     expected = policy.vision.state_dict()
     wrong = sorted(set(expected) ^ set(tower)) + [
