@@ -76,4 +76,6 @@ def test_the_command_writes_the_tower_and_refuses_bad_flags(tmp_path, capsys):
     assert "not a built-in sim task" in capsys.readouterr().err
     assert main([*common, "--tasks", "panda:cube_in_bowl", "--scenes", "0"]) == 2
     assert "--scenes must be >= 1" in capsys.readouterr().err
+    assert main(["pretrain-vision", "--config", "sim_tiny", "--tasks", "panda:cube_in_bowl"]) == 2
+    assert "--out is required" in capsys.readouterr().err
     assert not out.exists()

@@ -216,7 +216,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.allow_abbrev = False  # as `train`: any other --field=value overrides the config
     parser.epilog = "Any other --field=value overrides the config, e.g. --model.vision.image_size=96."
     parser.add_argument("--config", required=True, help="a preset or config file: the model's vision tower size")
-    parser.add_argument("--out", required=True, type=Path, help="safetensors file to write the tower to")
+    parser.add_argument(
+        "--out", type=Path, help="safetensors file to write the tower to (default: the config's init_vision)"
+    )
     parser.add_argument("--tasks", default="", help="embodiment:task,... (default: the config's datasets' tasks)")
     parser.add_argument("--scenes", type=int, default=1000, help="rendered training layouts per task")
     parser.add_argument("--heldout", type=int, default=100, help="held-out layouts per task (seeds 0..)")
@@ -238,6 +240,9 @@ def run(args: argparse.Namespace) -> int:
     from morphformer.train.presets import load_config
 
     config = load_config(args.config, args.overrides)
+    out = args.out or (Path(config.init_vision) if config.init_vision else None)
+    if out is None:
+        raise ConfigError(f"--out is required: the config {args.config} names no init_vision to write the tower to")
     plan = PretrainPlan(
         tasks=parse_tasks(args.tasks) if args.tasks else tasks_of(config.datasets),
         scenes=args.scenes,
@@ -248,8 +253,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     tower, report = pretrain_vision(config.model.vision, plan, progress=not args.no_progress)
-    save_tower(tower, args.out)
-    report["out"] = str(args.out)
+    save_tower(tower, out)
+    report["out"] = str(out)
     if args.json:
         print(json.dumps(report))
     else:
@@ -257,5 +262,5 @@ def run(args: argparse.Namespace) -> int:
             print(
                 f"{name}: held-out median xy error object {errors['object_xy_cm']} cm, target {errors['target_xy_cm']} cm"
             )
-        print(f"tower written to {args.out} ({report['steps']} steps, {report['seconds']} s)")
+        print(f"tower written to {out} ({report['steps']} steps, {report['seconds']} s)")
     return 0
