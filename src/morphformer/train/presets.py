@@ -111,13 +111,26 @@ _SIM_STATE = dict(
     steps=40_000,
     save_interval=5000,
 )
-_SIM_RGB = dict(_SIM, model=model_config("small", state_token=True), batch_size=16, steps=6000, save_interval=1500)
+# The rgb track starts from a tower pretrained to find the objects in rendered layouts, frozen, and
+# co-trains the localisation head (chosen on the baseline alone: 5.3 % macro from scratch, 26.7 %
+# this way; docs/design/learning.md). `morphformer pretrain-vision --config <preset>` writes the tower
+# to the preset's init_vision path, as `morphformer collect` writes its data/ folders.
+_SIM_RGB = dict(
+    _SIM,
+    model=model_config("small", state_token=True, localization_dim=14),
+    freeze_vision=True,
+    batch_size=16,
+    steps=6000,
+    save_interval=1500,
+)
 
 
 def _sim_protocols(name: str, tasks) -> dict[str, TrainConfig]:
     return {
         name: TrainConfig(**_SIM_STATE, datasets=sim_datasets(tasks, "state")),
-        f"{name}_rgb": TrainConfig(**_SIM_RGB, datasets=sim_datasets(tasks, "rgb")),
+        f"{name}_rgb": TrainConfig(
+            **_SIM_RGB, init_vision=f"runs/vision/{name}_rgb.safetensors", datasets=sim_datasets(tasks, "rgb")
+        ),
     }
 
 
