@@ -60,11 +60,6 @@ class LossModel(nn.Module):
 
 def load_vision(policy: Pi05Policy, path: str) -> None:
     """The `vision.*` tensors of a safetensors file -> `policy.vision`; all of the tower, in its shapes."""
-    if not Path(path).is_file():
-        raise ConfigError(
-            f"init_vision {path}: no such file; write a tower there with "
-            f"`morphformer pretrain-vision --config <this run's config> --out {path}`"
-        )
     tower = {k.removeprefix("vision."): v for k, v in read_safetensors(path).items() if k.startswith("vision.")}
     expected = policy.vision.state_dict()
     wrong = sorted(set(expected) ^ set(tower)) + [
@@ -283,6 +278,14 @@ def train(
     start_dir = existing[-1] if resume and existing else None
     if start_dir is not None:
         ckpt.check_compatible(start_dir, config)
+    elif config.init_vision and not Path(config.init_vision).is_file():  # before the datasets are read
+        from morphformer.train.presets import PRESETS
+
+        source = config.name if config.name in PRESETS else "<this run's config file>"
+        raise ConfigError(
+            f"init_vision {config.init_vision}: no such file; `morphformer pretrain-vision --config {source}` "
+            "writes the tower there (its --out defaults to the config's init_vision)"
+        )
 
     on_gpu = accelerator.device.type == "cuda"
     bf16 = use_bf16(config.mixed_precision, accelerator.device)
