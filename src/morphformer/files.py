@@ -2,17 +2,25 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """`text` into `path` through a temporary file in the same folder and one rename, so a reader
-    (or a run killed mid-write) never sees half a file."""
+@contextlib.contextmanager
+def replacing(path: Path) -> Iterator[Path]:
+    """Yields a temporary path in `path`'s folder to write to; renames it onto `path` in one step when
+    the block ends, so a reader (or a run killed mid-write) never sees half a file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with tmp.open("w") as f:
+    yield tmp
+    os.replace(tmp, path)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """`text` into `path` through a temporary file and one rename (`replacing`)."""
+    with replacing(path) as tmp, tmp.open("w") as f:
         f.write(text)
         f.flush()
         os.fsync(f.fileno())
-    os.replace(tmp, path)

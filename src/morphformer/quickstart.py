@@ -162,6 +162,7 @@ def _collect(plan: QuickstartPlan, out: Path, log: _Log) -> dict[tuple[str, str]
     reads; a dataset already there with enough episodes (from demonstration seeds, not evaluation
     ones, collected the same way) is kept."""
     from morphformer.data.actions import COMMAND_MODE
+    from morphformer.data.dataset import recorded_sidecar
     from morphformer.sim import collect
     from morphformer.train.presets import PRESETS
 
@@ -170,8 +171,7 @@ def _collect(plan: QuickstartPlan, out: Path, log: _Log) -> dict[tuple[str, str]
         root = out / "data" / f"{embodiment}_{task}"
         roots[(embodiment, task)] = root
         mode = COMMAND_MODE[spec.action_space]
-        sidecar = root / collect.SIDECAR
-        made = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
+        made = recorded_sidecar(root)
         seeds = made.get("seeds", ())
         if (
             len(seeds) >= plan.episodes

@@ -93,16 +93,24 @@ def test_apft_split_of_the_full_model_is_the_papers():
     assert sum(p.numel() for p in policy.parameters() if id(p) not in frozen) == 430_098_464
 
 
-def test_init_vision_loads_only_the_tower_and_refuses_another_size(tmp_path, datasets):
+def _constant_tower(path) -> dict[str, torch.Tensor]:
+    """A `tiny` vision tower with every value 0.5, written to `path` as `vision.*` tensors."""
     from safetensors.torch import save_file
-
-    from morphformer.errors import CheckpointError, ConfigError
 
     tower = {
         f"vision.{k}": torch.full_like(v, 0.5)
         for k, v in Pi05Policy(load_config("sim_tiny").model).vision.state_dict().items()
     }
-    save_file(tower, str(tmp_path / "tower.safetensors"))
+    save_file(tower, str(path))
+    return tower
+
+
+def test_init_vision_loads_only_the_tower_and_refuses_another_size(tmp_path, datasets):
+    from safetensors.torch import save_file
+
+    from morphformer.errors import CheckpointError, ConfigError
+
+    tower = _constant_tower(tmp_path / "tower.safetensors")
     path = write_config(tmp_path / "c.yaml", datasets, steps=1, save_interval=1, warmup_steps=0)
     config = load_config(
         str(path),
@@ -126,13 +134,7 @@ def test_init_vision_loads_only_the_tower_and_refuses_another_size(tmp_path, dat
 
 
 def test_freeze_vision_keeps_the_loaded_tower_and_trains_the_rest(tmp_path, datasets):
-    from safetensors.torch import save_file
-
-    tower = {
-        f"vision.{k}": torch.full_like(v, 0.5)
-        for k, v in Pi05Policy(load_config("sim_tiny").model).vision.state_dict().items()
-    }
-    save_file(tower, str(tmp_path / "tower.safetensors"))
+    tower = _constant_tower(tmp_path / "tower.safetensors")
     path = write_config(tmp_path / "c.yaml", datasets, steps=2, save_interval=2, warmup_steps=0, lr=1e-2)
     config = load_config(
         str(path),

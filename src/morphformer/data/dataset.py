@@ -119,6 +119,12 @@ def _joint_key(name: str) -> str:
 SIDECAR = "meta/morphformer.json"
 
 
+def recorded_sidecar(root: Path | None) -> dict:
+    """The dataset folder's `SIDECAR` as a mapping; {} for a dataset `morphformer collect` did not write."""
+    sidecar = root / SIDECAR if root is not None else None
+    return json.loads(sidecar.read_text()) if sidecar is not None and sidecar.is_file() else {}
+
+
 class EmbodimentDataset:
     """Raw samples `{"state": [J], "actions": [H, J] (as the model predicts them, `action_space`),
     "images": {camera: [3,h,w] float}, "task": str}` (+ `"environment_state": [E]` with `env_state_key`).
@@ -213,10 +219,7 @@ class EmbodimentDataset:
     def _check_recorded_mode(self, root: Path | None) -> None:
         """A dataset `morphformer collect` wrote says which action mode its env ran in: it must be the
         column `action_space` reads (velocities for `velocity`, position targets otherwise)."""
-        sidecar = root / SIDECAR if root is not None else None
-        if sidecar is None or not sidecar.is_file():
-            return
-        recorded = json.loads(sidecar.read_text()).get("action_mode")
+        recorded = recorded_sidecar(root).get("action_mode")
         if recorded is not None and recorded != COMMAND_MODE[self.spec.action_space]:
             raise DatasetMismatchError(
                 f"dataset {self.spec.label}: its actions were recorded as {recorded!r} (meta/morphformer.json) but the "

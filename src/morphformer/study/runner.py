@@ -214,12 +214,12 @@ def estimate(study: Study, seeds: int, trials: int, costs: Costs = COSTS) -> dic
 
 
 def _dataset_ready(root: Path, need: DataNeed) -> bool:
+    from morphformer.data.dataset import recorded_sidecar
     from morphformer.sim import collect
 
-    sidecar = root / collect.SIDECAR
-    if not sidecar.is_file():
+    made = recorded_sidecar(root)
+    if not made:
         return False
-    made = json.loads(sidecar.read_text())
     seeds = made.get("seeds") or ()
     return (
         len(seeds) == need.demos

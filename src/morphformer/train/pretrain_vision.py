@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -34,6 +33,7 @@ from tqdm import tqdm
 
 from morphformer.data.transforms import resize_with_pad
 from morphformer.errors import ConfigError
+from morphformer.files import replacing
 from morphformer.model.configuration import SiglipConfig
 from morphformer.model.pi05 import LocalizationHead
 from morphformer.model.siglip import SiglipVisionTower
@@ -174,10 +174,8 @@ def save_tower(tower: SiglipVisionTower, path: Path) -> None:
     """The tower's `vision.*` tensors into `path` (safetensors) through a temporary file and one rename."""
     from safetensors.torch import save_file
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    save_file({f"vision.{k}": v.contiguous() for k, v in tower.state_dict().items()}, str(tmp))
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        save_file({f"vision.{k}": v.contiguous() for k, v in tower.state_dict().items()}, str(tmp))
 
 
 def parse_tasks(text: str) -> tuple[tuple[str, str], ...]:
@@ -196,17 +194,16 @@ def parse_tasks(text: str) -> tuple[tuple[str, str], ...]:
 
 def tasks_of(datasets: Sequence) -> tuple[tuple[str, str], ...]:
     """The sim tasks a config's datasets were collected from (their meta/morphformer.json), in order."""
-    from morphformer.data.dataset import SIDECAR
+    from morphformer.data.dataset import SIDECAR, recorded_sidecar
 
     pairs: list[tuple[str, str]] = []
     for spec in datasets:
-        sidecar = Path(spec.root).expanduser() / SIDECAR if spec.root else None
-        if sidecar is None or not sidecar.is_file():
+        meta = recorded_sidecar(Path(spec.root).expanduser() if spec.root else None)
+        if not meta:
             raise ConfigError(
                 f"dataset {spec.repo_id!r} was not recorded by `morphformer collect` (no {SIDECAR}), "
                 "so its sim task is unknown; name the tasks with --tasks embodiment:task,..."
             )
-        meta = json.loads(sidecar.read_text())
         if (meta["embodiment"], meta["task"]) not in pairs:
             pairs.append((meta["embodiment"], meta["task"]))
     return tuple(pairs)
