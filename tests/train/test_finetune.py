@@ -5,7 +5,9 @@ import torch
 from safetensors.torch import load_file
 from train_helpers import write_config
 
+from morphformer.errors import ConfigError
 from morphformer.model import Pi05Policy
+from morphformer.train.config import TrainConfig
 from morphformer.train.presets import load_config
 from morphformer.train.trainer import frozen_modules, train
 
@@ -108,7 +110,7 @@ def _constant_tower(path) -> dict[str, torch.Tensor]:
 def test_init_vision_loads_only_the_tower_and_refuses_another_size(tmp_path, datasets):
     from safetensors.torch import save_file
 
-    from morphformer.errors import CheckpointError, ConfigError
+    from morphformer.errors import CheckpointError
 
     tower = _constant_tower(tmp_path / "tower.safetensors")
     path = write_config(tmp_path / "c.yaml", datasets, steps=1, save_interval=1, warmup_steps=0)
@@ -146,3 +148,27 @@ def test_freeze_vision_keeps_the_loaded_tower_and_trains_the_rest(tmp_path, data
     initial = Pi05Policy(config.model).state_dict()
     changed = {k for k in final if not k.startswith("vision.") and not torch.equal(final[k], initial[k])}
     assert any(k.startswith("projector.") for k in changed) and any(k.startswith("vlm.") for k in changed)
+
+
+def test_vision_lr_trains_the_tower_at_its_own_rate_and_resumes(tmp_path, datasets):
+    path = write_config(tmp_path / "c.yaml", datasets, steps=2, save_interval=1, warmup_steps=0, lr=1e-2, min_lr=1e-2)
+    config = load_config(str(path), ["--vision_lr=1e-4", f"--output_dir={tmp_path / 'run'}"])
+    torch.manual_seed(config.seed)
+    initial = Pi05Policy(config.model).state_dict()
+    final = load_file(str(train(config, show_progress=False) / "model.safetensors"))
+    # Adam moves each weight by at most about its group's lr per step (2 steps, no decay to speak of).
+    moved = {k: (final[k] - initial[k]).abs().max().item() for k in final}
+    tower = [v for k, v in moved.items() if k.startswith("vision.")]
+    assert tower and max(tower) <= 2.1e-4 and max(tower) > 0
+    assert max(v for k, v in moved.items() if not k.startswith("vision.")) > 2e-3
+    resumed = train(config.replace(steps=3), resume=True, show_progress=False)
+    assert resumed.name == "step_00000003"
+
+
+def test_vision_lr_is_refused_where_the_tower_is_not_trained():
+    with pytest.raises(ConfigError, match="freeze_vision is true"):
+        TrainConfig(freeze_vision=True, vision_lr=1e-5)
+    with pytest.raises(ConfigError, match="apft freezes the VLM"):
+        TrainConfig(finetune="apft", vision_lr=1e-5)
+    with pytest.raises(ConfigError, match="vision_lr must be a number > 0"):
+        TrainConfig(vision_lr=0.0)

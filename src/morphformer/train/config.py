@@ -56,6 +56,9 @@ class TrainConfig:
     # The SigLIP tower alone is not trained (LeRobot pi0's freeze_vision_encoder): with init_weights
     # or init_vision it keeps the features it was given. apft freezes it anyway.
     freeze_vision: bool = False
+    # The SigLIP tower's own peak lr under Full-FT (same warmup and cosine, scaled): a pretrained tower
+    # fine-tuned gently while the rest trains at `lr`. null = the tower trains at `lr`.
+    vision_lr: float | None = None
     batch_size: int = 8  # global, split over processes
     steps: int = 1000
     lr: float = 2.5e-5  # peak
@@ -111,6 +114,14 @@ class TrainConfig:
             )
         _check_float(self.weight_decay, "weight_decay", ">= 0", lambda x: 0 <= x < math.inf)
         _check_float(self.grad_clip, "grad_clip", "> 0 (inf: no clipping)", lambda x: x > 0)
+        if self.vision_lr is not None:
+            _check_float(self.vision_lr, "vision_lr", "> 0 or null", lambda x: x > 0 and math.isfinite(x))
+            if self.freeze_vision or self.finetune == "apft":
+                why = "freeze_vision is true" if self.freeze_vision else "apft freezes the VLM"
+                raise ConfigError(
+                    f"vision_lr ({self.vision_lr}) is set but the tower is not trained ({why}); "
+                    "set freeze_vision=false with finetune=full, or drop vision_lr"
+                )
         if self.ema_decay is not None:
             _check_float(self.ema_decay, "ema_decay", "in (0, 1) or null", lambda x: 0 < x < 1)
         if not isinstance(self.betas, tuple) or len(self.betas) != 2:

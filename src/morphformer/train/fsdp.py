@@ -71,6 +71,6 @@ def shard_like(full: Tensor, param: Tensor) -> Tensor:
 
 def shard_optimizer_state(state: dict, params: list[Tensor]) -> dict:
     """`optimizer.state_dict()` of full tensors -> the same with each tensor sharded like its parameter
-    (`params`: the optimizer's parameters in order, one parameter group)."""
+    (`params`: the optimizer's parameters in order, over its parameter groups)."""
     per_param = {i: {k: shard_like(v, params[i]) for k, v in s.items()} for i, s in state["state"].items()}
     return {**state, "state": per_param}

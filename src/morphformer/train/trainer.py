@@ -88,6 +88,18 @@ def frozen_modules(policy: Pi05Policy, finetune: str, freeze_vision: bool = Fals
     return [policy.vision] if freeze_vision else []
 
 
+def param_groups(trainable: dict[str, nn.Parameter], config: TrainConfig) -> tuple[dict[str, nn.Parameter], list[dict]]:
+    """The optimiser's parameter groups: everything at `lr`, or, with `vision_lr`, the SigLIP tower
+    (`vision.*`) in a second group at that peak; the schedule's factor scales both. Also returns
+    `trainable` in the groups' order, which the optimiser state and the EMA are indexed by."""
+    tower = {n: p for n, p in trainable.items() if config.vision_lr is not None and n.startswith("vision.")}
+    rest = {n: p for n, p in trainable.items() if n not in tower}
+    groups = [{"params": list(rest.values()), "lr": config.lr}]
+    if tower:
+        groups.append({"params": list(tower.values()), "lr": config.vision_lr})
+    return {**rest, **tower}, groups
+
+
 def lr_factor(step: int, config: TrainConfig) -> float:
     """Linear warmup to the peak, then cosine from the peak to `min_lr` at `steps` (warmup capped at `steps`)."""
     warmup = min(config.warmup_steps, config.steps)
@@ -246,11 +258,14 @@ def _describe(
     mixture = ", ".join(f"{name} {w / sum(share.values()):.0%}" for name, w in share.items())
     frames = sum(len(d) for d in datasets)
     model = f"{size_of(config.model) or 'custom size'}/{variant_of(config.model.morphology) or 'custom morphology'}"
+    tower = (
+        " (tower frozen)" if config.freeze_vision else (f" (tower {config.vision_lr:g})" if config.vision_lr else "")
+    )
     lines = [
         f"{config.name}: {model} ({config.finetune}), {total / 1e6:.2f}M parameters, "
         f"{sum(p.numel() for p in trainable.values()) / 1e6:.2f}M trainable, H={config.model.horizon}",
         f"data: {len(datasets)} dataset(s), {frames} frames; batches by embodiment: {mixture}",
-        f"{config.steps} steps x batch {config.batch_size} on {placement}; {start}; logs in {config.run_dir}",
+        f"{config.steps} steps x batch {config.batch_size}, peak lr {config.lr:g}{tower} on {placement}; {start}; logs in {config.run_dir}",
     ]
     print("\n".join(lines), file=sys.stderr)
 
@@ -319,10 +334,8 @@ def train(
     loss_model = LossModel(policy)
     if fsdp:
         sharding.shard(loss_model, policy, accelerator.device)
-    trainable = {name: p for name, p in policy.named_parameters() if p.requires_grad}
-    optimizer = torch.optim.AdamW(
-        trainable.values(), lr=config.lr, betas=config.betas, eps=1e-8, weight_decay=config.weight_decay
-    )
+    trainable, groups = param_groups({n: p for n, p in policy.named_parameters() if p.requires_grad}, config)
+    optimizer = torch.optim.AdamW(groups, lr=config.lr, betas=config.betas, eps=1e-8, weight_decay=config.weight_decay)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: lr_factor(step, config))
     ema = {k: p.detach().clone() for k, p in trainable.items()} if config.ema_decay else None
     step, rng_state = 0, None
