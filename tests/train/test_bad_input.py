@@ -80,6 +80,16 @@ def test_resuming_with_another_model_config_is_a_checkpoint_error(trained, capsy
     assert [p.name for p in list_checkpoints(run)] == ["step_00000002", "step_00000004"]
 
 
+def test_resuming_with_another_tower_rate_is_a_checkpoint_error(trained, capsys):
+    config, run = trained  # the saved optimiser state has one parameter group, vision_lr two
+    code, lines = _train(
+        capsys, "--config", str(config), "--output", str(run), "--resume", "--vision_lr=1e-4", "--steps=6"
+    )
+    line = _error_line(lines)
+    assert code == 2 and "vision_lr: checkpoint None vs config 0.0001" in line
+    assert [p.name for p in list_checkpoints(run)] == ["step_00000002", "step_00000004"]
+
+
 def test_fresh_run_into_a_used_folder_is_refused(trained, capsys):
     config, run = trained
     code, lines = _train(capsys, "--config", str(config), "--output", str(run))

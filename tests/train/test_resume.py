@@ -9,6 +9,9 @@ import torch
 from safetensors.torch import load_file
 from train_helpers import cli, write_config
 
+from morphformer.train.presets import load_config
+from morphformer.train.trainer import lr_factor, train
+
 STEPS, SAVE = 16, 4
 
 
@@ -46,3 +49,14 @@ def test_kill_minus_nine_then_resume_gives_the_uninterrupted_weights(tmp_path, d
         assert all(torch.equal(expected[k], got[k]) for k in expected), weights
     assert _losses(interrupted) == _losses(reference)  # the same loss curve, step for step
     assert len(_losses(reference)) == STEPS
+
+
+def test_a_resumed_run_takes_its_new_peak_lr(tmp_path, datasets):
+    path = write_config(tmp_path / "c.yaml", datasets, steps=4, save_interval=2, warmup_steps=1, lr=1e-3, min_lr=1e-4)
+    config = load_config(str(path), [f"--output_dir={tmp_path / 'run'}"])
+    train(config, show_progress=False)
+    longer = config.replace(steps=6, lr=5e-3, min_lr=5e-4)  # the steps, lr and schedule may change on resume
+    train(longer, resume=True, show_progress=False)
+    logged = {row["step"]: row["lr"] for row in map(json.loads, (tmp_path / "run" / "metrics.jsonl").open())}
+    assert logged[4] == 1e-3 * lr_factor(4, config)
+    assert all(abs(logged[s] - 5e-3 * lr_factor(s, longer)) < 1e-12 for s in (5, 6))

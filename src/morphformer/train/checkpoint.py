@@ -45,7 +45,7 @@ from morphformer.embodiment.serialize import (
     same_robot,
 )
 from morphformer.errors import CheckpointError, ConfigError, EmbodimentError
-from morphformer.train.config import MODEL_FIELDS, TrainConfig
+from morphformer.train.config import RESUME_FIELDS, TrainConfig
 from morphformer.train.state_io import load_state, rng_state, save_state
 
 FORMAT_VERSION = 3  # 3: the complete config (format 2 named a model preset; 1 also pickled its training state)
@@ -249,14 +249,17 @@ def _differences(name: str, saved: Any, config: Any) -> list[str]:
 
 
 def check_compatible(directory: Path, config: TrainConfig) -> None:
-    """A run resumed from `directory` must build the same model and bind the same embodiments
-    (gradient checkpointing aside: the trainer chooses it per device)."""
+    """A run resumed from `directory` must build the same model, train the same weights in the same
+    parameter groups (the optimiser state it loads) and bind the same embodiments (gradient
+    checkpointing aside: the trainer chooses it per device)."""
     saved = saved_config(directory)
     saved = saved.replace(model=saved.model.replace(gradient_checkpointing=config.model.gradient_checkpointing))
-    diffs = [d for name in MODEL_FIELDS for d in _differences(name, getattr(saved, name), getattr(config, name))]
+    diffs = [d for name in RESUME_FIELDS for d in _differences(name, getattr(saved, name), getattr(config, name))]
     bindings = [sorted({(d.embodiment, d.action_joints) for d in c.datasets}) for c in (saved, config)]
     if bindings[0] != bindings[1]:
         diffs.append(f"embodiments: checkpoint {bindings[0]} vs config {bindings[1]}")
+    if (saved.vision_lr is None) != (config.vision_lr is None):  # the saved optimiser state's groups
+        diffs.append(f"vision_lr: checkpoint {saved.vision_lr!r} vs config {config.vision_lr!r}")
     if diffs:
         raise CheckpointError(
             f"{directory} was written by another config ({'; '.join(diffs)}); use a new --output or the matching config"

@@ -30,8 +30,9 @@ from morphformer.files import write_atomic
 from morphformer.model.configuration import Pi05Config, get_config
 
 Finetune = Literal["apft", "full"]
-# Fields a resumed run must share with the checkpoint it continues (besides the robots it binds).
-MODEL_FIELDS = ("model", "tokenizer", "image_slots")
+# Fields a resumed run must share with the checkpoint it continues (besides the robots it binds and
+# whether `vision_lr` gives the tower a parameter group): the model, and the weights it trains.
+RESUME_FIELDS = ("model", "tokenizer", "image_slots", "finetune", "freeze_vision")
 CONFIG_FILE = "config.yaml"  # the run folder's readable copy of its config
 
 

@@ -351,7 +351,11 @@ def train(
             }  # the order the update zips against
         state, rng_state = ckpt.load_training_state(start_dir, rank)
         optimizer.load_state_dict(sharding.shard_optimizer_state(state["optimizer"], list(trainable.values())))
+        peaks = scheduler.base_lrs  # this config's lr (and vision_lr): a changed one counts from the first step on
         scheduler.load_state_dict(state["scheduler"])
+        scheduler.base_lrs = peaks
+        for group, peak in zip(optimizer.param_groups, peaks):
+            group["lr"] = peak * lr_factor(scheduler.last_epoch, config)
         step = int(ckpt.read_meta(start_dir)["step"])
     if not fsdp:  # FSDP is distributed already: accelerate then only places batches and reduces metrics
         loss_model, optimizer = accelerator.prepare(loss_model, optimizer)
