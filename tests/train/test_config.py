@@ -41,10 +41,11 @@ def test_every_preset_is_a_complete_config():
         _, _, variant = name.partition("/")
         assert variant_of(cfg.model.morphology) == (variant or "baseline")
     assert PRESETS["sim_panda"].model.env_state_dim == 14 and size_of(PRESETS["sim_panda_rgb"].model) == "small"
-    # the rgb track: a pretrained tower, frozen, localisation co-trained
+    # the rgb track: a pretrained tower trained on at its own lr, localisation co-trained
     rgb = PRESETS["sim_panda_so101_rgb/kt_mix_film"]
-    assert rgb.init_vision == "runs/vision/sim_panda_so101_rgb.safetensors" and rgb.freeze_vision
-    assert rgb.model.localization_dim == 14 and not PRESETS["sim_panda_so101"].freeze_vision
+    assert rgb.init_vision == "runs/vision/sim_panda_so101_rgb.safetensors" and not rgb.freeze_vision
+    assert rgb.vision_lr == 1e-4 < rgb.lr and rgb.model.localization_dim == 14
+    assert PRESETS["sim_panda_so101"].vision_lr is None
 
 
 def test_overrides_reach_nested_fields():

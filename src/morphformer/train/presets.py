@@ -111,14 +111,15 @@ _SIM_STATE = dict(
     steps=40_000,
     save_interval=5000,
 )
-# The rgb track starts from a tower pretrained to find the objects in rendered layouts, frozen, and
-# co-trains the localisation head (chosen on the baseline alone: 5.3 % macro from scratch, 26.7 %
-# this way; docs/design/learning.md). `morphformer pretrain-vision --config <preset>` writes the tower
+# The rgb track starts from a tower pretrained to find the objects in rendered layouts, trains it
+# at a 20th of the policy's lr, and co-trains the localisation head (chosen on the baseline alone:
+# 5.3 % macro from scratch, 26.7-27.7 % with the tower frozen, 32.0-38.0 % at vision_lr 1e-4;
+# docs/design/learning.md). `morphformer pretrain-vision --config <preset>` writes the tower
 # to the preset's init_vision path, as `morphformer collect` writes its data/ folders.
 _SIM_RGB = dict(
     _SIM,
     model=model_config("small", state_token=True, localization_dim=14),
-    freeze_vision=True,
+    vision_lr=1e-4,
     batch_size=16,
     steps=6000,
     save_interval=1500,

@@ -10,7 +10,7 @@ and trains a fresh SigLIP tower with the model's `LocalizationHead` to regress t
 the target's xy (MSE on standardised targets, AdamW 1e-3, batch 32). It reports the median xy
 error in cm on held-out layouts (seeds 0.., as evaluation) and on the recorded datasets' last
 10 % of episodes, and writes the tower's `vision.*` tensors, which
-`morphformer train --init_vision=FILE --freeze_vision=true` starts a policy from.
+`morphformer train --init_vision=FILE` starts a policy from (the `sim_*_rgb` presets train it on at `vision_lr`).
 
     morphformer pretrain-vision --config sim_panda_so101_rgb --out runs/vision/tower.safetensors \\
         [--tasks panda:cube_in_bowl,so101:orange_on_plate] [--scenes 1000] [--steps 2000] [--frames ROOT,...] \\

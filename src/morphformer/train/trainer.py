@@ -354,7 +354,7 @@ def train(
         peaks = scheduler.base_lrs  # this config's lr (and vision_lr): a changed one counts from the first step on
         scheduler.load_state_dict(state["scheduler"])
         scheduler.base_lrs = peaks
-        for group, peak in zip(optimizer.param_groups, peaks):
+        for group, peak in zip(optimizer.param_groups, peaks, strict=True):
             group["lr"] = peak * lr_factor(scheduler.last_epoch, config)
         step = int(ckpt.read_meta(start_dir)["step"])
     if not fsdp:  # FSDP is distributed already: accelerate then only places batches and reduces metrics
