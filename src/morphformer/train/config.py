@@ -121,7 +121,7 @@ class TrainConfig:
                 why = "freeze_vision is true" if self.freeze_vision else "apft freezes the VLM"
                 raise ConfigError(
                     f"vision_lr ({self.vision_lr}) is set but the tower is not trained ({why}); "
-                    "set freeze_vision=false with finetune=full, or drop vision_lr"
+                    "set freeze_vision=false with finetune=full, or vision_lr=null"
                 )
         if self.ema_decay is not None:
             _check_float(self.ema_decay, "ema_decay", "in (0, 1) or null", lambda x: 0 < x < 1)
