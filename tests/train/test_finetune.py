@@ -2,10 +2,10 @@
 
 import pytest
 import torch
-from safetensors.torch import load_file
+from safetensors.torch import load_file, save_file
 from train_helpers import write_config
 
-from morphformer.errors import ConfigError
+from morphformer.errors import CheckpointError, ConfigError
 from morphformer.model import Pi05Policy
 from morphformer.train.config import TrainConfig
 from morphformer.train.presets import load_config
@@ -97,8 +97,6 @@ def test_apft_split_of_the_full_model_is_the_papers():
 
 def _constant_tower(path) -> dict[str, torch.Tensor]:
     """A `tiny` vision tower with every value 0.5, written to `path` as `vision.*` tensors."""
-    from safetensors.torch import save_file
-
     tower = {
         f"vision.{k}": torch.full_like(v, 0.5)
         for k, v in Pi05Policy(load_config("sim_tiny").model).vision.state_dict().items()
@@ -108,10 +106,6 @@ def _constant_tower(path) -> dict[str, torch.Tensor]:
 
 
 def test_init_vision_loads_only_the_tower_and_refuses_another_size(tmp_path, datasets):
-    from safetensors.torch import save_file
-
-    from morphformer.errors import CheckpointError
-
     tower = _constant_tower(tmp_path / "tower.safetensors")
     path = write_config(tmp_path / "c.yaml", datasets, steps=1, save_interval=1, warmup_steps=0)
     config = load_config(
