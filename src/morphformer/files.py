@@ -11,10 +11,15 @@ from pathlib import Path
 @contextlib.contextmanager
 def replacing(path: Path) -> Iterator[Path]:
     """Yields a temporary path in `path`'s folder to write to; renames it onto `path` in one step when
-    the block ends, so a reader (or a run killed mid-write) never sees half a file."""
+    the block ends, so a reader (or a run killed mid-write) never sees half a file. If the block raises
+    (a full disk, a failed serialiser), the temporary file is removed and `path` is left as it was."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    yield tmp
+    try:
+        yield tmp
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     os.replace(tmp, path)
 
 
