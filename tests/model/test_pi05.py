@@ -410,6 +410,41 @@ def test_localization_adds_the_image_tokens_env_state_error_to_the_loss_and_samp
         policy.compute_loss(dataclasses.replace(obs, env_state=None), actions, dims)
 
 
+XY_WEIGHTS = (1.0, 1.0) + (0.0,) * 5 + (1.0, 1.0) + (0.0,) * 5  # object xy, target xy
+
+
+def test_localization_dim_weights_make_the_mse_a_weighted_mean_that_ignores_zero_weight_dims():
+    policy = make_policy(localization_dim=14, localization_dim_weights=XY_WEIGHTS)
+    obs = dataclasses.replace(
+        make_obs(policy), env_state=torch.randn(B, 14, generator=torch.Generator().manual_seed(6))
+    )
+    with torch.no_grad():
+        prefix, valid = policy.embed_prefix(obs)
+        loss = policy.localization_loss(obs, prefix, valid)
+        predicted = policy.localization(
+            prefix[:, : 2 * policy.config.image_tokens], valid[:, : 2 * policy.config.image_tokens]
+        )
+        xy = [0, 1, 7, 8]
+        torch.testing.assert_close(loss, (predicted - obs.env_state)[:, xy].square().mean(-1))
+        z_and_orientation = torch.ones(14)
+        z_and_orientation[xy] = 0.0
+        moved = dataclasses.replace(obs, env_state=obs.env_state + 5.0 * z_and_orientation)
+        torch.testing.assert_close(policy.localization_loss(moved, prefix, valid), loss)
+
+
+@pytest.mark.parametrize(
+    ("weights", "match"),
+    [
+        ((1.0, 1.0), "has 2 entries but localization_dim is 14"),
+        ((0.0,) * 14, "not all 0"),
+        ((-1.0,) + (1.0,) * 13, ">= 0"),
+    ],
+)
+def test_bad_localization_dim_weights_are_refused(weights, match):
+    with pytest.raises(ConfigError, match=match):
+        get_config("tiny", localization_dim=14, localization_dim_weights=weights)
+
+
 def test_the_localization_head_reads_only_valid_image_tokens_and_trains_the_vision_tower():
     policy = make_policy(localization_dim=14)
     obs = dataclasses.replace(make_obs(policy), env_state=torch.zeros(B, 14))

@@ -51,3 +51,19 @@ def test_localization_without_an_environment_state_is_refused_before_training(tm
     with pytest.raises(ConfigError, match="env_state_key"):
         train(_config(tmp_path, env_datasets, bind_env_state=False), show_progress=False)
     assert not (tmp_path / "run" / "checkpoints").exists()
+
+
+def test_localization_dim_weights_come_from_an_override_and_survive_the_saved_config(tmp_path, env_datasets):
+    from morphformer.train.config import TrainConfig
+
+    weights = "[1, 1, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, 0]"
+    config = load_config(
+        str(write_config(tmp_path / "c.yaml", env_datasets, steps=2)),
+        ["--model.localization_dim=14", f"--model.localization_dim_weights={weights}"],
+    )
+    assert config.model.localization_dim_weights == (1, 1, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, 0)
+    assert TrainConfig.from_dict(config.to_dict()).model == config.model
+    with pytest.raises(ConfigError, match="localization_dim is 14"):
+        load_config(
+            str(tmp_path / "c.yaml"), ["--model.localization_dim=14", "--model.localization_dim_weights=[1, 1]"]
+        )

@@ -148,11 +148,17 @@ class Pi05Config:
     # vision tower). A training target only: the policy never reads the environment state.
     localization_dim: int = 0
     localization_weight: float = 1.0  # its MSE's weight beside the flow-matching loss
+    # [E] weights of the MSE's dims (a weighted mean; () = all 1): e.g. 1 on the objects' and targets'
+    # xy and 0 on z and orientation, the targets `morphformer pretrain-vision` trains the tower on.
+    localization_dim_weights: tuple[float, ...] = ()
     gradient_checkpointing: bool = False  # recompute each layer in backward (GPU training of full size)
     morphology: MorphologyConfig = field(default_factory=MorphologyConfig)
 
     def __post_init__(self) -> None:
         check_fields(self, zero_ok=("env_state_dim", "localization_dim"))
+        if isinstance(self.localization_dim_weights, list):  # from YAML or Python callers
+            object.__setattr__(self, "localization_dim_weights", tuple(self.localization_dim_weights))
+        self._check_localization_dim_weights()
         for name, kind in (
             ("vision", SiglipConfig),
             ("vlm", GemmaConfig),
@@ -179,6 +185,20 @@ class Pi05Config:
             )
         if self.horizon % self.morphology.chunks:
             raise ConfigError(f"horizon {self.horizon} is not divisible by chunks {self.morphology.chunks}")
+
+    def _check_localization_dim_weights(self) -> None:
+        weights = self.localization_dim_weights
+        if not weights:
+            return
+        if len(weights) != self.localization_dim:
+            raise ConfigError(
+                f"localization_dim_weights has {len(weights)} entries but localization_dim is {self.localization_dim}: "
+                "give one weight per predicted dim, or [] for all 1"
+            )
+        if not all(
+            isinstance(w, (int, float)) and not isinstance(w, bool) and math.isfinite(w) and w >= 0 for w in weights
+        ) or not sum(weights):
+            raise ConfigError(f"localization_dim_weights must be finite numbers >= 0, not all 0; got {list(weights)}")
 
     def replace(self, **changes) -> Pi05Config:
         return dataclasses.replace(self, **changes)

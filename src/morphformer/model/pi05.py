@@ -349,7 +349,8 @@ class Pi05Policy(nn.Module):
 
     def localization_loss(self, obs: Observation, prefix: Tensor, prefix_valid: Tensor) -> Tensor:
         """The localisation head over the prefix's image tokens (its first rows) -> MSE [b] against
-        the normalised environment state `obs.env_state` [b, E]; 0 for a row without a camera."""
+        the normalised environment state `obs.env_state` [b, E] (weighted by `localization_dim_weights`);
+        0 for a row without a camera."""
         num_image_tokens = len(obs.images) * self.config.image_tokens
         if not num_image_tokens or obs.env_state is None:
             raise ValueError(
@@ -358,7 +359,13 @@ class Pi05Policy(nn.Module):
             )
         valid = prefix_valid[:, :num_image_tokens]
         predicted = self.localization(prefix[:, :num_image_tokens], valid).float()
-        return (predicted - obs.env_state.float()).square().mean(-1) * valid.any(-1)
+        error = (predicted - obs.env_state.float()).square()  # [b, E]
+        if self.config.localization_dim_weights:
+            weights = error.new_tensor(self.config.localization_dim_weights)
+            mse = (error * weights).sum(-1) / weights.sum()
+        else:
+            mse = error.mean(-1)
+        return mse * valid.any(-1)
 
     @torch.no_grad()
     def sample_actions(
