@@ -1,0 +1,96 @@
+"""Where does a trained image-track policy think the objects are? Its localisation head on held-out layouts.
+
+An rgb policy co-trained with `model.localization_dim` has a head that predicts the environment
+state from its image tokens (docs/design/model.md). This script renders the first frame of the
+held-out layouts the evaluation uses (seeds 0..layouts-1), runs the checkpoint's vision tower,
+projector and head exactly as a training batch would, and prints the median xy error in cm of the
+object and the target per task: the same figures `morphformer pretrain-vision` reports for a tower
+alone, so the two can be set side by side. A grasp needs about 1 cm.
+
+    OMP_NUM_THREADS=1 MUJOCO_GL=egl python bench/policy_localization.py \
+        --checkpoint runs/train/sim_panda_so101_rgb/checkpoints/step_00006000 [--tasks panda:cube_in_bowl,...] \
+        [--layouts 50] [--json]
+
+Without --tasks it takes the tasks the checkpoint's datasets were recorded from.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+import argparse
+import json
+
+import numpy as np
+import torch
+
+
+def head_errors_cm(policy, embodiment: str, task: str, layouts: int) -> dict[str, float]:
+    """-> median xy error (cm) of the head's object and target on the first frames of seeds 0..layouts-1."""
+    from morphformer.data.transforms import collate
+    from morphformer.embodiment import EmbodimentBatch
+    from morphformer.sim import make_env
+    from morphformer.train.pretrain_vision import xy_targets
+
+    emb = policy.embodiments[embodiment]
+    env = make_env(embodiment, task, obs_mode="rgb", image_size=policy.model.config.vision.image_size)
+    try:
+        observations = [env.reset(seed=seed)[0] for seed in range(layouts)]
+    finally:
+        env.close()
+    batch = collate(
+        [policy.transform(dict(obs), emb.name) for obs in observations], EmbodimentBatch.from_embodiments([emb])
+    )
+    model = policy.model
+    with torch.no_grad():
+        prefix, valid = model.embed_prefix(batch.obs)
+        n = len(batch.obs.images) * model.config.image_tokens
+        predicted = model.localization(prefix[:, :n], valid[:, :n]).float().numpy()
+    stats = policy.transform.norm_stats[emb.name].env_state
+    predicted_xy = xy_targets(stats.unnormalize(predicted[:, : stats.dim]))
+    true_xy = xy_targets(np.stack([obs["environment_state"] for obs in observations]))
+    error = np.linalg.norm((predicted_xy - true_xy).reshape(-1, 2, 2), axis=-1) * 100  # [n, object/target] cm
+    return {
+        "object_xy_cm": round(float(np.median(error[:, 0])), 2),
+        "target_xy_cm": round(float(np.median(error[:, 1])), 2),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--checkpoint", required=True, help="step or run folder written by `morphformer train`")
+    parser.add_argument("--tasks", default="", help="embodiment:task,... (default: the checkpoint's datasets' tasks)")
+    parser.add_argument("--layouts", type=int, default=50, help="held-out layouts per task (seeds 0..)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    args = parser.parse_args()
+
+    from morphformer.policy import load_policy
+    from morphformer.train.checkpoint import resolve_checkpoint, saved_config
+    from morphformer.train.pretrain_vision import parse_tasks, tasks_of
+
+    torch.set_num_threads(1)
+    policy = load_policy(args.checkpoint)
+    if policy.model.localization is None:
+        raise SystemExit(
+            f"{args.checkpoint}: the model has no localisation head (trained without model.localization_dim)"
+        )
+    if args.layouts < 1:
+        raise SystemExit("--layouts must be >= 1")
+    tasks = (
+        parse_tasks(args.tasks) if args.tasks else tasks_of(saved_config(resolve_checkpoint(args.checkpoint)).datasets)
+    )
+    report = {"checkpoint": args.checkpoint, "layouts": args.layouts, "heldout": {}}
+    for embodiment, task in tasks:
+        report["heldout"][f"{embodiment}/{task}"] = errors = head_errors_cm(policy, embodiment, task, args.layouts)
+        print(
+            f"{embodiment}/{task}: median xy error object {errors['object_xy_cm']} cm, target {errors['target_xy_cm']} cm"
+        )
+    if args.json:
+        print(json.dumps(report))
+
+
+if __name__ == "__main__":
+    main()
