@@ -33,7 +33,7 @@ def head_errors_cm(policy, embodiment: str, task: str, layouts: int) -> dict[str
     from morphformer.data.transforms import collate
     from morphformer.embodiment import EmbodimentBatch
     from morphformer.sim import make_env
-    from morphformer.train.pretrain_vision import xy_targets
+    from morphformer.train.pretrain_vision import median_xy_errors_cm, xy_targets
 
     emb = policy.embodiments[embodiment]
     env = make_env(embodiment, task, obs_mode="rgb", image_size=policy.model.config.vision.image_size)
@@ -44,19 +44,11 @@ def head_errors_cm(policy, embodiment: str, task: str, layouts: int) -> dict[str
     batch = collate(
         [policy.transform(dict(obs), emb.name) for obs in observations], EmbodimentBatch.from_embodiments([emb])
     )
-    model = policy.model
     with torch.no_grad():
-        prefix, valid = model.embed_prefix(batch.obs)
-        n = len(batch.obs.images) * model.config.image_tokens
-        predicted = model.localization(prefix[:, :n], valid[:, :n]).float().numpy()
+        predicted, _ = policy.model.localize(batch.obs, *policy.model.embed_prefix(batch.obs))
     stats = policy.transform.norm_stats[emb.name].env_state
-    predicted_xy = xy_targets(stats.unnormalize(predicted[:, : stats.dim]))
-    true_xy = xy_targets(np.stack([obs["environment_state"] for obs in observations]))
-    error = np.linalg.norm((predicted_xy - true_xy).reshape(-1, 2, 2), axis=-1) * 100  # [n, object/target] cm
-    return {
-        "object_xy_cm": round(float(np.median(error[:, 0])), 2),
-        "target_xy_cm": round(float(np.median(error[:, 1])), 2),
-    }
+    predicted_xy = xy_targets(stats.unnormalize(predicted.numpy()[:, : stats.dim]))
+    return median_xy_errors_cm(predicted_xy, xy_targets(np.stack([obs["environment_state"] for obs in observations])))
 
 
 def main() -> None:

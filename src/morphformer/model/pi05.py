@@ -357,15 +357,21 @@ class Pi05Policy(nn.Module):
                 "localization_dim trains on the image tokens against the environment state: the batch needs "
                 "cameras and an environment state (bind the datasets with env_state_key=observation.environment_state)"
             )
-        valid = prefix_valid[:, :num_image_tokens]
-        predicted = self.localization(prefix[:, :num_image_tokens], valid).float()
+        predicted, has_camera = self.localize(obs, prefix, prefix_valid)
         error = (predicted - obs.env_state.float()).square()  # [b, E]
         if self.config.localization_dim_weights:
             weights = error.new_tensor(self.config.localization_dim_weights)
             mse = (error * weights).sum(-1) / weights.sum()
         else:
             mse = error.mean(-1)
-        return mse * valid.any(-1)
+        return mse * has_camera
+
+    def localize(self, obs: Observation, prefix: Tensor, prefix_valid: Tensor) -> tuple[Tensor, Tensor]:
+        """The localisation head over the prefix's image tokens -> the normalised environment state it
+        predicts [b, E] float32, and whether each row has a camera [b] bool."""
+        num_image_tokens = len(obs.images) * self.config.image_tokens
+        valid = prefix_valid[:, :num_image_tokens]
+        return self.localization(prefix[:, :num_image_tokens], valid).float(), valid.any(-1)
 
     @torch.no_grad()
     def sample_actions(

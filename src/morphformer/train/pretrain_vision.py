@@ -71,6 +71,15 @@ def xy_targets(env_state: np.ndarray) -> np.ndarray:
     return np.concatenate([env_state[..., 0:2], env_state[..., 7:9]], axis=-1)
 
 
+def median_xy_errors_cm(predicted: np.ndarray, truth: np.ndarray) -> dict[str, float]:
+    """xy [n, 4] (object, target; m) predicted and true -> their median distances in cm."""
+    error = np.linalg.norm((predicted - truth).reshape(len(truth), 2, 2), axis=-1) * 100
+    return {
+        "object_xy_cm": round(float(np.median(error[:, 0])), 2),
+        "target_xy_cm": round(float(np.median(error[:, 1])), 2),
+    }
+
+
 def render_layouts(embodiment: str, task: str, image_size: int, seeds: range) -> tuple[torch.Tensor, np.ndarray]:
     """-> images [n, cameras, 3, S, S] in [-1, 1] (the policy's own conversion), targets [n, 4] (m)."""
     from morphformer.sim import make_env
@@ -149,11 +158,7 @@ def pretrain_vision(vision: SiglipConfig, plan: PretrainPlan, progress: bool = T
     def median_errors_cm(x: torch.Tensor, y: np.ndarray) -> dict[str, float]:
         with torch.no_grad():
             predicted = torch.cat([predict(chunk) for chunk in x.split(64)]).numpy() * std + mean
-        error = np.linalg.norm((predicted - y).reshape(len(y), 2, 2), axis=-1) * 100
-        return {
-            "object_xy_cm": round(float(np.median(error[:, 0])), 2),
-            "target_xy_cm": round(float(np.median(error[:, 1])), 2),
-        }
+        return median_xy_errors_cm(predicted, y)
 
     tower.eval()
     report = {
