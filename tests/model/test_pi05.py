@@ -459,6 +459,40 @@ def test_the_localization_head_reads_only_valid_image_tokens_and_trains_the_visi
     assert policy.vlm.layers[0].self_attn.q_proj.weight.grad is None  # the head sits before the VLM
 
 
+def test_the_localization_token_carries_the_heads_prediction_to_the_policy_but_not_its_gradient():
+    policy = make_policy(localization_dim=14, localization_token=True)
+    obs = dataclasses.replace(
+        make_obs(policy), env_state=torch.randn(B, 14, generator=torch.Generator().manual_seed(7))
+    )
+    n = 2 * policy.config.image_tokens
+    prefix, valid = policy.embed_prefix(obs)
+    assert prefix.shape[1] == n + 1 + obs.tokens.shape[1]
+    with torch.no_grad():
+        predicted, _ = policy.localize(obs, prefix, valid)
+        torch.testing.assert_close(prefix[:, n], policy.localization_proj(predicted)[:, 0])
+    assert valid[:, n].all()
+    no_camera = dataclasses.replace(obs, image_masks={cam: torch.tensor([True, False]) for cam in obs.images})
+    assert policy.embed_prefix(no_camera)[1][:, n].tolist() == [True, False]
+
+    actions, dims = actions_and_dims(policy)
+    losses = policy.compute_losses(obs, actions, dims)
+    losses["flow"].sum().backward()
+    assert all(p.grad is None or not p.grad.any() for p in policy.localization.parameters())
+    assert policy.localization_proj.fc_in.weight.grad.abs().sum() > 0
+
+    with torch.no_grad():
+        torch.manual_seed(5)
+        sampled = policy.sample_actions(dataclasses.replace(obs, env_state=None))  # evaluation has none
+        policy.localization.out.bias += 1.0
+        torch.manual_seed(5)
+        assert not torch.allclose(policy.sample_actions(obs), sampled)
+
+
+def test_the_localization_token_needs_the_localization_head():
+    with pytest.raises(ConfigError, match="localization_dim > 0"):
+        get_config("tiny", localization_token=True)
+
+
 def test_a_model_that_localises_the_objects_may_not_also_read_them():
     for reads in ({"env_state_dim": 14}, {"env_state_in_prompt": True}):
         with pytest.raises(ConfigError, match="handed the answer"):

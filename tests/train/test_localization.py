@@ -30,9 +30,10 @@ def env_datasets(tmp_path_factory):
     }
 
 
-def _config(tmp_path, datasets, bind_env_state=True):
+def _config(tmp_path, datasets, bind_env_state=True, extra=()):
     path = write_config(tmp_path / "c.yaml", datasets, steps=2, save_interval=2, warmup_steps=0)
     overrides = [f"--output_dir={tmp_path / 'run'}", "--model.localization_dim=14", "--model.localization_weight=0.5"]
+    overrides += list(extra)
     if bind_env_state:
         overrides += [f"--datasets.{i}.env_state_key=observation.environment_state" for i in range(len(datasets))]
     return load_config(str(path), overrides)
@@ -67,3 +68,12 @@ def test_localization_dim_weights_come_from_an_override_and_survive_the_saved_co
         load_config(
             str(tmp_path / "c.yaml"), ["--model.localization_dim=14", "--model.localization_dim_weights=[1, 1]"]
         )
+
+
+def test_a_policy_trained_with_the_localization_token_loads_with_it(tmp_path, env_datasets):
+    from morphformer.policy import load_policy
+
+    train(_config(tmp_path, env_datasets, extra=["--model.localization_token=true"]), show_progress=False)
+    policy = load_policy(tmp_path / "run", embodiment="panda")
+    assert policy.model.config.localization_token
+    assert policy.model.localization_proj is not None

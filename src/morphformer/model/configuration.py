@@ -151,6 +151,10 @@ class Pi05Config:
     # [E] weights of the MSE's dims (a weighted mean; () = all 1): e.g. 1 on the objects' and targets'
     # xy and 0 on z and orientation, the targets `morphformer pretrain-vision` trains the tower on.
     localization_dim_weights: tuple[float, ...] = ()
+    # True: the head's prediction, gradient stopped, also becomes one prefix token after the image
+    # tokens (a ContinuousToken, as env_state_dim's), so the policy reads the positions the head finds
+    # in the same form as the state track reads the true ones; at evaluation it needs no env state.
+    localization_token: bool = False
     gradient_checkpointing: bool = False  # recompute each layer in backward (GPU training of full size)
     morphology: MorphologyConfig = field(default_factory=MorphologyConfig)
 
@@ -183,6 +187,8 @@ class Pi05Config:
                 "localization_dim trains the image tokens to predict the environment state; a model that also "
                 "reads it (env_state_dim or env_state_in_prompt) would be handed the answer"
             )
+        if self.localization_token and not self.localization_dim:
+            raise ConfigError("localization_token feeds the localisation head's prediction: set localization_dim > 0")
         if self.horizon % self.morphology.chunks:
             raise ConfigError(f"horizon {self.horizon} is not divisible by chunks {self.morphology.chunks}")
 

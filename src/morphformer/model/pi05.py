@@ -148,6 +148,9 @@ class Pi05Policy(nn.Module):
         self.localization = (
             LocalizationHead(config.vlm.width, config.localization_dim) if config.localization_dim else None
         )
+        self.localization_proj = (
+            ContinuousToken(config.localization_dim, config.vlm.width) if config.localization_token else None
+        )
         self.morphology = None
         if config.morphology.enabled:
             e = config.expert
@@ -160,14 +163,21 @@ class Pi05Policy(nn.Module):
     # ---- embeddings -------------------------------------------------------------------------
 
     def embed_prefix(self, obs: Observation) -> tuple[Tensor, Tensor]:
-        """-> prefix [b, P, w_vlm] (image tokens of each camera, the continuous state tokens if
-        configured, then the prompt tokens), valid [b, P] bool. No cameras: no vision tower call."""
+        """-> prefix [b, P, w_vlm] (image tokens of each camera, the localisation token and the
+        continuous state tokens if configured, then the prompt tokens), valid [b, P] bool. No cameras:
+        no vision tower call and no localisation token."""
         cameras = list(obs.images)
         tokens, valid = [], []
         if cameras:
             images = torch.cat([obs.images[c] for c in cameras], dim=0)  # all cameras in one tower call
             tokens += self.projector(self.vision(images)).chunk(len(cameras), dim=0)
             valid += [obs.image_masks[c][:, None].expand(-1, tokens[0].shape[1]) for c in cameras]
+            if self.localization_proj is not None:
+                # Gradient stopped: the head learns from its own MSE only, and the policy reads its
+                # prediction as evaluation will give it.
+                predicted, has_camera = self.localize(obs, torch.cat(tokens, dim=1), torch.cat(valid, dim=1))
+                tokens.append(self.localization_proj(predicted.detach().to(self.dtype)))
+                valid.append(has_camera[:, None])
         for proj, value, name in (
             (self.state_proj, obs.state, "state"),
             (self.env_state_proj, obs.env_state, "env_state"),
