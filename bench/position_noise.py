@@ -29,7 +29,9 @@ import math
 import gymnasium
 import numpy as np
 
-OBJECT_XY, TARGET_XY = slice(0, 2), slice(7, 9)  # in ENV_STATE_NAMES: object pose, then target pose
+from morphformer.sim.env import ENV_STATE_NAMES
+
+OBJECT_XY, TARGET_XY = (slice(i, i + 2) for i in map(ENV_STATE_NAMES.index, ("object_x", "target_x")))
 
 
 class ShiftedPositions(gymnasium.Wrapper):
@@ -38,11 +40,11 @@ class ShiftedPositions(gymnasium.Wrapper):
     def __init__(self, env, object_sigma: float, target_sigma: float):
         super().__init__(env)
         self.sigmas = (object_sigma, target_sigma)
-        self.error = np.zeros(14, np.float32)
+        self.error = np.zeros(len(ENV_STATE_NAMES), np.float32)
 
     def reset(self, *, seed=None, options=None):
         rng = np.random.default_rng([seed or 0, 7919])  # the trial's seed: the same errors for every policy
-        self.error = np.zeros(14, np.float32)
+        self.error = np.zeros(len(ENV_STATE_NAMES), np.float32)
         for dims, sigma in zip((OBJECT_XY, TARGET_XY), self.sigmas, strict=True):
             self.error[dims] = rng.normal(0.0, sigma, 2)
         obs, info = self.env.reset(seed=seed, options=options)
@@ -64,18 +66,17 @@ def sigma_of_median(median_cm: float) -> float:
 def run(policy, embodiment: str, task: str, trials: int, object_cm: float, target_cm: float):
     import torch
 
-    from morphformer.evaluate.rollout import RolloutConfig, run_trials
+    from morphformer.evaluate.rollout import RolloutConfig, run_trials, sim_env_factory
     from morphformer.evaluate.stats import success_rate
-    from morphformer.sim import make_env
 
     torch.manual_seed(0)  # the flow-matching noise; the errors come from the trial seeds
-    mode = policy.command_mode(embodiment)
     sigmas = (sigma_of_median(object_cm), sigma_of_median(target_cm))
+    config = RolloutConfig(trials=trials)
+    make_env = sim_env_factory(embodiment, task, config, policy)  # the env `morphformer eval` gives this policy
 
     def make():
-        return ShiftedPositions(make_env(embodiment, task, obs_mode="state", action_mode=mode), *sigmas)
+        return ShiftedPositions(make_env(), *sigmas)
 
-    config = RolloutConfig(trials=trials)
     results = run_trials(policy, make, config.seeds(), config.replan_steps, config.num_envs)
     return success_rate([r.success for r in results])
 
@@ -105,10 +106,10 @@ def main() -> None:
 
     torch.set_num_threads(1)
     directory = resolve_checkpoint(args.checkpoint)
-    model = saved_config(directory).model
-    if not (model.env_state_dim or model.env_state_in_prompt):
+    config = saved_config(directory)
+    if not (config.model.env_state_dim or config.model.env_state_in_prompt):
         raise SystemExit(f"{args.checkpoint}: the policy does not read the environment state (not a state-track run)")
-    tasks = parse_tasks(args.tasks) if args.tasks else tasks_of(saved_config(directory).datasets)
+    tasks = parse_tasks(args.tasks) if args.tasks else tasks_of(config.datasets)
     policies = {e: load_policy(directory, embodiment=e) for e in dict.fromkeys(e for e, _ in tasks)}
     report = {"checkpoint": str(directory), "trials": args.trials, "target_cm": args.target_cm, "object_cm": {}}
     for cm in object_cms:

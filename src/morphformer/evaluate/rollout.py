@@ -268,7 +268,7 @@ def run_trials(
     return sorted(results, key=lambda r: r.seed)
 
 
-def _sim_env_factory(embodiment: str, task: str, config: RolloutConfig, policy: ChunkPolicy) -> Callable[[], Any]:
+def sim_env_factory(embodiment: str, task: str, config: RolloutConfig, policy: ChunkPolicy) -> Callable[[], Any]:
     """Envs that take the policy's commands (`command_mode`: joint velocities or position targets) and
     render only for a policy that reads images (a state-track policy runs the env in state mode)."""
     from morphformer.sim import make_env
@@ -304,7 +304,7 @@ def trials_in_process(
         return Path(config.video_dir) / f"{embodiment}_{task}_seed{seed}.gif"
 
     _seed_sampling(seeds[0])
-    make_env = _sim_env_factory(embodiment, task, config, policy)
+    make_env = sim_env_factory(embodiment, task, config, policy)
     return run_trials(policy, make_env, seeds, config.replan_steps, config.num_envs, config.max_steps, record)
 
 
