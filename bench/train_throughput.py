@@ -137,7 +137,7 @@ def compare_step_modes(model, policy, optimizer, config, batches, rounds: int) -
     def step(mode: str, batch) -> None:
         forward = compiled if mode == "compile" else model
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=mode == "bf16_autocast"):
-            loss = forward(batch).mean()
+            loss = forward(batch)["loss"].mean()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(policy.parameters(), config.grad_clip)
         optimizer.step()
