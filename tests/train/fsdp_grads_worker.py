@@ -1,8 +1,10 @@
 """Run by tests/train/test_fsdp.py under torchrun (2 gloo processes): the gradients of the tiny
 policy sharded by `train.fsdp.shard`, with and without gradient checkpointing, equal the
 unsharded model's, under Full-FT and AP-FT (frozen prefix: its sharded layers then run forward
-only). Exits non-zero on a mismatch."""
+only), also when process 1 built its model on the meta device (as the trainer does) and gets its
+shards from process 0. Exits non-zero on a mismatch."""
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -24,9 +26,11 @@ class SummedLoss(torch.nn.Module):
         return self.policy.compute_loss(obs, actions, dims, noise=noise, time=time).sum()
 
 
-def gradients(sharded: bool, checkpointing: bool, frozen_prefix: bool) -> dict[str, torch.Tensor]:
-    """Every process gets the same batch, so FSDP's averaged gradients equal one process's."""
-    policy = make_policy(gradient_checkpointing=checkpointing).train()
+def gradients(sharded: bool, checkpointing: bool, frozen_prefix: bool, meta: bool = False) -> dict[str, torch.Tensor]:
+    """Every process gets the same batch, so FSDP's averaged gradients equal one process's.
+    `meta`: process 1 builds its model on the meta device."""
+    with torch.device("meta") if meta and dist.get_rank() == 1 else contextlib.nullcontext():
+        policy = make_policy(gradient_checkpointing=checkpointing).train()
     for name, param in policy.named_parameters():
         param.requires_grad_(not (frozen_prefix and name.startswith(("vision.", "projector.", "vlm."))))
     actions, dims = actions_and_dims(policy)
@@ -45,11 +49,11 @@ dist.init_process_group("gloo")
 compared = 0
 for frozen_prefix in (False, True):
     reference = gradients(sharded=False, checkpointing=False, frozen_prefix=frozen_prefix)
-    for checkpointing in (False, True):
-        sharded = gradients(sharded=True, checkpointing=checkpointing, frozen_prefix=frozen_prefix)
+    for checkpointing, meta in ((False, False), (True, False), (False, True)):
+        sharded = gradients(sharded=True, checkpointing=checkpointing, frozen_prefix=frozen_prefix, meta=meta)
         assert sharded.keys() == reference.keys()
         for name, grad in reference.items():
-            case = f"{name} (checkpointing={checkpointing}, frozen_prefix={frozen_prefix})"
+            case = f"{name} (checkpointing={checkpointing}, frozen_prefix={frozen_prefix}, meta={meta})"
             torch.testing.assert_close(sharded[name], grad, atol=1e-6, rtol=1e-5, msg=case)
         compared += len(reference)
 print(f"rank {dist.get_rank()}: {compared} gradients equal", flush=True)

@@ -7,6 +7,11 @@ so both are registered as FSDP forward methods: each call gathers that layer's p
 frees them after it (they are gathered again for backward, in the layers that get gradients:
 under AP-FT the frozen prefix runs forward only).
 
+Only the main process needs the full weights: the trainer builds the model on the `meta` device in
+the others, and `shard` fills every process's shards from the main process's weights
+(`set_model_state_dict` with `broadcast_from_rank0`), so host memory holds one full model, not one
+per process.
+
 Checkpoints stay the unsharded format of a single process: `full_state` gathers weights,
 optimizer state and EMA to the main process before it writes, and `shard_like` cuts the full
 tensors of a checkpoint into this process's shards on resume. Any checkpoint therefore resumes
@@ -20,6 +25,7 @@ from typing import Any
 import torch
 import torch.distributed as dist
 from torch import Tensor, nn
+from torch.distributed.checkpoint.state_dict import StateDictOptions, set_model_state_dict
 from torch.distributed.device_mesh import init_device_mesh
 from torch.distributed.fsdp import fully_shard, register_fsdp_forward_method
 from torch.distributed.tensor import DTensor, distribute_tensor
@@ -33,8 +39,11 @@ GEMMA_LAYER_METHODS = ("qkv", "finish")  # what the layer loop calls instead of 
 def shard(root: nn.Module, policy: Pi05Policy, device: torch.device) -> None:
     """Shards `policy` (inside `root`, the module whose forward computes the loss) over all processes, in place.
 
-    Parameters become DTensors: build the optimizer and the EMA after this call.
+    The weights are process 0's: the other processes' models may be on the `meta` device (they are
+    allocated here) or hold other values (overwritten). Parameters become DTensors: build the
+    optimizer and the EMA after this call.
     """
+    weights = root.state_dict() if dist.get_rank() == 0 else {}
     mesh = init_device_mesh(device.type, (dist.get_world_size(),))
     for layer in policy.vision.layers:
         fully_shard(layer, mesh=mesh)
@@ -43,6 +52,10 @@ def shard(root: nn.Module, policy: Pi05Policy, device: torch.device) -> None:
         for method in GEMMA_LAYER_METHODS:
             register_fsdp_forward_method(layer, method)
     fully_shard(root, mesh=mesh)
+    if any(p.is_meta for p in root.parameters()):
+        root.to_empty(device=device)
+    options = StateDictOptions(full_state_dict=True, broadcast_from_rank0=True)
+    set_model_state_dict(root, weights, options=options)
 
 
 def full_state(tree: Any, keep: bool) -> Any:

@@ -12,6 +12,7 @@ bit for bit on CPU.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -71,6 +72,24 @@ def load_vision(policy: Pi05Policy, path: str) -> None:
             f"shape, e.g. vision.{wrong[0]}); it must hold vision.* of a tower of model.vision's size"
         )
     policy.vision.load_state_dict(tower)
+
+
+def load_initial_weights(policy: Pi05Policy, config: TrainConfig, start_dir: Path | None, report: bool) -> None:
+    """The run's starting weights into `policy`: a checkpoint to resume from (`start_dir`), else
+    `init_weights` (pi0.5 weights) and `init_vision` (a vision tower) over its random init."""
+    if start_dir is not None:
+        ckpt.load_into(policy, ckpt.load_weights(start_dir), start_dir)
+        return
+    if config.init_weights:
+        loaded = load_pretrained(policy, resolve_weights(config.init_weights))
+        if report:
+            print(
+                f"init_weights {config.init_weights}: {len(loaded.loaded)} tensors loaded, "
+                f"{len(loaded.newly_initialised)} newly initialised",
+                file=sys.stderr,
+            )
+    if config.init_vision:
+        load_vision(policy, config.init_vision)
 
 
 def shifted_images(batch: PolicyBatch, pad: int) -> PolicyBatch:
@@ -314,23 +333,17 @@ def train(
     setup = ckpt.RunSetup(config, tokenizer, norm_stats, embodiments)
 
     torch.manual_seed(config.seed)  # identical initial weights on every process
-    policy = Pi05Policy(model_config)
-    if config.init_weights and start_dir is None:
-        report = load_pretrained(policy, resolve_weights(config.init_weights))
-        if accelerator.is_main_process:
-            print(
-                f"init_weights {config.init_weights}: {len(report.loaded)} tensors loaded, "
-                f"{len(report.newly_initialised)} newly initialised",
-                file=sys.stderr,
-            )
-    if config.init_vision and start_dir is None:
-        load_vision(policy, config.init_vision)
+    # Under FSDP only the main process builds the weights; the others build the model on the meta
+    # device and receive their shards from it (`sharding.shard`): one full model in host memory.
+    builds_weights = not fsdp or accelerator.is_main_process
+    with contextlib.nullcontext() if builds_weights else torch.device("meta"):
+        policy = Pi05Policy(model_config)
+    if builds_weights:
+        load_initial_weights(policy, config, start_dir, accelerator.is_main_process)
     if config.freeze_vision and not (config.init_weights or config.init_vision) and accelerator.is_main_process:
         print("freeze_vision without init_weights or init_vision: the tower stays at its random init", file=sys.stderr)
     for module in frozen_modules(policy, config.finetune, config.freeze_vision):
         module.requires_grad_(False)
-    if start_dir is not None:
-        ckpt.load_into(policy, ckpt.load_weights(start_dir), start_dir)
     loss_model = LossModel(policy)
     if fsdp:
         sharding.shard(loss_model, policy, accelerator.device)
