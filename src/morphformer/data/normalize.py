@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,7 @@ class QuantileStats:
     def dim(self) -> int:
         return len(self.q01)
 
+    @cached_property  # once per stats: the loader normalises every sample
     def _centre_scale(self) -> tuple[np.ndarray, np.ndarray]:
         span = self.q99 - self.q01
         half_span = np.where(span < MIN_RANGE, 1.0, span / 2)
@@ -50,12 +52,12 @@ class QuantileStats:
 
     def normalize(self, x: np.ndarray) -> np.ndarray:
         """[..., D] robot units -> [..., D], [q01, q99] mapped to [-1, 1] (not clipped)."""
-        centre, half_span = self._centre_scale()
+        centre, half_span = self._centre_scale
         return ((x - centre) / half_span).astype(np.float32)
 
     def unnormalize(self, x: np.ndarray) -> np.ndarray:
         """Inverse of `normalize`: [..., D] -> robot units, float32."""
-        centre, half_span = self._centre_scale()
+        centre, half_span = self._centre_scale
         return (np.asarray(x, np.float64) * half_span + centre).astype(np.float32)
 
     def to_json(self) -> dict:

@@ -16,6 +16,7 @@ vectors, for models that read them as continuous tokens (the CPU benchmark's sta
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,10 +32,14 @@ from morphformer.errors import ConfigError, DatasetMismatchError
 from morphformer.model.observation import Observation
 
 
+@functools.cache
+def _bin_edges(bins: int) -> np.ndarray:
+    return np.linspace(-1.0, 1.0, bins + 1)[:-1]
+
+
 def discretize_state(state_norm: np.ndarray, bins: int = 256) -> np.ndarray:
     """[..., J] in [-1, 1] -> [..., J] int bins 0..bins-1 (openpi's `np.digitize` binning; clipped first)."""
-    edges = np.linspace(-1.0, 1.0, bins + 1)[:-1]
-    return np.digitize(np.clip(state_norm, -1.0, 1.0), bins=edges) - 1
+    return np.digitize(np.clip(state_norm, -1.0, 1.0), bins=_bin_edges(bins)) - 1
 
 
 def build_prompt(task: str, state_norm: np.ndarray, bins: int = 256, env_state_norm: np.ndarray | None = None) -> str:
