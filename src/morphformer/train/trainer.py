@@ -332,7 +332,7 @@ def train(
     transform = bindings.make_transform(config, model_config, tokenizer, norm_stats, embodiments)
     setup = ckpt.RunSetup(config, tokenizer, norm_stats, embodiments)
 
-    torch.manual_seed(config.seed)  # identical initial weights on every process
+    torch.manual_seed(config.seed)  # the same initial weights in every process that builds them
     # Under FSDP only the main process builds the weights; the others build the model on the meta
     # device and receive their shards from it (`sharding.shard`): one full model in host memory.
     builds_weights = not fsdp or accelerator.is_main_process
