@@ -10,9 +10,9 @@ from morphformer.evaluate.rollout import TaskResult, TrialResult
 TASKS = (("panda", "cube_in_bowl"), ("so101", "orange_on_plate"))
 
 
-def _eval_dir(path, successes: int, variant: str | None):
-    """A folder as `morphformer eval` writes it (summary.json naming the variant), or as the
-    quickstart's trials/<variant>/ (trial files only) when variant is None."""
+def _eval_dir(path, successes: int, variant: str | None, checkpoint: str = "runs/x/checkpoints/step_00001000"):
+    """A folder as `morphformer eval` writes it (summary.json naming the variant and checkpoint), or
+    as the quickstart's trials/<variant>/ (trial files only) when variant is None."""
     results = []
     for embodiment, task in TASKS:
         trials = tuple(
@@ -22,7 +22,8 @@ def _eval_dir(path, successes: int, variant: str | None):
         results.append(TaskResult(embodiment, task, trials, replan_steps=8))
         results[-1].save(path)
     if variant is not None:
-        (path / "summary.json").write_text(json.dumps({"variant": variant, "tasks": [r.summary() for r in results]}))
+        summary = {"variant": variant, "checkpoint": checkpoint, "tasks": [r.summary() for r in results]}
+        (path / "summary.json").write_text(json.dumps(summary))
     return path
 
 
@@ -65,3 +66,24 @@ def test_a_folder_without_eval_results_is_one_line_exit_2(tmp_path, capsys, dama
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and str(folder) in err[0]
     assert not (tmp_path / "out").exists()  # nothing half-written
+
+
+def test_curves_join_one_runs_checkpoints_and_table_its_latest_step(tmp_path, capsys):
+    def step(run, variant, n, successes):
+        checkpoint = f"runs/{run}/checkpoints/step_{n:08d}"
+        return str(_eval_dir(tmp_path / f"{run}_{n}", successes, variant, checkpoint))
+
+    folders = [step("b", "baseline", 2000, 6), step("b", "baseline", 1000, 1), step("k", "kt_mix_film", 1000, 3)]
+    out = tmp_path / "out"
+    assert main(["report", *folders, "--curves", "--out", str(out), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rows["baseline"]["panda/cube_in_bowl"]["successes"] == 6  # step 2000, the latest, not the last given
+    assert rows["kt_mix_film"]["panda/cube_in_bowl"]["successes"] == 3
+    assert (out / "learning_curves.png").stat().st_size > 0
+
+    again = step("b2", "baseline", 1000, 2)  # a second folder of baseline at step 1000
+    assert main(["report", *folders, again, "--curves", "--out", str(tmp_path / "o2")]) == 2
+    assert "step 1000" in capsys.readouterr().err and not (tmp_path / "o2").exists()
+    quickstart_layout = str(_eval_dir(tmp_path / "trials", 1, None))
+    assert main(["report", quickstart_layout, "--curves", "--out", str(tmp_path / "o3")]) == 2
+    assert "summary.json" in capsys.readouterr().err

@@ -5,12 +5,18 @@ are); its label is the variant its checkpoint was trained as, or `--label`. The 
 `trials/<variant>/` folders work too. Writes `table.md`
 (the SR table, then the progress table), `table.tex` and `sr_bar.png` under `--out`, and prints
 the Markdown.
+
+`--curves`: the folders are checkpoints of runs at several training steps (the step is read from
+the checkpoint path eval's summary.json names, `.../step_00006000`). Folders with one label form
+one run's learning curve (`learning_curves.png`: SR vs step), and the table has one row per run,
+its latest step.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 from morphformer.errors import ConfigError
@@ -32,6 +38,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="folder for table.md, table.tex and sr_bar.png")
     parser.add_argument(
         "--json", action="store_true", help="print the rows' per-task SR and intervals as one JSON object, last line"
+    )
+    parser.add_argument(
+        "--curves",
+        action="store_true",
+        help="folders with one label are one run's checkpoints: also learning_curves.png (SR vs step); "
+        "the table shows each run's latest step",
     )
 
 
@@ -59,17 +71,53 @@ def load_eval_dir(directory: Path) -> tuple[str, dict[Condition, TaskResult]]:
     return label, {(r.embodiment, r.task): r for r in results}
 
 
+def checkpoint_step(directory: Path) -> int:
+    """The training step of the checkpoint an eval folder scored (from its summary.json)."""
+    try:
+        checkpoint = str(json.loads((directory / SUMMARY_FILE).read_text())["checkpoint"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ConfigError(
+            f"{directory}: --curves reads the checkpoint's step from the summary.json `morphformer eval` writes ({err})"
+        ) from err
+    found = re.search(r"step_(\d+)", checkpoint)
+    if found is None:
+        raise ConfigError(
+            f"{directory}: its checkpoint {checkpoint} names no step_N folder, so --curves cannot place it"
+        )
+    return int(found.group(1))
+
+
+def learning_curve_points(
+    labelled: list[tuple[str, Path, dict[Condition, TaskResult]]],
+) -> dict[str, list[tuple[int, dict[Condition, TaskResult]]]]:
+    """(label, folder, results) -> per label its (step, results), by step; one folder per label and step."""
+    curves: dict[str, dict[int, dict[Condition, TaskResult]]] = {}
+    for label, directory, results in labelled:
+        step = checkpoint_step(directory)
+        points = curves.setdefault(label, {})
+        if step in points:
+            raise ConfigError(
+                f"two folders of {label!r} scored step {step} ({directory} and an earlier one); "
+                "give each run its own --label"
+            )
+        points[step] = results
+    return {label: sorted(points.items()) for label, points in curves.items()}
+
+
 def run(args: argparse.Namespace) -> int:
-    from morphformer.evaluate.report import bar_chart, latex_table, report_markdown, success_rates
+    from morphformer.evaluate.report import bar_chart, latex_table, learning_curves, report_markdown, success_rates
 
     if args.label is not None and len(args.label) != len(args.eval_dirs):
         raise ConfigError(
             f"got {len(args.label)} --label for {len(args.eval_dirs)} folders; give one per folder, in order"
         )
-    rows: dict[str, dict[Condition, TaskResult]] = {}
+    labelled = []
     for i, directory in enumerate(args.eval_dirs):
         variant, results = load_eval_dir(directory)
-        label = args.label[i] if args.label else variant
+        labelled.append((args.label[i] if args.label else variant, directory, results))
+    curves = learning_curve_points(labelled) if args.curves else {}
+    rows: dict[str, dict[Condition, TaskResult]] = {label: points[-1][1] for label, points in curves.items()}
+    for label, directory, results in [] if args.curves else labelled:
         if label in rows:
             raise ConfigError(
                 f"two folders are labelled {label!r} ({directory} and an earlier one); name the rows with --label"
@@ -81,8 +129,16 @@ def run(args: argparse.Namespace) -> int:
     (args.out / "table.md").write_text(markdown)
     (args.out / "table.tex").write_text(latex_table(table))
     bar_chart(table, args.out / "sr_bar.png")
+    written = "table.md, table.tex and sr_bar.png"
+    if curves:
+        curve_rates = {
+            label: [(step, {c: r.rate for c, r in results.items()}) for step, results in points]
+            for label, points in curves.items()
+        }
+        learning_curves(curve_rates, args.out / "learning_curves.png")
+        written = "table.md, table.tex, sr_bar.png and learning_curves.png"
     print(markdown, end="")
-    print(f"table.md, table.tex and sr_bar.png in {args.out}")
+    print(f"{written} in {args.out}")
     if args.json:
         print(
             json.dumps(
