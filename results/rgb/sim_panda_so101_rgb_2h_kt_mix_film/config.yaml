@@ -1,0 +1,151 @@
+# morphformer TrainConfig, complete (docs/design/config.md): `morphformer train --config <this file>` reruns it
+name: sim_panda_so101_rgb/kt_mix_film
+model:
+  vision:
+    image_size: 64
+    patch_size: 8
+    width: 128
+    depth: 4
+    mlp_dim: 256
+    num_heads: 4
+  vlm:
+    width: 128
+    depth: 6
+    mlp_dim: 256
+    num_heads: 4
+    num_kv_heads: 1
+    head_dim: 32
+  expert:
+    width: 128
+    depth: 6
+    mlp_dim: 256
+    num_heads: 4
+    num_kv_heads: 1
+    head_dim: 32
+  vocab_size: 1024
+  max_token_len: 64
+  horizon: 16
+  max_action_dim: 32
+  max_state_dim: 32
+  state_bins: 256
+  num_steps: 10
+  time_min_period: 0.004
+  time_max_period: 4.0
+  loss_over_real_dims: false
+  env_state_dim: 0
+  state_token: true
+  env_state_in_prompt: false
+  localization_dim: 14
+  localization_weight: 1.0
+  localization_dim_weights: []
+  localization_token: false
+  gradient_checkpointing: false
+  morphology:
+    kinematic_tokens: true
+    chunks: 1
+    encoder: linear
+    aux_tokens: 0
+    chunk_embedding: true
+    topology: mix
+    topology_init: zero
+    soft_per_head: false
+    spd_max: 8
+    adj_theta_max: 4.0
+    max_joints: 32
+    film: true
+    kt_attend_actions: true
+    axis_frame: joint
+datasets:
+- repo_id: local/panda_cube_in_bowl_rgb
+  embodiment: panda
+  root: data/panda_cube_in_bowl_rgb
+  weight: 2.6666666666666665
+  action_joints: null
+  cameras: {}
+  state_key: observation.state
+  action_key: action
+  check_joint_names: true
+  video_backend: null
+  episode_fraction: 1.0
+  episode_seed: 0
+  action_space: delta
+  absolute_joints: null
+  env_state_key: observation.environment_state
+- repo_id: local/panda_can_in_mug_rgb
+  embodiment: panda
+  root: data/panda_can_in_mug_rgb
+  weight: 2.6666666666666665
+  action_joints: null
+  cameras: {}
+  state_key: observation.state
+  action_key: action
+  check_joint_names: true
+  video_backend: null
+  episode_fraction: 1.0
+  episode_seed: 0
+  action_space: delta
+  absolute_joints: null
+  env_state_key: observation.environment_state
+- repo_id: local/panda_banana_in_bin_rgb
+  embodiment: panda
+  root: data/panda_banana_in_bin_rgb
+  weight: 2.6666666666666665
+  action_joints: null
+  cameras: {}
+  state_key: observation.state
+  action_key: action
+  check_joint_names: true
+  video_backend: null
+  episode_fraction: 1.0
+  episode_seed: 0
+  action_space: delta
+  absolute_joints: null
+  env_state_key: observation.environment_state
+- repo_id: local/so101_orange_on_plate_rgb
+  embodiment: so101
+  root: data/so101_orange_on_plate_rgb
+  weight: 2.0
+  action_joints: null
+  cameras: {}
+  state_key: observation.state
+  action_key: action
+  check_joint_names: true
+  video_backend: null
+  episode_fraction: 1.0
+  episode_seed: 0
+  action_space: absolute
+  absolute_joints: null
+  env_state_key: observation.environment_state
+init_weights: ''
+init_vision: runs/vision/sim_panda_so101_rgb.safetensors
+tokenizer: word
+image_slots:
+- scene
+- wrist
+finetune: full
+freeze_vision: false
+vision_lr: 0.0001
+batch_size: 16
+steps: 12000
+lr: 0.002
+min_lr: 0.0002
+warmup_steps: 200
+weight_decay: 1.0e-10
+betas:
+- 0.9
+- 0.95
+grad_clip: 1.0
+ema_decay: 0.999
+seed: 0
+save_interval: 3000
+log_interval: 50
+eval_interval: 0
+keep_checkpoints: 0
+num_workers: 0
+image_shift: 0
+norm_max_samples: 100000
+gradient_checkpointing: true
+mixed_precision: auto
+fsdp: false
+wandb: false
+output_dir: runs/rgb_2h/kt_mix_film
