@@ -116,13 +116,16 @@ def run(args: argparse.Namespace) -> int:
         variant, results = load_eval_dir(directory)
         labelled.append((args.label[i] if args.label else variant, directory, results))
     curves = learning_curve_points(labelled) if args.curves else {}
-    rows: dict[str, dict[Condition, TaskResult]] = {label: points[-1][1] for label, points in curves.items()}
-    for label, directory, results in [] if args.curves else labelled:
-        if label in rows:
-            raise ConfigError(
-                f"two folders are labelled {label!r} ({directory} and an earlier one); name the rows with --label"
-            )
-        rows[label] = results
+    rows: dict[str, dict[Condition, TaskResult]] = {}
+    if args.curves:
+        rows = {label: points[-1][1] for label, points in curves.items()}  # each run's latest step
+    else:
+        for label, directory, results in labelled:
+            if label in rows:
+                raise ConfigError(
+                    f"two folders are labelled {label!r} ({directory} and an earlier one); name the rows with --label"
+                )
+            rows[label] = results
     table = success_rates(rows)
     markdown = report_markdown(rows)
     args.out.mkdir(parents=True, exist_ok=True)
