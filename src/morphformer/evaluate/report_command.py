@@ -115,9 +115,10 @@ def run(args: argparse.Namespace) -> int:
     for i, directory in enumerate(args.eval_dirs):
         variant, results = load_eval_dir(directory)
         labelled.append((args.label[i] if args.label else variant, directory, results))
-    curves = learning_curve_points(labelled) if args.curves else {}
+    curves: dict[str, list[tuple[int, dict[Condition, TaskResult]]]] = {}
     rows: dict[str, dict[Condition, TaskResult]] = {}
     if args.curves:
+        curves = learning_curve_points(labelled)
         rows = {label: points[-1][1] for label, points in curves.items()}  # each run's latest step
     else:
         for label, directory, results in labelled:

@@ -13,8 +13,9 @@ the others, and `shard` fills every process's shards from the main process's wei
 per process.
 
 Checkpoints stay the unsharded format of a single process: `full_state` gathers weights,
-optimizer state and EMA to the main process before it writes, and `shard_like` cuts the full
-tensors of a checkpoint into this process's shards on resume. Any checkpoint therefore resumes
+optimizer state and EMA to the main process before it writes. On resume the weights come from the
+main process as above, and `shard_like` cuts the checkpoint's full EMA and optimizer tensors into
+this process's shards. Any checkpoint therefore resumes
 under FSDP, DDP or one process alike.
 """
 
