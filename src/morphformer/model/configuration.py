@@ -96,6 +96,11 @@ class MorphologyConfig:
     max_joints: int = 32  # size of adj_v1_0's per-joint-pair theta table (one joint per action dim)
     film: bool = False
     kt_attend_actions: bool = True  # KT tokens see the action tokens (the pi0.5 suffix block)
+    # The action tokens read the kinematic tokens through a second attention over the KT keys alone,
+    # scaled by a zero-initialised gate per layer and head (LLaMA-Adapter's zero-init attention),
+    # instead of inside their one softmax: a model fine-tuned from a base then starts as exactly the
+    # base (docs/design/morphology.md, "Starting from a base"). False: the paper's one softmax.
+    kt_gate: bool = False
     # FiLM descriptors' joint axes: in each joint's own frame (the paper's), or in the robot's base
     # frame at the zero configuration (the same physical robot gives the same descriptors whatever
     # its file's frame conventions; docs/design/embodiment.md)
@@ -110,6 +115,10 @@ class MorphologyConfig:
             raise ConfigError(f"chunks must be one of 1, 2, 4, 8, 16, got {self.chunks}")
         if self.topology_init in ("mix", "linear") and self.topology != "soft":
             raise ConfigError(f"topology_init={self.topology_init!r} applies to topology='soft' only")
+        if self.kt_gate and not self.kinematic_tokens:
+            raise ConfigError(
+                "kt_gate gates the action tokens' view of the kinematic tokens: set kinematic_tokens=True"
+            )
         if self.soft_per_head and self.topology not in ("soft", "adj_v1_0", "adj_v1_1", "adj_v2_0"):
             raise ConfigError("soft_per_head applies to the learned biases (topology='soft' or 'adj_*') only")
 

@@ -37,6 +37,7 @@ def attention_masks(
     kt_valid: Tensor | None,
     kt_biases: list[Tensor | None],
     kt_attend_actions: bool,
+    actions_attend_kt: bool = True,
     queries: Literal["all", "suffix"],
     dtype: torch.dtype,
 ) -> list[Tensor]:
@@ -69,7 +70,8 @@ def attention_masks(
          [1 1 1]]  [. 1 1]]                                      [t2 t1 t0]]            [-s 0  0]]
 
     With G * (1 + M) tokens per joint each entry becomes a G(1+M) x G(1+M) block (joint-major order).
-    kt_attend_actions=False blanks the a-columns of the k-rows. A padded joint (say joint 2) is
+    kt_attend_actions=False blanks the a-columns of the k-rows; actions_attend_kt=False the
+    k-columns of the a-rows (the gated readout, `Pi05Config.morphology.kt_gate`, reads them instead). A padded joint (say joint 2) is
     blocked as a key for every row, and its own row keeps only its diagonal so that no row is fully
     blocked (a finite fully blocked row would average all keys; its output is never read):
 
@@ -100,7 +102,9 @@ def attention_masks(
     )
     # rules[query group, key group]: may a query of that group see a key of that group?
     rules = torch.tensor(
-        [[True, False, False], [True, True, True], [True, kt_attend_actions, True]], dtype=torch.bool, device=device
+        [[True, False, False], [True, True, actions_attend_kt], [True, kt_attend_actions, True]],
+        dtype=torch.bool,
+        device=device,
     )
     first_query = 0 if queries == "all" else num_prefix
     query_index = torch.arange(first_query, num_keys, device=device)  # [Q]

@@ -4,6 +4,8 @@
   tokens; `token_valid(emb)`: which of them belong to real joints.
 - `layer_biases(emb, dtype)`: the per-layer KT->KT attention bias, built once per embodiment batch
   (not per denoising step); `masks.attention_masks` writes it into the joint-to-joint block.
+- `readout(emb, dtype)` (`kt_gate`): the zero-initialised per-layer, per-head gates of the action
+  tokens' separate attention over the kinematic tokens, and that attention's key mask.
 
 Build it only when `config.enabled` (kinematic tokens on); the vanilla model has none.
 """
@@ -17,7 +19,7 @@ from morphformer.embodiment.core import EmbodimentBatch
 from morphformer.model.configuration import MorphologyConfig
 from morphformer.model.film import FiLM
 from morphformer.model.kinematic_tokens import KinematicTokenEncoder
-from morphformer.model.topology import build_topology_bias, hard_mask_bias, mix_mask_is_hard
+from morphformer.model.topology import additive_mask, build_topology_bias, hard_mask_bias, mix_mask_is_hard
 
 
 class Morphology(nn.Module):
@@ -33,6 +35,7 @@ class Morphology(nn.Module):
         self.encoder = KinematicTokenEncoder(config, horizon, width)
         self.film = FiLM(width) if config.film else None
         self.topology = build_topology_bias(config, num_layers, num_heads)
+        self.readout_gate = nn.Parameter(torch.zeros(num_layers, num_heads)) if config.kt_gate else None
 
     def num_tokens(self, num_joints: int) -> int:
         """N = J * G * (1 + M)."""
@@ -49,6 +52,12 @@ class Morphology(nn.Module):
     def token_valid(self, emb: EmbodimentBatch) -> Tensor:
         """[b, N] bool: which kinematic tokens belong to real joints (not padding)."""
         return emb.joint_mask.repeat_interleave(self.tokens_per_joint, dim=1)
+
+    def readout(self, emb: EmbodimentBatch, dtype: torch.dtype) -> tuple[Tensor, Tensor] | None:
+        """`kt_gate`: (gates [L, heads], additive key mask [b, 1, 1, N] of the real joints' tokens); else None."""
+        if self.readout_gate is None:
+            return None
+        return self.readout_gate, additive_mask(self.token_valid(emb), dtype)[:, None, None]
 
     def joint_to_tokens(self, bias: Tensor) -> Tensor:
         """[..., J, J] joint-pair bias -> [..., N, N] over the KT tokens (each joint's tokens contiguous)."""

@@ -71,6 +71,13 @@ def attention(q: Tensor, k: Tensor, v: Tensor, mask: Tensor, kt_rows: int) -> Te
     return torch.cat([sdpa(rows, k, v, rows_mask) for rows, rows_mask in parts if rows.shape[2]], dim=1)
 
 
+def gated_readout(q: Tensor, k: Tensor, v: Tensor, key_mask: Tensor, gate: Tensor) -> Tensor:
+    """The action rows' zero-init gated attention over the kinematic tokens alone (`kt_gate`):
+    q [b, h, Q, hd], k/v [b, kv_h, N, hd] (the KT keys), key_mask [b, 1, 1, N], gate [h] -> [b, Q, h * hd]."""
+    out = F.scaled_dot_product_attention(q, k, v, attn_mask=key_mask.to(q.dtype), enable_gqa=True)
+    return (gate.to(q.dtype)[None, :, None, None] * out).transpose(1, 2).flatten(2)
+
+
 def transformer_layer(
     layer: GemmaLayer,
     x: Tensor,
@@ -80,6 +87,7 @@ def transformer_layer(
     num_kt: int,
     past_kv: tuple[Tensor, Tensor] | None = None,
     rows: slice | None = None,
+    readout: tuple[Tensor, Tensor] | None = None,
 ) -> tuple[Tensor, tuple[Tensor, Tensor]]:
     """One layer of one stream: x [b, t, w] -> new hidden states of `rows`, and this call's (keys, values).
 
@@ -87,7 +95,9 @@ def transformer_layer(
     the suffix), prepended to x's; num_kt: the kinematic tokens are x's last num_kt rows (their mask
     rows hold the KT->KT bias, see `attention`); rows: the rows whose new hidden states are needed
     (default all). The other rows only give keys and values (their queries, o_proj and MLP are
-    skipped): at the last layer, the prefix and the kinematic tokens.
+    skipped): at the last layer, the prefix and the kinematic tokens. readout: (this layer's gate
+    [heads], the KT key mask) of `kt_gate`: the action rows add `gated_readout` over the KT keys
+    (their own mask blocks the KT columns).
     """
     q, k, v, gate = layer.qkv(x, cond)
     q, k = apply_rope(q, *rope), apply_rope(k, *rope)
@@ -98,7 +108,13 @@ def transformer_layer(
     if rows is not None:
         kt_rows = max(0, rows.stop - max(rows.start, x.shape[1] - num_kt))  # the KT rows kept
         q, mask, x = q[:, :, rows], mask[:, :, rows], x[:, rows]
-    return layer.finish(x, attention(q, k, v, mask, kt_rows), gate, cond), new_kv
+    attn = attention(q, k, v, mask, kt_rows)
+    if readout is not None:
+        num_actions = q.shape[2] - kt_rows  # the action rows come first
+        kt_keys = slice(k.shape[2] - num_kt, None)
+        gated = gated_readout(q[:, :, :num_actions], k[:, :, kt_keys], v[:, :, kt_keys], readout[1], readout[0])
+        attn = torch.cat([attn[:, :num_actions] + gated, attn[:, num_actions:]], dim=1)
+    return layer.finish(x, attn, gate, cond), new_kv
 
 
 class ContinuousToken(nn.Module):
@@ -223,6 +239,7 @@ class Pi05Policy(nn.Module):
             kt_valid=kt_valid,
             kt_biases=biases,
             kt_attend_actions=c.morphology.kt_attend_actions,
+            actions_attend_kt=not c.morphology.kt_gate,
             queries="suffix",
             dtype=self.dtype,
         )
@@ -240,19 +257,22 @@ class Pi05Policy(nn.Module):
         cache: KVCache | None = None,
         *,
         rows: slice | None = None,
+        readout: tuple[Tensor, Tensor] | None = None,
     ) -> tuple[Tensor, KVCache]:
         """The layer loop of one stream -> (final-normed output of `rows`, per-layer K/V of x).
 
         num_kt: the kinematic tokens, x's last num_kt rows (0 without them); cache: per-layer K/V of
         the tokens before x (the prefix); rows: the rows read from the result (default all), the
-        only ones the last layer computes (see `transformer_layer`)."""
+        only ones the last layer computes (see `transformer_layer`); readout: `Morphology.readout`
+        (gates [L, heads], KT key mask), whose layer-l gate goes to layer l."""
         rope = rope_cos_sin(positions, self.config.vlm.head_dim, x.dtype)
         use_checkpoint = self.config.gradient_checkpointing and self.training and torch.is_grad_enabled()
         new_cache = []
         for i, mask in enumerate(masks):
             past = None if cache is None else cache[i]
             keep = rows if i == len(masks) - 1 else None
-            args = (stack.layers[i], x, cond, mask, rope, num_kt, past, keep)
+            layer_readout = None if readout is None else (readout[0][i], readout[1])
+            args = (stack.layers[i], x, cond, mask, rope, num_kt, past, keep, layer_readout)
             if use_checkpoint:
                 x, kv = checkpoint(transformer_layer, *args, use_reentrant=False)
             else:
@@ -292,7 +312,10 @@ class Pi05Policy(nn.Module):
         positions = prefix_valid.sum(-1, keepdim=True) + torch.arange(suffix.shape[1], device=x_t.device)
         num_kt = suffix.shape[1] - horizon  # the kinematic tokens after the actions
         cond = self.time_condition(time)
-        out, _ = self.run_layers(self.expert, suffix, cond, masks, positions, num_kt, cache, rows=slice(0, horizon))
+        readout = None if self.morphology is None else self.morphology.readout(emb, suffix.dtype)
+        out, _ = self.run_layers(
+            self.expert, suffix, cond, masks, positions, num_kt, cache, rows=slice(0, horizon), readout=readout
+        )
         return self.action_out_proj(out[:, :horizon]).float()
 
     def forward_velocity(

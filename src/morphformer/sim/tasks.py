@@ -8,7 +8,7 @@ scene builder (`scene.py`) turns a layout into MuJoCo bodies. Lengths in metres,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -277,51 +277,140 @@ def _panda_task(
     )
 
 
-TASKS: dict[tuple[str, str], Task] = {
-    (t.embodiment, t.name): t
-    for t in (
-        _panda_task("cube_in_bowl", "put the cube in the bowl", CUBE, BOWL, _BOX_YAW),
-        _panda_task("can_in_mug", "put the can in the mug", CAN, MUG),
-        _panda_task("banana_in_bin", "put the banana in the bin", BANANA, BIN, _LYING_YAW, gap=0.03),
-        # The SO-101's table corners lie past 34 cm, where its 5-DoF arm no longer gets the jaws deep
-        # enough around the fruit (its remaining expert failures were all there). The fruit starts
-        # 18 cm or more from the plate: flung by random flailing from nearer, it landed there in ~1 %.
-        # Placement regions as the Panda's (fruit on the right, plate on the left): the quickstart's
-        # baseline went from 36 % to 68 % on this task with them (docs/design/learning.md).
-        Task(
-            "so101",
-            "orange_on_plate",
-            "grab the orange and place it into the plate",
-            ORANGE,
-            PLATE,
-            workspace=((0.12, 0.34), (-0.2, 0.2)),
-            reach=0.34,
-            min_separation=0.18,
-            distractor_objects=(LIME, SMALL_BLOCK),
-            obj_region=((0.16, 0.28), (-0.18, -0.06)),
-            container_region=((0.19, 0.27), (0.05, 0.135)),
-            num_distractors=(1, 1),
-            p_distractor_container=0.0,
-        ),
-        # The G1 carries with one arm, so block and box lie within 25 cm of each other and 38 cm of
-        # its base (further, its expert failed on reach: carries that could not lower into the box).
-        # Placement regions (block on its right, box near the middle) were tried and not kept: the
-        # exact-pose probe imitated 7/30 instead of 3/30, but random flailing succeeded 6/600, not 2/600.
-        Task(
-            "g1_dex1",
-            "red_block_in_yellow_box",
-            "pick up the red block and place it inside the yellow box",
-            RED_BLOCK,
-            YELLOW_BOX,
-            workspace=((0.22, 0.38), (-0.26, 0.26)),
-            max_separation=0.25,
-            min_gap=0.05,
-            obj_yaw=_BOX_YAW,
-            distractor_objects=(BLUE_BLOCK, GREEN_BLOCK),
-            distractor_containers=(BLUE_BOX,),
-        ),
-    )
-}
+# The base corpus (`sim_base`, docs/design/study.md "The paper's protocol"): four tasks per robot
+# that no study trains or evaluates on, with new objects, containers, placements and prompts, so that
+# fine-tuning on a study's target task starts from a model that has never seen that task.
+SMALL_BOWL = ContainerKind("small bowl", True, (0.055,), 0.03, (0.55, 0.8, 0.6, 1.0))
+PLUM = ObjectKind("plum", "ellipsoid", (0.018, 0.018, 0.016), (0.45, 0.15, 0.5, 1.0), 0.04, friction=1.5)
+GREEN_BOX = ContainerKind("green box", False, (0.065, 0.065), 0.065, GREEN)
+
+
+def _mirrored(task: Task) -> Task:
+    """`task` with its object's and container's placement regions swapped across y = 0."""
+    (ox, (oy_lo, oy_hi)), (cx, (cy_lo, cy_hi)) = task.obj_region, task.container_region
+    return replace(task, obj_region=(ox, (-oy_hi, -oy_lo)), container_region=(cx, (-cy_hi, -cy_lo)))
+
+
+_TARGET_TASKS = (
+    _panda_task("cube_in_bowl", "put the cube in the bowl", CUBE, BOWL, _BOX_YAW),
+    _panda_task("can_in_mug", "put the can in the mug", CAN, MUG),
+    _panda_task("banana_in_bin", "put the banana in the bin", BANANA, BIN, _LYING_YAW, gap=0.03),
+    # The SO-101's table corners lie past 34 cm, where its 5-DoF arm no longer gets the jaws deep
+    # enough around the fruit (its remaining expert failures were all there). The fruit starts
+    # 18 cm or more from the plate: flung by random flailing from nearer, it landed there in ~1 %.
+    # Placement regions as the Panda's (fruit on the right, plate on the left): the quickstart's
+    # baseline went from 36 % to 68 % on this task with them (docs/design/learning.md).
+    Task(
+        "so101",
+        "orange_on_plate",
+        "grab the orange and place it into the plate",
+        ORANGE,
+        PLATE,
+        workspace=((0.12, 0.34), (-0.2, 0.2)),
+        reach=0.34,
+        min_separation=0.18,
+        distractor_objects=(LIME, SMALL_BLOCK),
+        obj_region=((0.16, 0.28), (-0.18, -0.06)),
+        container_region=((0.19, 0.27), (0.05, 0.135)),
+        num_distractors=(1, 1),
+        p_distractor_container=0.0,
+    ),
+    # The G1 carries with one arm, so block and box lie within 25 cm of each other and 38 cm of
+    # its base (further, its expert failed on reach: carries that could not lower into the box).
+    # Placement regions (block on its right, box near the middle) were tried and not kept: the
+    # exact-pose probe imitated 7/30 instead of 3/30, but random flailing succeeded 6/600, not 2/600.
+    Task(
+        "g1_dex1",
+        "red_block_in_yellow_box",
+        "pick up the red block and place it inside the yellow box",
+        RED_BLOCK,
+        YELLOW_BOX,
+        workspace=((0.22, 0.38), (-0.26, 0.26)),
+        max_separation=0.25,
+        min_gap=0.05,
+        obj_yaw=_BOX_YAW,
+        distractor_objects=(BLUE_BLOCK, GREEN_BLOCK),
+        distractor_containers=(BLUE_BOX,),
+    ),
+)
+
+
+def _variant(task: Task, name: str, instruction: str, obj: ObjectKind, container: ContainerKind, **changes) -> Task:
+    """A base-corpus task on `task`'s robot and table: another object, container and prompt."""
+    return replace(task, name=name, instruction=instruction, obj=obj, container=container, **changes)
+
+
+_TARGET = {(t.embodiment, t.name): t for t in _TARGET_TASKS}
+_SO101, _G1 = _TARGET[("so101", "orange_on_plate")], _TARGET[("g1_dex1", "red_block_in_yellow_box")]
+BASE_TASKS = (
+    _panda_task("ball_in_bin", "put the ball in the bin", BALL, BIN, gap=0.03),
+    _panda_task("lime_in_bowl", "place the lime in the bowl", LIME, BOWL),
+    _panda_task("block_in_box", "put the blue block into the blue box", BLUE_BLOCK, BLUE_BOX, _BOX_YAW),
+    _mirrored(_panda_task("orange_in_small_bowl", "move the orange to the small bowl", ORANGE, SMALL_BOWL)),
+    _variant(
+        _SO101,
+        "lime_on_plate",
+        "grab the lime and place it on the plate",
+        LIME,
+        PLATE,
+        distractor_objects=(ORANGE, SMALL_BLOCK),
+    ),
+    _variant(
+        _SO101,
+        "plum_on_plate",
+        "put the plum on the plate",
+        PLUM,
+        PLATE,
+        distractor_objects=(ORANGE, LIME),
+    ),
+    _mirrored(_variant(_SO101, "orange_in_small_bowl", "put the orange in the small bowl", ORANGE, SMALL_BOWL)),
+    _mirrored(
+        _variant(
+            _SO101,
+            "lime_in_small_bowl",
+            "drop the lime into the small bowl",
+            LIME,
+            SMALL_BOWL,
+            distractor_objects=(ORANGE, SMALL_BLOCK),
+        )
+    ),
+    _variant(
+        _G1,
+        "blue_block_in_blue_box",
+        "pick up the blue block and place it inside the blue box",
+        BLUE_BLOCK,
+        BLUE_BOX,
+        distractor_objects=(RED_BLOCK, GREEN_BLOCK),
+        distractor_containers=(YELLOW_BOX,),
+    ),
+    _variant(
+        _G1,
+        "green_block_in_yellow_box",
+        "put the green block in the yellow box",
+        GREEN_BLOCK,
+        YELLOW_BOX,
+        distractor_objects=(RED_BLOCK, BLUE_BLOCK),
+    ),
+    _variant(
+        _G1,
+        "red_block_in_green_box",
+        "move the red block into the green box",
+        RED_BLOCK,
+        GREEN_BOX,
+        distractor_objects=(BLUE_BLOCK, GREEN_BLOCK),
+        distractor_containers=(YELLOW_BOX,),
+    ),
+    _variant(
+        _G1,
+        "blue_block_in_yellow_box",
+        "place the blue block inside the yellow box",
+        BLUE_BLOCK,
+        YELLOW_BOX,
+        distractor_objects=(RED_BLOCK, GREEN_BLOCK),
+        distractor_containers=(GREEN_BOX,),
+    ),
+)
+TASKS: dict[tuple[str, str], Task] = {(t.embodiment, t.name): t for t in (*_TARGET_TASKS, *BASE_TASKS)}
 
 
 def get_task(embodiment: str, task: str) -> Task:
