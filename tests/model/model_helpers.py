@@ -20,7 +20,9 @@ from morphformer.model import Observation, Pi05Policy, pi05
 def every_row() -> Iterator[None]:
     """Inside: `run_layers` computes every row at the last layer, as a plain transformer does."""
     run_layers = Pi05Policy.run_layers
-    with mock.patch.object(Pi05Policy, "run_layers", lambda self, *args, rows=None, **kw: run_layers(self, *args, **kw)):
+    with mock.patch.object(
+        Pi05Policy, "run_layers", lambda self, *args, rows=None, **kw: run_layers(self, *args, **kw)
+    ):
         yield
 
 
