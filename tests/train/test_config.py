@@ -2,6 +2,7 @@
 
 import itertools
 import json
+from pathlib import Path
 
 import pytest
 
@@ -159,3 +160,45 @@ def test_episode_fraction_flag_restricts_every_dataset():
     assert [d.episode_fraction for d in config.datasets] == [0.25, 0.25]
     with pytest.raises(ConfigError, match="episode_fraction"):
         with_episode_fraction(config, 0.0)
+
+
+def test_single_robot_presets_take_their_robots_rows_of_the_mixture():
+    """sim_panda and sim_so101 train like the 8:2 mixture, on its datasets of one robot, each at weight 1."""
+    mixture = PRESETS["sim_panda_so101/kt_mix_film"]
+    for protocol, robot in (("sim_panda", "panda"), ("sim_so101", "so101")):
+        for variant in MORPHOLOGY_VARIANTS:
+            cfg = PRESETS[f"{protocol}/{variant}"]
+            assert variant_of(cfg.model.morphology) == variant
+            assert cfg.replace(name="x", datasets=(), model=mixture.model) == mixture.replace(name="x", datasets=())
+        bound = [(d.root, d.action_space, d.env_state_key) for d in PRESETS[protocol].datasets]
+        assert bound == [(d.root, d.action_space, d.env_state_key) for d in mixture.datasets if d.embodiment == robot]
+        assert {d.weight for d in PRESETS[protocol].datasets} == {1.0}
+    assert [d.root for d in PRESETS["sim_so101_rgb"].datasets] == ["data/so101_orange_on_plate_rgb"]
+
+
+def test_list_marks_what_the_quickstart_trains_shorter():
+    from morphformer import quickstart
+    from morphformer.train.commands import preset_table
+
+    lines = preset_table()
+    assert len(lines) == len(PRESETS) + 1 and lines[-1].startswith("steps: what `morphformer train --config NAME` runs")
+    rows = {line.split()[0]: line for line in lines[:-1]}
+    mark = f"[quickstart: {quickstart.FULL.train_steps} steps]"
+    assert "40000 steps" in rows["sim_panda_so101/kt_mix_film"] and rows["sim_panda_so101/kt_mix_film"].endswith(mark)
+    assert rows["sim_panda_so101/baseline"].endswith(mark) and mark not in rows["sim_panda_so101/kt"]
+    assert mark not in rows["sim_panda/baseline"] and "so101:1 (1 datasets)" in rows["sim_so101/baseline"]
+
+
+# Fields a config file may set to its own site's values and still be "the preset": paths, not training choices.
+SITE_FIELDS = {"tokenizer", "init_weights", "init_vision", "output_dir"}
+
+
+@pytest.mark.parametrize("path", sorted(Path(__file__).parents[2].joinpath("configs").glob("*.yaml")), ids=str)
+def test_config_files_load_and_agree_with_the_preset_they_name(path):
+    from morphformer.train.config import read_config_file
+
+    config = load_config(str(path))
+    preset = read_config_file(path).get("preset")
+    if preset is not None:
+        mine, theirs = config.to_dict(), PRESETS[preset].to_dict()
+        assert {k for k in mine if mine[k] != theirs[k]} <= SITE_FIELDS

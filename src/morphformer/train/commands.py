@@ -52,21 +52,40 @@ def with_episode_fraction(config, fraction: float):
     return config.replace(datasets=tuple(dataclasses.replace(d, episode_fraction=fraction) for d in config.datasets))
 
 
+def preset_table() -> list[str]:
+    """`train --list`: one line per preset with what `train --config NAME` runs (its own steps), the
+    presets the quickstart trains marked with the quickstart's shorter plan, and a closing note."""
+    from morphformer import quickstart
+    from morphformer.model.configuration import size_of
+    from morphformer.train.presets import PRESETS
+
+    plan = quickstart.FULL
+    marked = {quickstart.PROTOCOL} | {f"{quickstart.PROTOCOL}/{v}" for v in quickstart.VARIANTS}
+    width = max(map(len, PRESETS))
+    lines = []
+    for name, cfg in PRESETS.items():
+        weights: dict[str, float] = {}
+        for d in cfg.datasets:
+            weights[d.embodiment] = weights.get(d.embodiment, 0.0) + d.weight
+        data = ", ".join(f"{e}:{w:g}" for e, w in weights.items()) + f" ({len(cfg.datasets)} datasets)"
+        mark = f"  [quickstart: {plan.train_steps} steps]" if name in marked else ""
+        lines.append(
+            f"{name:<{width}} {size_of(cfg.model) or 'custom':<6} {cfg.finetune:<5} bs {cfg.batch_size:<3} "
+            f"{cfg.steps:>7} steps  {data}{mark}"
+        )
+    lines.append(
+        "steps: what `morphformer train --config NAME` runs. [quickstart: N steps]: `morphformer quickstart` trains "
+        f"that preset for N steps, on {plan.episodes} demonstrations per task; add `--steps=N` for a run of that length."
+    )
+    return lines
+
+
 def run(args: argparse.Namespace) -> int:
     from morphformer.errors import ConfigError
-    from morphformer.train.presets import PRESETS, load_config
+    from morphformer.train.presets import load_config
 
     if args.list:
-        from morphformer.model.configuration import size_of
-
-        for name, cfg in PRESETS.items():
-            weights: dict[str, float] = {}
-            for d in cfg.datasets:
-                weights[d.embodiment] = weights.get(d.embodiment, 0.0) + d.weight
-            data = ", ".join(f"{e}:{w:g}" for e, w in weights.items()) + f" ({len(cfg.datasets)} datasets)"
-            print(
-                f"{name:<34} {size_of(cfg.model) or 'custom':<6} {cfg.finetune:<5} bs {cfg.batch_size:<3} {cfg.steps:>7} steps  {data}"
-            )
+        print("\n".join(preset_table()))
         return 0
     if not args.config:
         raise ConfigError("--config is required: a preset name (`morphformer train --list`) or a config file")

@@ -11,6 +11,7 @@ baseline. The protocols are data, one row each:
 | g1_dex1_fullft      | pi05  | Full-FT   | 8  | 32 | 60k   | Unitree G1 Dex1 (g1_dex1)                  |
 | droid_so101_apft    | pi05  | AP-FT     | 32 | 16 | 125k  | DROID 1/8 (panda: 8) + leisaac orange (so101: 2) |
 | sim_panda           | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks      |
+| sim_so101           | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: so101's task         |
 | sim_panda_so101     | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks (8) + so101 (2) |
 | sim_g1              | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: g1_dex1's task       |
 | sim_*_rgb           | small | Full-FT   | 16 | 16 | 6k    | the same tasks, rgb track (cameras at 64 px) |
@@ -84,6 +85,7 @@ SIM_PANDA = tuple(("panda", t, 1.0) for t in SIM_PANDA_TASKS)
 SIM_PANDA_SO101 = tuple(("panda", t, 8 / len(SIM_PANDA_TASKS)) for t in SIM_PANDA_TASKS) + (
     ("so101", "orange_on_plate", 2.0),
 )
+SIM_SO101 = (("so101", "orange_on_plate", 1.0),)
 SIM_G1 = (("g1_dex1", "red_block_in_yellow_box", 1.0),)
 
 _PAPER = dict(
@@ -161,6 +163,7 @@ PROTOCOLS: dict[str, TrainConfig] = {
         datasets=droid_so101_mixture(),
     ),
     **_sim_protocols("sim_panda", SIM_PANDA),
+    **_sim_protocols("sim_so101", SIM_SO101),
     **_sim_protocols("sim_panda_so101", SIM_PANDA_SO101),
     **_sim_protocols("sim_g1", SIM_G1),
     "sim_tiny": TrainConfig(
