@@ -202,3 +202,12 @@ def test_config_files_load_and_agree_with_the_preset_they_name(path):
     if preset is not None:
         mine, theirs = config.to_dict(), PRESETS[preset].to_dict()
         assert {k for k in mine if mine[k] != theirs[k]} <= SITE_FIELDS
+
+
+def test_config_page_shows_the_real_list_output():
+    from morphformer.train.commands import preset_table
+
+    page = Path(__file__).parents[2].joinpath("docs/design/config.md").read_text().splitlines()
+    start = next(i for i, line in enumerate(page) if line.startswith("$ morphformer train --list"))
+    shown = page[start + 1 : page.index("```", start)]
+    assert shown and set(shown) <= set(preset_table())

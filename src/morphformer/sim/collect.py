@@ -392,7 +392,7 @@ def _collect_into(
         fps=fps,
         features=dataset_features(joint_names, spec.image_size if spec.obs_mode == "rgb" else None),
         root=root,
-        robot_type=spec.embodiment,  # training binds the embodiment from this
+        robot_type=spec.embodiment,  # for LeRobot's tools; training binds the config's `embodiment`
         use_videos=False,
         video_backend="pyav",  # only read back; avoids probing torchcodec at create time
     )

@@ -5,6 +5,7 @@ normalisation, cameras, action spaces) that training and the deployable policy b
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 
 from morphformer.data.actions import ActionSpace
@@ -42,6 +43,7 @@ def make_transform(
             raise ConfigError(
                 f"datasets of embodiment {name!r} have different action spaces; one embodiment has one (action_space, absolute_joints)"
             )
+    warn_padded_env_state(norm_stats, model_config)
     by_name = {e.name: e for e in embodiments.values()}
     return PolicyTransform(
         tokenizer=tokenizer,
@@ -57,6 +59,36 @@ def make_transform(
         env_state_in_prompt=model_config.env_state_in_prompt,
         localization_dim=model_config.localization_dim,
     )
+
+
+def warn_padded_env_state(norm_stats: Mapping[str, EmbodimentStats], model_config: Pi05Config) -> None:
+    """An environment state narrower than the model's slot (`env_state_dim`, or `localization_dim`
+    for a localisation target) is zero-padded to it: legal, and a silent mistake when the preset's
+    slot was sized for another environment, so it is said once per robot."""
+    width = model_config.env_state_dim or model_config.localization_dim
+    for name, stats in norm_stats.items():
+        if width and stats.env_state is not None and stats.env_state.dim < width:
+            field = "env_state_dim" if model_config.env_state_dim else "localization_dim"
+            warnings.warn(
+                f"embodiment {name!r}: its environment state has {stats.env_state.dim} values and the model's "
+                f"{field} is {width}; the last {width - stats.env_state.dim} are zero-padded "
+                f"(set --model.{field}={stats.env_state.dim} to size the slot to it)",
+                stacklevel=2,
+            )
+
+
+def warn_uniform_axes(embodiment: Embodiment, model_config: Pi05Config) -> None:
+    """FiLM reads each joint's axis from its descriptor; when every action joint's axis reads the same in
+    its own frame (an MJCF that writes every axis as z in rotated bodies), those columns tell FiLM nothing."""
+    morphology = model_config.morphology
+    axes = {joint.axis for joint in embodiment.joints}
+    if morphology.film and morphology.axis_frame == "joint" and len(embodiment.joints) > 1 and len(axes) == 1:
+        warnings.warn(
+            f"embodiment {embodiment.name!r}: every joint axis reads {axes.pop()} in its joint frame, so FiLM sees "
+            "no axis information; set --model.morphology.axis_frame=base to read the axes in the base frame "
+            "(docs/design/embodiment.md)",
+            stacklevel=2,
+        )
 
 
 def axis_frame_of(model_config: Pi05Config) -> str:
@@ -86,6 +118,7 @@ def load_embodiments(config: TrainConfig) -> dict[str, Embodiment]:
                 spec.embodiment, action_joints=joints, axis_frame=axis_frame_of(model_config)
             )
             selections[spec.embodiment] = spec.action_joints
+            warn_uniform_axes(out[spec.embodiment], model_config)
         elif selections[spec.embodiment] != spec.action_joints:
             raise ConfigError(
                 f"embodiment {spec.embodiment!r} is bound with two action_joints selections; "
