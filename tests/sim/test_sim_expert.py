@@ -1,4 +1,4 @@
-"""Scripted experts: >= 8/10 seeded successes per built-in task (the README reports 100 seeds),
+"""Scripted experts: >= 8/10 seeded successes per built-in task (docs/results.md reports 200 seeds),
 grasping by contact only (the object is a free body throughout, no weld constraints)."""
 
 import mujoco

@@ -26,7 +26,7 @@ the quickstart, which trains 6000 steps of the same config). The sim presets rea
 `data/<embodiment>_<task>` (override `--datasets.N.root=...` to point elsewhere): the state track's
 with `--obs-mode state`, the rgb track's with `--obs-mode rgb --image-size 64`. The Panda predicts
 joint targets relative to its state (`delta`, gripper absolute) at DROID's 15 Hz, the SO-101 and the
-G1 absolute joint positions, as their datasets (docs/design/learning.md has what each choice measured).
+G1 absolute joint positions, as their datasets (docs/design/learning.md says why, docs/results.md what each choice measured).
 """
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ _PAPER = dict(
 # state and the environment state as continuous prefix tokens and no camera; the rgb track reads
 # both cameras at 64 px (the objects are more than a few pixels there).
 # lr 2e-3 (chosen on the baseline alone): the quickstart's baseline went from 40.5 % Avg SR at 1e-3 to
-# 50 % at 2e-3, same data, steps and seeds (docs/design/learning.md).
+# 50 % at 2e-3, same data, steps and seeds (docs/results.md, "The policy").
 _SIM = dict(finetune="full", lr=2e-3, min_lr=2e-4, warmup_steps=200, ema_decay=0.999, log_interval=50, num_workers=0)
 _SIM_STATE = dict(
     _SIM,
@@ -116,7 +116,7 @@ _SIM_STATE = dict(
 # The rgb track starts from a tower pretrained to find the objects in rendered layouts, trains it
 # at a 20th of the policy's lr, and co-trains the localisation head (chosen on the baseline alone:
 # 5.3 % macro from scratch, 26.7-27.7 % with the tower frozen, 32.0-38.0 % at vision_lr 1e-4;
-# docs/design/learning.md). `morphformer pretrain-vision --config <preset>` writes the tower
+# docs/results.md, "The image track"). `morphformer pretrain-vision --config <preset>` writes the tower
 # to the preset's init_vision path, as `morphformer collect` writes its data/ folders.
 _SIM_RGB = dict(
     _SIM,

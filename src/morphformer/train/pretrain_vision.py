@@ -2,7 +2,7 @@
 
 PaliGemma's SigLIP comes pretrained (localisation among its tasks); the CPU benchmark trains its
 small tower from scratch, and 200 demonstrations per task are too few layouts to learn where the
-objects are from (docs/design/learning.md, "The image track"). Rendering a layout costs
+objects are from (docs/results.md, "The image track"). Rendering a layout costs
 milliseconds, so this command renders the first frame of `scenes` layouts of each sim task (both
 cameras; seeds from 1,000,000 like the collected demonstrations), optionally adds every
 `frame_stride`-th frame of recorded image datasets (the arm in view, the object in the gripper),
