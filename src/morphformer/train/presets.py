@@ -11,6 +11,7 @@ baseline. The protocols are data, one row each:
 | g1_dex1_fullft      | pi05  | Full-FT   | 8  | 32 | 60k   | Unitree G1 Dex1 (g1_dex1)                  |
 | droid_so101_apft    | pi05  | AP-FT     | 32 | 16 | 125k  | DROID 1/8 (panda: 8) + leisaac orange (so101: 2) |
 | sim_panda           | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks      |
+| sim_so101           | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: so101's task         |
 | sim_panda_so101     | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks (8) + so101 (2) |
 | sim_g1              | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: g1_dex1's task       |
 | sim_*_rgb           | small | Full-FT   | 16 | 16 | 6k    | the same tasks, rgb track (cameras at 64 px) |
@@ -25,7 +26,7 @@ the quickstart, which trains 6000 steps of the same config). The sim presets rea
 `data/<embodiment>_<task>` (override `--datasets.N.root=...` to point elsewhere): the state track's
 with `--obs-mode state`, the rgb track's with `--obs-mode rgb --image-size 64`. The Panda predicts
 joint targets relative to its state (`delta`, gripper absolute) at DROID's 15 Hz, the SO-101 and the
-G1 absolute joint positions, as their datasets (docs/design/learning.md has what each choice measured).
+G1 absolute joint positions, as their datasets (docs/design/learning.md says why, docs/results.md what each choice measured).
 """
 
 from __future__ import annotations
@@ -84,6 +85,7 @@ SIM_PANDA = tuple(("panda", t, 1.0) for t in SIM_PANDA_TASKS)
 SIM_PANDA_SO101 = tuple(("panda", t, 8 / len(SIM_PANDA_TASKS)) for t in SIM_PANDA_TASKS) + (
     ("so101", "orange_on_plate", 2.0),
 )
+SIM_SO101 = (("so101", "orange_on_plate", 1.0),)
 SIM_G1 = (("g1_dex1", "red_block_in_yellow_box", 1.0),)
 
 _PAPER = dict(
@@ -101,7 +103,7 @@ _PAPER = dict(
 # state and the environment state as continuous prefix tokens and no camera; the rgb track reads
 # both cameras at 64 px (the objects are more than a few pixels there).
 # lr 2e-3 (chosen on the baseline alone): the quickstart's baseline went from 40.5 % Avg SR at 1e-3 to
-# 50 % at 2e-3, same data, steps and seeds (docs/design/learning.md).
+# 50 % at 2e-3, same data, steps and seeds (docs/results.md, "The policy").
 _SIM = dict(finetune="full", lr=2e-3, min_lr=2e-4, warmup_steps=200, ema_decay=0.999, log_interval=50, num_workers=0)
 _SIM_STATE = dict(
     _SIM,
@@ -114,7 +116,7 @@ _SIM_STATE = dict(
 # The rgb track starts from a tower pretrained to find the objects in rendered layouts, trains it
 # at a 20th of the policy's lr, and co-trains the localisation head (chosen on the baseline alone:
 # 5.3 % macro from scratch, 26.7-27.7 % with the tower frozen, 32.0-38.0 % at vision_lr 1e-4;
-# docs/design/learning.md). `morphformer pretrain-vision --config <preset>` writes the tower
+# docs/results.md, "The image track"). `morphformer pretrain-vision --config <preset>` writes the tower
 # to the preset's init_vision path, as `morphformer collect` writes its data/ folders.
 _SIM_RGB = dict(
     _SIM,
@@ -161,6 +163,7 @@ PROTOCOLS: dict[str, TrainConfig] = {
         datasets=droid_so101_mixture(),
     ),
     **_sim_protocols("sim_panda", SIM_PANDA),
+    **_sim_protocols("sim_so101", SIM_SO101),
     **_sim_protocols("sim_panda_so101", SIM_PANDA_SO101),
     **_sim_protocols("sim_g1", SIM_G1),
     "sim_tiny": TrainConfig(
