@@ -21,17 +21,19 @@ HEADLINE_TABLES_FIRST = [
     "film_axis_frame",
     "env_state_input",
 ]
+PAPER_PROTOCOL = ["sim_base", "droid_variants_apft", "multi_embodiment_apft", "g1_variants_base"]
+BASES = {study.base for study in STUDIES.values() if study.base}
 
 
 def _jobs(study):
     return plan(study, RunOptions(out=Path("results"), work=Path("runs"), seeds=1, trials=study.budget.trials))
 
 
-def test_there_are_nine_studies_headline_tables_first():
-    assert list(STUDIES) == HEADLINE_TABLES_FIRST
+def test_the_from_scratch_studies_come_first_then_the_paper_protocol():
+    assert list(STUDIES) == HEADLINE_TABLES_FIRST + PAPER_PROTOCOL
 
 
-@pytest.mark.parametrize("name", HEADLINE_TABLES_FIRST)
+@pytest.mark.parametrize("name", HEADLINE_TABLES_FIRST + PAPER_PROTOCOL)
 def test_every_condition_is_a_valid_config_and_no_two_train_the_same_model(name):
     jobs = _jobs(STUDIES[name])
     configs = [(job.config.model, [(d.embodiment, d.root) for d in job.config.datasets]) for job in jobs]
@@ -46,7 +48,9 @@ def test_every_condition_is_a_valid_config_and_no_two_train_the_same_model(name)
 def test_the_headline_studies_train_two_seeds_and_a_calibrated_budget_says_how_it_was_chosen():
     assert STUDIES["droid_variants"].seeds >= 2 and STUDIES["multi_embodiment"].seeds >= 2
     for study in STUDIES.values():
-        if study.budget.calibrated:  # docs/design/study.md: on the reference alone, its SR within 30-70 %
+        if study.name in BASES:  # a base trains to its plateau, not into the band
+            assert "plateau" in study.budget.note
+        elif study.budget.calibrated:  # docs/design/study.md: on the reference alone, its SR within 30-70 %
             assert "baseline alone" in study.budget.note and "%" in study.budget.note, study.name
         else:
             assert study.budget.note, study.name
@@ -149,3 +153,43 @@ def test_an_ablation_takes_its_headline_studys_budget_and_one_of_its_rows_is_tha
     mine = next(job for job in _jobs(ablation) if job.condition.name == own_row)
     theirs = next(job for job in _jobs(source) if job.condition.name == row)
     assert mine.config.model == theirs.config.model and mine.config.datasets == theirs.config.datasets
+
+
+@pytest.mark.parametrize("name", ["droid_variants_apft", "multi_embodiment_apft", "g1_variants_base"])
+def test_the_paper_protocol_fine_tunes_every_row_from_the_base_on_the_seeds_own_subset(name):
+    from morphformer.study.runner import base_run_dir
+
+    study = STUDIES[name]
+    assert study.base == "sim_base" and study.budget.subset == 0.125
+    jobs = plan(study, RunOptions(out=Path("results"), work=Path("runs/x"), seeds=2, trials=10))
+    for job in jobs:
+        c = job.config
+        assert c.init_weights == str(base_run_dir("sim_base", Path("runs/x"))) == "runs/sim_base/base/seed_0"
+        assert {(d.episode_fraction, d.episode_seed) for d in c.datasets} == {(0.125, job.seed)}
+        assert c.finetune == ("full" if name == "g1_variants_base" else "apft")
+        m = c.model.morphology
+        if m.kinematic_tokens:  # the paper's encoder, the zero-init gate, Soft-Mask from zero
+            assert m.encoder == "lin_swiglu_lin" and m.kt_gate and "lin_swiglu_lin" in job.condition.label
+            assert m.topology_init == "zero"
+            assert m.kt_attend_actions is not job.condition.name.endswith("_blind")
+        assert job.made_with()["train"]["init_weights"] == "study sim_base"
+
+
+def test_the_base_trains_on_no_studys_tasks_and_its_tokenizer_covers_every_sim_prompt():
+    from morphformer.sim.tasks import TASKS
+    from morphformer.train.presets import get_config
+
+    base = get_config("sim_base")
+    base_tasks = {(d.embodiment, d.repo_id) for d in base.datasets}
+    assert {e for e, _ in base_tasks} == {"panda", "so101", "g1_dex1"} and len(base_tasks) == 12
+    for study in STUDIES.values():
+        if study.name not in BASES:
+            assert not base_tasks & {(d.embodiment, d.repo_id) for j in _jobs(study) for d in j.config.datasets}
+    assert set(base.prompts) == {t.instruction for t in TASKS.values()}
+
+
+def test_a_subset_keeps_at_least_one_demonstration():
+    with pytest.raises(StudyError, match="subset"):
+        Budget(demos=4, train_steps=10, trials=1, subset=0.1)
+    with pytest.raises(StudyError, match="subset"):
+        Budget(demos=4, train_steps=10, trials=1, subset=1.5)

@@ -193,3 +193,51 @@ def test_a_run_can_be_limited_to_some_conditions_such_as_the_baseline_for_calibr
             SMOKE,
             runner.RunOptions(out=results.Path("r"), work=results.Path("w"), seeds=1, trials=4, conditions=("kt_mix",)),
         )
+
+
+TINY_BASE = Study(
+    name="tiny_base",
+    title="a tiny base",
+    conditions=(Condition("base", "sim_panda/baseline", "pi0.5 base", train_tasks=("can_in_mug",)),),
+    budget=Budget(demos=2, train_steps=2, trials=2, calibrated=True),
+    overrides=("batch_size=4", "prompts=[put the cube in the bowl]"),
+    evaluation=Evaluation(num_envs=2, block=2, max_steps=5),
+)
+ON_BASE = Study(
+    name="on_base",
+    title="two conditions fine-tuned from the tiny base",
+    conditions=(
+        Condition("baseline", "sim_panda/baseline", "pi0.5", train_tasks=("cube_in_bowl",)),
+        Condition(
+            "kt", "sim_panda/kt", "KT", overrides=("--model.morphology.kt_gate=true",), train_tasks=("cube_in_bowl",)
+        ),
+    ),
+    budget=Budget(demos=4, subset=0.5, train_steps=2, trials=2, calibrated=True),
+    overrides=("batch_size=4", "--finetune=apft"),
+    evaluation=Evaluation(num_envs=2, block=2, max_steps=5),
+    base="tiny_base",
+)
+
+
+def test_a_study_on_a_base_builds_the_base_once_and_fine_tunes_every_condition_from_it(tmp_path, monkeypatch):
+    from morphformer.study import definitions
+
+    monkeypatch.setitem(definitions.STUDIES, "tiny_base", TINY_BASE)
+    options = runner.RunOptions(
+        out=tmp_path / "results" / "on_base", work=tmp_path / "work" / "on_base", seeds=1, trials=2
+    )
+    trainings = _counting(monkeypatch, "train_job")
+    runner.run_study(ON_BASE, options, log=lambda message: None)
+    assert [job.condition.name for (job,) in trainings] == ["base", "baseline", "kt"]
+    assert (tmp_path / "results" / "tiny_base" / "base" / "seed_0" / results.SUMMARY_FILE).is_file()
+    base_weights = checkpoint.evaluated_weights(
+        checkpoint.resolve_checkpoint(tmp_path / "work" / "tiny_base" / "base" / "seed_0")
+    )
+    for (job,) in trainings[1:]:
+        assert job.config.init_weights == str(tmp_path / "work" / "tiny_base" / "base" / "seed_0")
+        assert [d.episode_fraction for d in job.config.datasets] == [0.5]
+        trained = checkpoint.load_weights(checkpoint.resolve_checkpoint(job.config.run_dir))
+        key = "vlm.layers.0.self_attn.q_proj.weight"  # frozen under AP-FT: exactly the base's
+        assert torch.equal(trained[key], base_weights[key])
+    runner.run_study(ON_BASE, options, log=lambda message: None)  # finished: nothing is trained again
+    assert len(trainings) == 3

@@ -5,8 +5,9 @@ import torch
 from safetensors.torch import load_file, save_file
 from train_helpers import write_config
 
+from morphformer.embodiment.core import EmbodimentBatch
 from morphformer.errors import CheckpointError, ConfigError
-from morphformer.model import Pi05Policy
+from morphformer.model import Observation, Pi05Policy
 from morphformer.train.config import TrainConfig
 from morphformer.train.presets import load_config
 from morphformer.train.trainer import frozen_modules, train
@@ -166,3 +167,72 @@ def test_vision_lr_is_refused_where_the_tower_is_not_trained():
         TrainConfig(finetune="apft", vision_lr=1e-5)
     with pytest.raises(ConfigError, match="vision_lr must be a number > 0"):
         TrainConfig(vision_lr=0.0)
+
+
+def test_a_run_from_a_base_checkpoint_starts_as_the_base_and_keeps_its_tokenizer_and_statistics(tmp_path, datasets):
+    """`init_weights` naming a morphformer run: its EMA weights, tokenizer and statistics; a gated
+    variant then samples exactly the base's actions before its first step (AP-FT, zero-init modules)."""
+    from morphformer.data.normalize import load_norm_stats
+    from morphformer.data.tokenizer import load_tokenizer
+    from morphformer.policy import load_policy
+    from morphformer.train import bindings
+    from morphformer.train.trainer import _tokenizer_and_stats, load_initial_weights, open_datasets
+
+    path = write_config(tmp_path / "a.yaml", datasets, steps=2, save_interval=2, warmup_steps=0, lr=1e-2)
+    base_config = load_config(
+        str(path), [f"--output_dir={tmp_path / 'base'}", "--ema_decay=0.5", "--prompts=[extra words]"]
+    )
+    base = train(base_config, show_progress=False)
+    assert {"extra", "words"} <= set(load_tokenizer(base).ids)
+    config = load_config(
+        str(write_config(tmp_path / "b.yaml", datasets, preset="sim_tiny/kt_mix_film", steps=1)),
+        ["--finetune=apft", "--model.morphology.kt_gate=true", f"--init_weights={tmp_path / 'base'}"],
+    )
+    torch.manual_seed(7)
+    policy = Pi05Policy(config.model).eval()
+    load_initial_weights(policy, config, None, report=False)
+    reference = load_policy(base)  # the base as `eval` runs it: its EMA weights
+    embodiments = bindings.load_embodiments(config)
+    tokenizer, stats = _tokenizer_and_stats(config, config.model, open_datasets(config, embodiments, 16), None)
+    assert tokenizer.vocab == load_tokenizer(base).vocab and stats.keys() == load_norm_stats(base).keys()
+    g = torch.Generator().manual_seed(1)
+    size = config.model.vision.image_size
+    obs = Observation(
+        images={"scene": torch.rand(2, 3, size, size, generator=g) * 2 - 1},
+        image_masks={"scene": torch.ones(2, dtype=torch.bool)},
+        tokens=torch.randint(0, tokenizer.vocab_size, (2, 8), generator=g),
+        token_mask=torch.ones(2, 8, dtype=torch.bool),
+    )
+    noise = torch.randn(2, config.model.horizon, 32, generator=g)
+    joints = EmbodimentBatch.from_embodiments([embodiments["panda"], embodiments["so101"]])
+    with torch.no_grad():
+        ours = policy.sample_actions(obs, joints, noise=noise, num_steps=2)
+        theirs = reference.model.sample_actions(obs, None, noise=noise, num_steps=2)
+    assert torch.allclose(ours, theirs, atol=1e-6, rtol=0)
+
+
+def test_a_base_whose_tokenizer_lacks_a_task_word_is_refused_before_anything_is_written(tmp_path, datasets):
+    base = train(
+        load_config(
+            str(write_config(tmp_path / "a.yaml", datasets, steps=1, save_interval=1, warmup_steps=0)),
+            [f"--output_dir={tmp_path / 'base'}"],
+        ),
+        show_progress=False,
+    )
+    from morphformer.data.tokenizer import WordTokenizer
+
+    WordTokenizer.from_tasks(["put the cube"]).save(base)  # a base that never saw "bowl"
+    config = load_config(
+        str(write_config(tmp_path / "b.yaml", datasets, steps=1)),
+        [f"--init_weights={tmp_path / 'base'}", f"--output_dir={tmp_path / 'run'}"],
+    )
+    with pytest.raises(ConfigError, match="lacks the words bowl"):
+        train(config, show_progress=False)
+    assert not (tmp_path / "run").exists()
+
+
+def test_apft_freezes_the_continuous_prefix_tokens_too():
+    policy = Pi05Policy(load_config("sim_panda").model)
+    frozen = {id(p) for m in frozen_modules(policy, "apft") for p in m.parameters()}
+    assert all(id(p) in frozen for m in (policy.state_proj, policy.env_state_proj) for p in m.parameters())
+    assert not any(id(p) in frozen for p in policy.expert.parameters())

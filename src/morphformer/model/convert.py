@@ -67,7 +67,10 @@ DISCARDED: dict[str, str] = {
     "paligemma_with_expert.gemma_expert.lm_head.weight": "the action expert never decodes tokens",
     "paligemma_with_expert.gemma_expert.model.embed_tokens.weight": "the action expert embeds no tokens",
 }
-OUR_PREFIXES = tuple(dict.fromkeys(ours.split(".")[0] + "." for _, ours in KEY_MAP)) + ("morphology.",)
+# Our own modules with no pi0.5 counterpart (the morphology, the sim's continuous prefix tokens and
+# localisation head): only our checkpoints hold them, in our keys.
+OWN_MODULES = ("morphology.", "state_proj.", "env_state_proj.", "localization.", "localization_proj.")
+OUR_PREFIXES = tuple(dict.fromkeys(ours.split(".")[0] + "." for _, ours in KEY_MAP)) + OWN_MODULES
 
 
 @dataclass(frozen=True)

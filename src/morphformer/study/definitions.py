@@ -103,11 +103,16 @@ class Budget:
     curve_trials: int = 0  # trials per task at each earlier point
     calibrated: bool = False
     note: str = ""  # how the numbers were chosen
+    # Each training seed trains on this seeded share of every task's `demos` (the paper's DROID 1/8);
+    # seed k draws the same share for every condition, so one seed index is one paired comparison.
+    subset: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("demos", "train_steps", "trials", "curve_points"):
             if getattr(self, name) < 1:
                 raise StudyError(f"budget {name} must be >= 1, got {getattr(self, name)}")
+        if not 0 < self.subset <= 1 or round(self.demos * self.subset) < 1:
+            raise StudyError(f"budget subset must be in (0, 1] and keep >= 1 of {self.demos} demos, got {self.subset}")
         if self.train_steps % self.curve_points:
             raise StudyError(
                 f"budget: train_steps {self.train_steps} is not a multiple of curve_points {self.curve_points}"
@@ -149,6 +154,9 @@ class Study:
     overrides: tuple[str, ...] = ()  # for every condition, before its own
     evaluation: Evaluation = Evaluation()
     paper_metric: str = AVG  # what the conditions' paper_sr are: "Avg" or "Macro"
+    # The paper's protocol: every condition fine-tunes from this study's final checkpoint (a base
+    # study of one condition and seed, e.g. `sim_base`), which `study run` builds first if missing.
+    base: str | None = None
 
     def __post_init__(self) -> None:
         names = [c.name for c in self.conditions]
@@ -165,6 +173,8 @@ class Study:
                         )
         if self.seeds < 1:
             raise StudyError(f"study {self.name}: seeds must be >= 1, got {self.seeds}")
+        if self.base == self.name:
+            raise StudyError(f"study {self.name}: a study cannot fine-tune from itself")
 
     @property
     def reference(self) -> Condition:
@@ -441,6 +451,113 @@ ENV_STATE_INPUT = Study(
     ),
 )
 
+# ---- the paper's protocol: a pretrained base, then fine-tuning on a data subset -------------------
+# The base (the paper's pi05-base) is a study of its own, one condition and seed: Full-FT of the
+# baseline on the base corpus (sim/tasks.py BASE_TASKS, four tasks per robot that no study trains or
+# evaluates on). Every condition of a `base=` study starts from its final checkpoint.
+SIM_BASE = Study(
+    name="sim_base",
+    title="The benchmark's pi05-base: Full-FT on the base corpus (4 tasks per robot that no study uses)",
+    conditions=(Condition("base", "sim_base", "pi0.5 base, Full-FT"),),
+    budget=Budget(
+        demos=150,
+        train_steps=30_000,
+        trials=100,
+        curve_points=6,
+        curve_trials=30,
+        calibrated=True,
+        note="A base is trained to its plateau (its learning curve shows whether it got there), not into the "
+        "30-70 % band; 150 demonstrations per task, more than any study's 100.",
+    ),
+)
+
+# The paper's rows as the paper ran them: its KT rows use the lin_swiglu_lin encoder (appendix
+# table: KT 36.0, KT + Mix 36.9, KT + Mix + FiLM 47.1), its main Soft-Mask row the zero init. Every
+# KT row reads its tokens through the zero-init gate (`kt_gate`), so at step 0 each variant samples
+# exactly the base's actions. Beyond the paper: KT + Mix with the kinematic tokens blind to the action
+# tokens (`kt_attend_actions=false`), where the joint-to-joint mask can bind.
+_PAPER_KT = ("--model.morphology.encoder=lin_swiglu_lin", "--model.morphology.kt_gate=true")
+_BLIND = ("--model.morphology.kt_attend_actions=false",)
+
+
+def _paper_rows(protocol: str, rows: tuple[tuple[str, str, float | None], ...]) -> tuple[Condition, ...]:
+    """`_variants` with the paper's encoder and the gate on every KT row, Soft-Mask at zero init."""
+    return tuple(
+        replace(
+            c,
+            label=c.label if c.name == "baseline" else f"{c.label} (lin_swiglu_lin)",
+            overrides=()
+            if c.name == "baseline"
+            else (*_PAPER_KT, *(("--model.morphology.topology_init=zero",) if c.name == "kt_soft" else ())),
+        )
+        for c in _variants(protocol, rows)
+    )
+
+
+def _blind_rows(protocol: str) -> tuple[Condition, ...]:
+    return tuple(
+        Condition(
+            f"{variant}_blind",
+            f"{protocol}/{variant}",
+            f"{label} (lin_swiglu_lin), KT blind to actions",
+            overrides=(*_PAPER_KT, *_BLIND),
+        )
+        for variant, label in (("kt_mix", "KT + Mix-Mask"), ("kt_mix_film", "KT + Mix-Mask + FiLM"))
+    )
+
+
+_BLIND_COMPARISONS = tuple(
+    Comparison(f"{variant}_blind", variant, "the mask binds once the tokens cannot read the actions, if higher")
+    for variant in ("kt_mix", "kt_mix_film")
+)
+# Until each is chosen on its baseline alone from the baseline's learning curve (the last two points
+# within noise: its plateau), the paper-protocol studies run only with --allow-uncalibrated.
+_PROTOCOL_PLACEHOLDER = Budget(
+    demos=200,
+    subset=0.125,
+    train_steps=4000,
+    trials=300,
+    curve_points=4,
+    curve_trials=100,
+    note="placeholder: 200 demos per task, each seed's 1/8 (25), 4000 steps; not chosen on the baseline yet",
+)
+DROID_VARIANTS_APFT = Study(
+    name="droid_variants_apft",
+    title="Single-embodiment results on DROID under the paper's protocol (pretrained base, AP-FT, 1/8 of the data)",
+    conditions=(*_paper_rows("sim_panda", _DROID_ROWS), *_blind_rows("sim_panda")),
+    budget=_PROTOCOL_PLACEHOLDER,
+    seeds=6,
+    overrides=("--finetune=apft",),
+    base="sim_base",
+    claims=DROID_VARIANTS.claims,
+    comparisons=_BLIND_COMPARISONS,
+)
+MULTI_EMBODIMENT_APFT = Study(
+    name="multi_embodiment_apft",
+    title="Multi-embodiment results on Panda-SO101 under the paper's protocol (pretrained base, AP-FT, 1/8 of the data)",
+    conditions=tuple(
+        replace(c, overrides=_PAPER_KT, label=f"{c.label} (lin_swiglu_lin)") if "kt" in c.name else c
+        for c in MULTI_EMBODIMENT.conditions
+    ),
+    budget=_PROTOCOL_PLACEHOLDER,
+    seeds=6,
+    overrides=("--finetune=apft",),
+    base="sim_base",
+    paper_metric="Macro",
+    claims=MULTI_EMBODIMENT.claims,
+    comparisons=MULTI_EMBODIMENT.comparisons,
+)
+# The paper fine-tunes its G1 rows with Full-FT.
+G1_VARIANTS_BASE = Study(
+    name="g1_variants_base",
+    title="Single-embodiment results on Unitree G1 Dex1 under the paper's protocol (pretrained base, Full-FT, 1/8 of the data)",
+    conditions=_paper_rows("sim_g1", _G1_ROWS),
+    budget=_PROTOCOL_PLACEHOLDER,
+    seeds=3,
+    base="sim_base",
+    claims=G1_VARIANTS.claims,
+)
+
 # The headline tables first: `study list` shows them in this order.
 STUDIES: dict[str, Study] = {
     s.name: s
@@ -454,6 +571,10 @@ STUDIES: dict[str, Study] = {
         ENCODERS,
         FILM_AXIS_FRAME,
         ENV_STATE_INPUT,
+        SIM_BASE,
+        DROID_VARIANTS_APFT,
+        MULTI_EMBODIMENT_APFT,
+        G1_VARIANTS_BASE,
     )
 }
 

@@ -86,6 +86,8 @@ class Job:
         train.pop("output_dir")
         for spec in train["datasets"]:
             spec.pop("root")
+        if self.study.base is not None:  # the base by name, not where this machine keeps it
+            train["init_weights"] = f"study {self.study.base}"
         return {
             "study": self.study.name,
             "condition": self.condition.name,
@@ -145,9 +147,15 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
             raise StudyError(
                 f"condition {condition.name}: {condition.preset} reads cameras; studies run the state track (sim_* presets)"
             )
-    datasets = tuple(dataclasses.replace(spec, root=str(Path(work) / "data" / f"{e}_{t}")) for spec, (e, t) in chosen)
-    config = with_overrides(preset.replace(datasets=datasets), [*study.overrides, *condition.overrides])
     budget, steps = study.budget, study.budget.train_steps
+    # The seed's own share of the demos (the same for every condition of this seed index).
+    subset = dict(episode_fraction=budget.subset, episode_seed=seed) if budget.subset < 1 else {}
+    datasets = tuple(
+        dataclasses.replace(spec, root=str(Path(work) / "data" / f"{e}_{t}"), **subset) for spec, (e, t) in chosen
+    )
+    config = with_overrides(preset.replace(datasets=datasets), [*study.overrides, *condition.overrides])
+    if study.base is not None:
+        config = config.replace(init_weights=str(base_run_dir(study.base, work)))
     curves = budget.curve_points > 1
     return config.replace(
         name=f"study/{study.name}/{condition.name}",
@@ -160,6 +168,25 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
         log_interval=max(1, min(config.log_interval, steps // 100)),
         output_dir=str(Path(work) / condition.name / f"seed_{seed}"),
     )
+
+
+def base_options(study: Study, options: RunOptions) -> tuple[Study, RunOptions]:
+    """The base study a `base=` study fine-tunes from, with its folders beside the study's own
+    (`<out>/../<base>`, `<work>/../<base>`): one base shared by every study, condition and seed."""
+    from morphformer.study.definitions import get_study
+
+    base = get_study(study.base)
+    if base.base is not None or len(base.conditions) != 1:
+        raise StudyError(f"study {study.name}: its base {base.name} must be one condition trained from scratch")
+    out, work = Path(options.out).parent / base.name, Path(options.work).parent / base.name
+    return base, RunOptions(out, work, 1, base.budget.trials, options.workers)
+
+
+def base_run_dir(base: str, work: Path) -> Path:
+    """The run folder of base study `base`'s one condition, seed 0, next to the study's `work`."""
+    from morphformer.study.definitions import get_study
+
+    return Path(work).parent / base / get_study(base).reference.name / "seed_0"
 
 
 def plan(study: Study, options: RunOptions) -> list[Job]:
@@ -456,6 +483,11 @@ def run_study(study: Study, options: RunOptions, log: Callable[[str], None] = pr
         path = job.results_dir / results.CONDITION_FILE
         if path.is_file():
             results.check_condition(path, job.made_with())
+    if study.base is not None:
+        base, base_run = base_options(study, options)
+        if not all(is_finished(job) for job in plan(base, base_run)):
+            log(f"study {study.name} fine-tunes from {base.name}, which is not finished: running it first")
+            run_study(base, base_run, log, progress_stream)
     whole = estimate(study, options.seeds, options.trials)
     todo = [i for i, job in enumerate(jobs) if not is_finished(job)]
     remaining = [remaining_units(job) if i in todo else {"train": 0, "trial": 0} for i, job in enumerate(jobs)]

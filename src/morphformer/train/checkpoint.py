@@ -279,6 +279,14 @@ def load_weights(directory: Path, name: str = "model.safetensors") -> dict[str, 
         ) from err
 
 
+def evaluated_weights(directory: Path) -> dict[str, torch.Tensor]:
+    """The weights a checkpoint's policy runs with: model.safetensors with the EMA (when kept) over it."""
+    weights = load_weights(directory)
+    if (Path(directory) / "ema.safetensors").is_file():
+        weights.update(load_weights(directory, "ema.safetensors"))
+    return weights
+
+
 def load_into(policy: torch.nn.Module, weights: dict[str, torch.Tensor], where: Path, strict: bool = True) -> None:
     try:
         missing, unexpected = policy.load_state_dict(weights, strict=False)

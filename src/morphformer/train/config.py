@@ -32,7 +32,7 @@ from morphformer.model.configuration import Pi05Config, get_config
 Finetune = Literal["apft", "full"]
 # Fields a resumed run must share with the checkpoint it continues (besides the robots it binds and
 # whether `vision_lr` gives the tower a parameter group): the model, and the weights it trains.
-RESUME_FIELDS = ("model", "tokenizer", "image_slots", "finetune", "freeze_vision")
+RESUME_FIELDS = ("model", "tokenizer", "prompts", "image_slots", "finetune", "freeze_vision")
 CONFIG_FILE = "config.yaml"  # the run folder's readable copy of its config
 
 
@@ -52,6 +52,10 @@ class TrainConfig:
     # safetensors file (e.g. written by `morphformer pretrain-vision`); "" = none.
     init_vision: str = ""
     tokenizer: str = "word"  # "word" (built from the tasks) or a PaliGemma SentencePiece path / hub id
+    # Prompts the word tokenizer covers beyond the datasets' tasks: a base model's (`sim_base`) lists
+    # the tasks it will be fine-tuned on, so that fine-tuning never meets an unknown word. A run
+    # started from a morphformer checkpoint (`init_weights`) takes that checkpoint's tokenizer.
+    prompts: tuple[str, ...] = ()
     image_slots: tuple[str, ...] = ("scene", "wrist")
     finetune: Finetune = "full"  # apft: VLM (SigLIP + projector + Gemma) frozen
     # The SigLIP tower alone is not trained (LeRobot pi0's freeze_vision_encoder): with init_weights
@@ -90,7 +94,7 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         """Every field's type and range (docs/design/robustness.md); the model config checked its own."""
-        for name in ("datasets", "image_slots", "betas"):  # lists from Python callers are fine too
+        for name in ("datasets", "image_slots", "betas", "prompts"):  # lists from Python callers are fine too
             if isinstance(getattr(self, name), list):
                 object.__setattr__(self, name, tuple(getattr(self, name)))
         for name in STRING_FIELDS:
@@ -137,6 +141,8 @@ class TrainConfig:
             raise ConfigError(
                 f"image_slots must be a list of distinct camera slot names, e.g. [scene, wrist] ([] = no camera); got {self.image_slots!r}"
             )
+        if not isinstance(self.prompts, tuple) or not all(isinstance(p, str) and p for p in self.prompts):
+            raise ConfigError(f"prompts must be a list of non-empty strings; got {self.prompts!r}")
         if not isinstance(self.datasets, tuple) or not all(isinstance(d, DatasetSpec) for d in self.datasets):
             raise ConfigError(
                 f"datasets must be a list of dataset mappings (repo_id, embodiment, ...); got {self.datasets!r}"

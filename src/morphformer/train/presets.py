@@ -14,6 +14,7 @@ baseline. The protocols are data, one row each:
 | sim_so101           | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: so101's task         |
 | sim_panda_so101     | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks (8) + so101 (2) |
 | sim_g1              | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: g1_dex1's task       |
+| sim_base            | tiny  | Full-FT   | 32 | 16 | 30k   | our sim's base corpus: 4 tasks per robot that no study uses (panda, so101, g1_dex1: 4 each) |
 | sim_*_rgb           | small | Full-FT   | 16 | 16 | 6k    | the same tasks, rgb track (cameras at 64 px) |
 | sim_tiny            | tiny  | Full-FT   | 4  | 16 | 20    | panda cube_in_bowl + so101, smoke size     |
 
@@ -39,6 +40,7 @@ from morphformer.data.presets import PI05_SLOTS, droid_so101_mixture, paper_data
 from morphformer.errors import ConfigError
 from morphformer.model.configuration import MORPHOLOGY_VARIANTS
 from morphformer.model.configuration import get_config as model_config
+from morphformer.sim.tasks import BASE_TASKS, TASKS
 from morphformer.train.config import CONFIG_FILE, TrainConfig, merged, read_config_file, with_overrides
 
 PALIGEMMA_TOKENIZER = "google/paligemma-3b-pt-224"
@@ -87,6 +89,10 @@ SIM_PANDA_SO101 = tuple(("panda", t, 8 / len(SIM_PANDA_TASKS)) for t in SIM_PAND
 )
 SIM_SO101 = (("so101", "orange_on_plate", 1.0),)
 SIM_G1 = (("g1_dex1", "red_block_in_yellow_box", 1.0),)
+# The benchmark's pi05-base: the tasks no study trains or evaluates on, each robot's share equal. Its
+# word tokenizer also covers every other sim task's prompt, which fine-tuning from it then meets.
+SIM_BASE = tuple((t.embodiment, t.name, 1.0) for t in BASE_TASKS)
+SIM_PROMPTS = tuple(t.instruction for t in TASKS.values())
 
 _PAPER = dict(
     init_weights=PI05_BASE,
@@ -166,6 +172,9 @@ PROTOCOLS: dict[str, TrainConfig] = {
     **_sim_protocols("sim_so101", SIM_SO101),
     **_sim_protocols("sim_panda_so101", SIM_PANDA_SO101),
     **_sim_protocols("sim_g1", SIM_G1),
+    "sim_base": TrainConfig(
+        **{**_SIM_STATE, "steps": 30_000}, datasets=sim_datasets(SIM_BASE, "state"), prompts=SIM_PROMPTS
+    ),
     "sim_tiny": TrainConfig(
         model=model_config("tiny"),
         batch_size=4,

@@ -29,8 +29,8 @@ from torch import nn
 
 from morphformer.data.dataset import EmbodimentDataset
 from morphformer.data.mixture import MixtureDataset, make_loader, make_sampler
-from morphformer.data.normalize import EmbodimentStats, load_norm_stats
-from morphformer.data.tokenizer import load_tokenizer, make_tokenizer
+from morphformer.data.normalize import NORM_STATS_FILE, EmbodimentStats, load_norm_stats
+from morphformer.data.tokenizer import WordTokenizer, load_tokenizer, make_tokenizer, split_words
 from morphformer.data.transforms import PolicyBatch, random_shift
 from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedError
 from morphformer.model import Pi05Policy
@@ -74,13 +74,37 @@ def load_vision(policy: Pi05Policy, path: str) -> None:
     policy.vision.load_state_dict(tower)
 
 
+def base_checkpoint(config: TrainConfig) -> Path | None:
+    """The morphformer checkpoint `init_weights` names (a step or run folder), else None (pi0.5
+    weights from a file or the hub, or a random init). A run from such a base starts from its
+    evaluated (EMA) weights and takes its tokenizer and statistics (`_tokenizer_and_stats`)."""
+    path = Path(config.init_weights).expanduser() if config.init_weights else None
+    if path is None or not path.is_dir():
+        return None
+    try:
+        step = ckpt.resolve_checkpoint(path)
+    except CheckpointError:  # a folder of pi0.5 safetensors (LeRobot's pretrained_model/ has no stats)
+        return None
+    return step if (step / NORM_STATS_FILE).is_file() else None
+
+
 def load_initial_weights(policy: Pi05Policy, config: TrainConfig, start_dir: Path | None, report: bool) -> None:
     """The run's starting weights into `policy`: a checkpoint to resume from (`start_dir`), else
-    `init_weights` (pi0.5 weights) and `init_vision` (a vision tower) over its random init."""
+    `init_weights` (pi0.5 weights, or a morphformer base checkpoint's EMA weights; morphology
+    modules the base lacks keep their zero init) and `init_vision` (a vision tower) over its random init."""
     if start_dir is not None:
         ckpt.load_into(policy, ckpt.load_weights(start_dir), start_dir)
         return
-    if config.init_weights:
+    base = base_checkpoint(config)
+    if base is not None:
+        loaded = load_pretrained(policy, ckpt.evaluated_weights(base))
+        if report:
+            print(
+                f"init_weights {base}: {len(loaded.loaded)} tensors loaded (EMA where kept), "
+                f"{len(loaded.newly_initialised)} newly initialised",
+                file=sys.stderr,
+            )
+    elif config.init_weights:
         loaded = load_pretrained(policy, resolve_weights(config.init_weights))
         if report:
             print(
@@ -100,10 +124,11 @@ def shifted_images(batch: PolicyBatch, pad: int) -> PolicyBatch:
 
 
 def frozen_modules(policy: Pi05Policy, finetune: str, freeze_vision: bool = False) -> list[nn.Module]:
-    """AP-FT freezes the VLM (SigLIP + projector + Gemma); the expert, action/time projections and
+    """AP-FT freezes the VLM (SigLIP + projector + Gemma, and whatever else embeds the prefix); the expert, action/time projections and
     morphology modules train. Full-FT freezes nothing but, with `freeze_vision`, the SigLIP tower."""
-    if finetune == "apft":
-        return [policy.vision, policy.projector, policy.vlm]
+    if finetune == "apft":  # the whole prefix: with the sim's continuous tokens, their projections too
+        prefix = (policy.state_proj, policy.env_state_proj, policy.localization, policy.localization_proj)
+        return [policy.vision, policy.projector, policy.vlm, *(m for m in prefix if m is not None)]
     return [policy.vision] if freeze_vision else []
 
 
@@ -247,11 +272,28 @@ class _Logger:
 
 
 def _tokenizer_and_stats(config: TrainConfig, model_config, datasets: list[EmbodimentDataset], start_dir: Path | None):
-    """A resumed run keeps its checkpoint's tokenizer and statistics; a fresh run builds them."""
+    """A resumed run keeps its checkpoint's tokenizer and statistics; a run from a base checkpoint
+    takes the base's tokenizer (every task's words must be in it) and the base's statistics of the
+    robots it knows (its frozen prefix reads states as the base normalised them), computing the
+    others'; a fresh run builds both."""
+    tasks = [t for d in datasets for t in d.tasks]
+    base = base_checkpoint(config)
     if start_dir is not None:
         tokenizer, norm_stats = load_tokenizer(start_dir), load_norm_stats(start_dir)
+    elif base is not None:
+        tokenizer, known = load_tokenizer(base), load_norm_stats(base)
+        words = {w for t in tasks for w in split_words(t.replace("_", " "))}
+        unknown = sorted(words - set(tokenizer.ids)) if isinstance(tokenizer, WordTokenizer) else []
+        if unknown:
+            raise ConfigError(
+                f"init_weights {base}: its tokenizer lacks the words {', '.join(unknown[:10])} of this run's tasks; "
+                "train the base with them in its `prompts`"
+            )
+        new = [d for d in datasets if d.embodiment.name not in known]
+        norm_stats = {**known, **(compute_norm_stats(new, config.norm_max_samples, config.seed) if new else {})}
+        norm_stats = {name: s for name, s in norm_stats.items() if name in {d.embodiment.name for d in datasets}}
     else:
-        tokenizer = make_tokenizer(config.tokenizer, [t for d in datasets for t in d.tasks], model_config.state_bins)
+        tokenizer = make_tokenizer(config.tokenizer, [*tasks, *config.prompts], model_config.state_bins)
         norm_stats = compute_norm_stats(datasets, config.norm_max_samples, config.seed)
     if tokenizer.vocab_size > model_config.vocab_size:
         raise ConfigError(
