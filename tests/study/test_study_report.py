@@ -90,7 +90,11 @@ def test_a_partial_study_is_reported_as_far_as_it_got(tmp_path):
     assert text.startswith("# Study `tiny`: a_table (partial)")
     assert "- pi0.5: 1 of 2 training seeds" in text and "- KT + Mix-Mask: not run yet" in text
     assert "- KT: 5 trials per task, not the budget's 10" in text
-    assert 'KT > pi0.5 (paper: "KT > baseline"): **reproduced**' in text
+    assert (
+        'KT > pi0.5 (paper: "KT > baseline"): **one seed: no verdict**. KT minus pi0.5: +70.0 points at training seed 0'
+        in text
+    )
+    assert "1 training seed(s) of pi0.5: the seed-to-seed variation is not measured, so no claim gets a verdict" in text
     assert (
         "## Measured beyond the paper\n\n- KT + Mix-Mask against KT (Mix-Mask added): **no results yet** (KT + Mix-Mask not run yet)."
         in text
@@ -143,3 +147,17 @@ def test_a_corrupt_summary_is_one_error_naming_the_file_and_the_fix(tmp_path):
 def test_a_report_without_any_result_says_what_to_run(tmp_path):
     with pytest.raises(StudyError, match="run `morphformer study run tiny` first"):
         write_report(STUDY, tmp_path)
+
+
+def test_the_report_says_how_much_the_seeds_vary_and_what_the_study_can_detect(tmp_path):
+    for condition, successes in (("baseline", (2, 6, 4)), ("kt", (5, 7, 9)), ("kt_mix", (5, 5, 9))):
+        for seed, k in enumerate(successes):
+            _write_seed(tmp_path, condition, seed, k)
+    text = write_report(STUDY, tmp_path).read_text()
+    # pi0.5's Avg SRs 20, 60, 40 %: SD 20 points; binomial at most sqrt(0.4 * 0.6 / 10) = 15.5 points
+    assert "Between-seed SD of pi0.5's Avg SR over its 3 seeds: 20.0 points" in text and "at most 15.5." in text
+    # KT - pi0.5 = +30, +10, +50 (SD 20); KT + Mix-Mask - KT = 0, -20, 0 (SD 11.5): pooled sqrt((400 + 133.3) / 2)
+    assert "Pooled SD of the 2 paired differences: 16.3 points (df 4)." in text
+    assert "KT minus pi0.5, paired over 3 seeds: +30.0 points, 95 % CI [-19.7, +79.7]" in text
+    assert "Per seed 50.0 vs 20.0, 70.0 vs 60.0, 90.0 vs 40.0." in text
+    assert "trial-level precision only" in text.split("## Between")[0]  # the table's legend says so

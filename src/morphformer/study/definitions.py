@@ -60,7 +60,8 @@ class Claim:
 @dataclass(frozen=True)
 class Comparison:
     """A difference the study measures that the paper does not claim: `left` against `right` on
-    `metric`, reported as higher, lower, not resolved, or flipping between seeds (verdicts.py).
+    `metric`, reported as higher, lower, no difference as large as the study's margin, or not
+    resolved (verdicts.py).
     `question` says what the difference means, e.g. "transfer if higher, interference if lower"."""
 
     left: str
@@ -149,6 +150,7 @@ class Study:
     overrides: tuple[str, ...] = ()  # for every condition, before its own
     evaluation: Evaluation = Evaluation()
     paper_metric: str = AVG  # what the conditions' paper_sr are: "Avg" or "Macro"
+    equivalence_margin: float = 5.0  # δ of the verdicts (study/verdicts.py), points of SR
 
     def __post_init__(self) -> None:
         names = [c.name for c in self.conditions]
@@ -165,6 +167,10 @@ class Study:
                         )
         if self.seeds < 1:
             raise StudyError(f"study {self.name}: seeds must be >= 1, got {self.seeds}")
+        if not 0 < self.equivalence_margin < 100:
+            raise StudyError(
+                f"study {self.name}: equivalence_margin must be in (0, 100) points, got {self.equivalence_margin}"
+            )
 
     @property
     def reference(self) -> Condition:

@@ -3,15 +3,20 @@ from its summary.json files; whatever has finished is reported, the rest marked 
 
 A cell is `SR ± Δ`: the SR pooled over the training seeds (sum of successes / sum of trials) with
 its Wilson 95 % half-width; with two or more seeds, `[lo–hi]` beside it is the range of the per-seed
-SRs. The Wilson interval treats every trial as independent and so says nothing about seed-to-seed
-variance: the range does. Bold marks the best pooled SR of a column, underline the second.
+SRs. The Wilson interval treats every trial as independent, so it is trial-level precision only and
+leaves out seed-to-seed variation. The verdicts rest on the seeds (study/verdicts.py); the report
+says how much the seeds vary and what effect the study can detect. Bold marks the best pooled SR of a
+column, underline the second.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from morphformer.errors import StudyError
 from morphformer.evaluate.report import LATEX_ESCAPE, condition_label, latex_table_head, learning_curves, rank_marks
@@ -20,7 +25,16 @@ from morphformer.evaluate.stats import SuccessRate, macro_sr, pooled
 from morphformer.files import write_atomic
 from morphformer.study.definitions import AVG, Claim, Study
 from morphformer.study.results import SUMMARY_FILE, Curve, read_curve, read_summary
-from morphformer.study.verdicts import Verdict, difference_sentence, judge, sentence
+from morphformer.study.verdicts import (
+    TARGET_MDE,
+    Verdict,
+    difference_sentence,
+    judge,
+    minimum_detectable_effect,
+    pooled_sd,
+    seeds_for,
+    sentence,
+)
 
 SeedRates = Mapping[int, Mapping[Condition, SuccessRate]]  # training seed -> per-task SR (one step)
 REPORT_FILE = "report.md"
@@ -149,7 +163,10 @@ def latex_table(study: Study, rows: Mapping[str, SeedRates]) -> str:
     header, cells = table_cells(rows)
     marks = _marks(header, cells)
     spread = "; [min--max] over the seeds" if study.seeds > 1 else ""
-    caption = f"{study.title.translate(LATEX_ESCAPE)}. Success rate (SR\\%) pooled over training seeds, Wilson 95\\% CI half-width{spread}."
+    caption = (
+        f"{study.title.translate(LATEX_ESCAPE)}. Success rate (SR\\%) pooled over training seeds, Wilson 95\\% CI "
+        f"half-width (trial-level precision only, without seed-to-seed variation){spread}."
+    )
     lines = latex_table_head(caption, "Condition", header)
     for name, row in cells.items():
         label = study.condition(name).label.translate(LATEX_ESCAPE).replace("pi0.5", r"$\pi_{0.5}$")
@@ -177,10 +194,39 @@ def verdicts(study: Study, rows: Mapping[str, SeedRates], claims: Sequence[Claim
         rates = {seed: metric_rate(r, metric) for seed, r in rows.get(name, {}).items()}
         return {seed: rate for seed, rate in rates.items() if rate is not None}
 
+    margin = study.equivalence_margin / 100
     return [
-        judge(claim, by_seed(claim.left, claim.metric), by_seed(claim.right, claim.metric))
+        judge(claim, by_seed(claim.left, claim.metric), by_seed(claim.right, claim.metric), margin=margin)
         for claim in (study.claims if claims is None else claims)
     ]
+
+
+def seed_variation(study: Study, rows: Mapping[str, SeedRates], judged: Sequence[Verdict]) -> list[str]:
+    """How much the training seeds vary: the reference's Avg SR against its binomial spread, the
+    paired differences' pooled SD, and the MDE it gives at the study's seeds."""
+    reference = [metric_rate(rates, AVG) for rates in rows.get(study.reference.name, {}).values()]
+    if len(reference) < 2:
+        return [
+            f"{len(reference)} training seed(s) of {study.reference.label}: the seed-to-seed variation is not "
+            "measured, so no claim gets a verdict (point estimates and trial-level intervals only)."
+        ]
+    p, trials = pooled(reference).sr, np.mean([r.trials for r in reference])
+    lines = [
+        f"Between-seed SD of {study.reference.label}'s Avg SR over its {len(reference)} seeds: "
+        f"{100 * np.std([r.sr for r in reference], ddof=1):.1f} points; the binomial SD of one seed's Avg at "
+        f"{trials:g} trials would be at most {100 * math.sqrt(p * (1 - p) / trials):.1f}."
+    ]
+    unique = {(frozenset((v.claim.left, v.claim.right)), v.claim.metric): v.difference for v in judged if v.difference}
+    sd, df = pooled_sd(unique.values())
+    if df:
+        n = min(d.n for d in unique.values())
+        lines.append(
+            f"Pooled SD of the {len(unique)} paired differences: {100 * sd:.1f} points (df {df}). At that SD a "
+            f"two-sided 5 % paired t-test over {n} seeds has 80 % power for effects of "
+            f"{100 * minimum_detectable_effect(sd, n):.1f} points and more (MDE, noncentral t); "
+            f"{100 * TARGET_MDE:g} points would need {seeds_for(sd)} seeds."
+        )
+    return lines
 
 
 def _pooled_curve(curves: Sequence[Curve]) -> Curve:
@@ -293,7 +339,8 @@ def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], c
         f"Budget ({status}): {budget.demos} demonstrations per task, {budget.train_steps} training steps, "
         f"{budget.trials} trials per task, {study.seeds} training seed(s). {budget.note}".rstrip(),
         "",
-        "SR % pooled over training seeds ± the Wilson 95 % half-width"
+        "SR % pooled over training seeds ± the Wilson 95 % half-width (trial-level precision only: it treats "
+        "every trial as independent and leaves out seed-to-seed variation)"
         + ("; [min–max] of the per-seed SRs" if study.seeds > 1 else "")
         + "; **bold** best, <ins>underline</ins> second.",
         "",
@@ -304,12 +351,23 @@ def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], c
     if partial:
         lines += ["Partial:", "", *(f"- {note}" for note in partial), ""]
     labels = {c.name: c.label for c in study.conditions}
+    claimed = verdicts(study, rows)
+    differences = verdicts(study, rows, [c.as_claim() for c in study.comparisons])
+    lines += [
+        "## Between training seeds",
+        "",
+        f"The training seed is the unit of replication. Each verdict pairs the two conditions seed by seed "
+        f"(a seed index gives both the same data and evaluation scenes) and rests on the mean per-seed "
+        f"difference with its 95 % Student t-interval over the seeds; δ = {study.equivalence_margin:g} points "
+        '(docs/design/study.md, "Verdict rule").',
+        "",
+        *(line for paragraph in seed_variation(study, rows, [*claimed, *differences]) for line in (paragraph, "")),
+    ]
     if study.claims:
-        lines += ["## Verdicts", "", *(f"- {sentence(v, labels)}" for v in verdicts(study, rows)), ""]
+        lines += ["## Verdicts", "", *(f"- {sentence(v, labels)}" for v in claimed), ""]
     else:
         lines += ["No ordering is claimed for this study: the table is the result.", ""]
     if study.comparisons:
-        differences = verdicts(study, rows, [c.as_claim() for c in study.comparisons])
         lines += [
             "## Measured beyond the paper",
             "",

@@ -1,100 +1,165 @@
-"""A verdict per claimed ordering, from the Wilson 95 % intervals and the training seeds.
+"""A verdict per claimed ordering, by the unit of replication: the training seed.
 
-For `a > b` (`a < b` is `b > a`), with a and b pooled over seeds and the claim's tasks:
-- reproduced: a's interval lies wholly above b's;
-- contradicted: a's interval lies wholly below b's;
-- not resolved: the intervals overlap.
-`a >= b` reads "a no worse than b": contradicted when a's interval lies wholly below b's,
-reproduced when a's SR is at least b's otherwise, not resolved when it is lower within the noise.
-With two or more training seeds, a strict ordering whose per-seed SRs point both ways (a above b
-for one seed, below for another) is not reproduced, whatever the pooled intervals say: a small
-model trained from scratch varies between seeds, and pooling would hide it. `>=` is exempt: seeds
-that disagree are what "comparable" predicts, so it is judged on the pooled SRs alone.
+The same seed index gives both conditions of a claim the same data and the same evaluation scenes,
+so the design is paired: d_k = SR_left(k) - SR_right(k) on the seeds both have, their mean, and the
+Student t 95 % interval of that mean over the seeds. In the claimed direction (`a > b`; `a < b` is
+its mirror), with δ the study's margin:
+- reproduced: the interval lies above 0;
+- contradicted: it lies below 0;
+- no effect as large as δ: it lies inside (-δ, +δ) (an equivalence test, at 2.5 % per side);
+- not resolved: otherwise.
+`a >= b` reads "a no worse than b", a non-inferiority test at margin δ: contradicted when the interval
+lies below 0 (a measurably worse), else reproduced when its lower bound is above -δ (any loss is
+smaller than δ), else not resolved.
+Fewer than two seeds in common give no interval, so no verdict ("one seed: no verdict"): the point
+estimate and the trial-level Wilson intervals only. Wilson intervals treat every trial as independent
+and know nothing of seed-to-seed variation, so they never decide.
+
+The minimum detectable effect (MDE) is the smallest true mean difference that a two-sided 5 % paired
+t-test over n seeds detects with 80 % power, at SD s of the differences: from the noncentral t,
+P(T > t_{0.975, n-1}) = 0.8 with T ~ t(n-1, noncentrality MDE * sqrt(n) / s). Rejections the other
+way are left out of the power (below 1e-5 at 80 %).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import functools
+import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
-from morphformer.evaluate.stats import SuccessRate, pooled
+import numpy as np
+from scipy import optimize, stats
+
+from morphformer.evaluate.stats import CONFIDENCE, SuccessRate, pooled
 from morphformer.study.definitions import AVG, Claim
 
 REPRODUCED = "reproduced"
 CONTRADICTED = "contradicted"
+NO_EFFECT = "no effect as large as δ"
 NOT_RESOLVED = "not resolved"
-FLIPS = "not reproduced"  # the ordering flips between training seeds
+ONE_SEED = "one seed: no verdict"
 PENDING = "no results yet"
-_SWAPPED = {"<": ">", "<=": ">="}
+POWER = 0.8
+TARGET_MDE = 0.07  # the headline claims' planning target (issue 30): seeds enough for an MDE of 7 points
+_CLAIMED_SIGN = {">": 1, ">=": 1, "<": -1, "<=": -1}
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """left - right SR (fractions) over the training `seeds` both conditions have: the mean, the SD
+    between seeds, and the 95 % Student t-interval [low, high] of the mean."""
+
+    seeds: tuple[int, ...]
+    mean: float
+    sd: float
+    low: float
+    high: float
+
+    @property
+    def n(self) -> int:
+        return len(self.seeds)
+
+
+def paired_difference(left: Mapping[int, float], right: Mapping[int, float]) -> PairedDifference | None:
+    """`left`, `right`: per training seed, an SR. None with fewer than two seeds in common."""
+    seeds = tuple(sorted(set(left) & set(right)))
+    if len(seeds) < 2:
+        return None
+    d = np.array([left[seed] - right[seed] for seed in seeds])
+    mean, sd = float(d.mean()), float(d.std(ddof=1))
+    half = _t_quantile(len(seeds) - 1, 0.5 + CONFIDENCE / 2) * sd / math.sqrt(len(seeds))
+    return PairedDifference(seeds, mean, sd, mean - half, mean + half)
+
+
+@functools.cache
+def _t_quantile(df: int, q: float) -> float:
+    return float(stats.t.ppf(q, df))
+
+
+def outcome(op: str, difference: PairedDifference, margin: float) -> str:
+    """The verdict of `left op right` on its paired difference; `margin` δ as a fraction."""
+    low, high = sorted((_CLAIMED_SIGN[op] * difference.low, _CLAIMED_SIGN[op] * difference.high))
+    if high < 0:
+        return CONTRADICTED
+    if op in (">=", "<="):
+        return REPRODUCED if low > -margin else NOT_RESOLVED
+    if low > 0:
+        return REPRODUCED
+    return NO_EFFECT if -margin < low and high < margin else NOT_RESOLVED
+
+
+@functools.cache
+def _noncentrality(n: int) -> float:
+    """The noncentrality at which a two-sided 5 % t-test over n seeds rejects with 80 % power."""
+    df = n - 1
+    critical = _t_quantile(df, 0.5 + CONFIDENCE / 2)
+    return float(optimize.brentq(lambda nc: stats.nct.sf(critical, df, nc) - POWER, 0.0, 100.0))
+
+
+def minimum_detectable_effect(sd: float, n: int) -> float:
+    """The MDE (a fraction) of a paired t-test over `n` >= 2 seeds at SD `sd` of the differences."""
+    return _noncentrality(n) * sd / math.sqrt(n)
+
+
+def seeds_for(sd: float, effect: float = TARGET_MDE) -> int:
+    """The fewest seeds whose MDE at SD `sd` is at most `effect`."""
+    # The MDE is above its large-n limit (z_0.975 + z_0.8) sd / sqrt(n), so no fewer seeds can do.
+    z = stats.norm.ppf(0.5 + CONFIDENCE / 2) + stats.norm.ppf(POWER)
+    n = max(2, math.floor((z * sd / effect) ** 2))
+    while minimum_detectable_effect(sd, n) > effect:
+        n += 1
+    return n
+
+
+def pooled_sd(differences: Iterable[PairedDifference]) -> tuple[float, int]:
+    """(SD, degrees of freedom) of several paired differences' SDs pooled: sqrt(sum (n-1) s^2 / sum (n-1))."""
+    differences = list(differences)
+    df = sum(d.n - 1 for d in differences)
+    return (math.sqrt(sum((d.n - 1) * d.sd**2 for d in differences) / df) if df else math.nan), df
 
 
 @dataclass(frozen=True)
 class Verdict:
     claim: Claim
-    outcome: str  # one of REPRODUCED, CONTRADICTED, NOT_RESOLVED, FLIPS, PENDING
-    left: SuccessRate | None  # pooled over the seeds
-    right: SuccessRate | None
-    per_seed: tuple[tuple[int, float, float], ...] = ()  # (seed, left SR, right SR) on the seeds both sides have
-
-    @property
-    def flips(self) -> bool:
-        return self.outcome == FLIPS
+    outcome: str  # one of REPRODUCED, CONTRADICTED, NO_EFFECT, NOT_RESOLVED, ONE_SEED, PENDING
+    left: Mapping[int, SuccessRate]  # per training seed, the claim's metric
+    right: Mapping[int, SuccessRate]
+    margin: float  # δ, as a fraction
+    difference: PairedDifference | None = None  # None with fewer than two seeds in common
 
 
-def judge(claim: Claim, left: Mapping[int, SuccessRate], right: Mapping[int, SuccessRate]) -> Verdict:
-    """`left`, `right`: per training seed, the claim's metric of its two conditions."""
+def judge(claim: Claim, left: Mapping[int, SuccessRate], right: Mapping[int, SuccessRate], *, margin: float) -> Verdict:
+    """`left`, `right`: per training seed, the claim's metric of its two conditions; `margin` δ as a fraction."""
     if not left or not right:
-        return Verdict(
-            claim, PENDING, pooled(left.values()) if left else None, pooled(right.values()) if right else None
-        )
-    a, b = pooled(left.values()), pooled(right.values())
-    per_seed = tuple((seed, left[seed].sr, right[seed].sr) for seed in sorted(set(left) & set(right)))
-    return Verdict(claim, _outcome(claim.op, a, b, per_seed), a, b, per_seed)
-
-
-def _outcome(op: str, a: SuccessRate, b: SuccessRate, per_seed: tuple[tuple[int, float, float], ...]) -> str:
-    if op in _SWAPPED:
-        op, a, b = _SWAPPED[op], b, a
-        per_seed = tuple((seed, right, left) for seed, left, right in per_seed)
-    differences = [left - right for _, left, right in per_seed]
-    if op == ">" and len(differences) >= 2 and min(differences) < 0 < max(differences):
-        return FLIPS
-    if a.ci_high < b.ci_low:
-        return CONTRADICTED
-    if op == ">":
-        return REPRODUCED if a.ci_low > b.ci_high else NOT_RESOLVED
-    return REPRODUCED if a.sr >= b.sr else NOT_RESOLVED
+        return Verdict(claim, PENDING, left, right, margin)
+    difference = paired_difference({s: r.sr for s, r in left.items()}, {s: r.sr for s, r in right.items()})
+    result = ONE_SEED if difference is None else outcome(claim.op, difference, margin)
+    return Verdict(claim, result, left, right, margin, difference)
 
 
 def sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
     """One plain line: the claim, its verdict, the numbers it rests on."""
     claim = verdict.claim
-    head = f'{labels[claim.left]} {claim.op} {labels[claim.right]}{_where(claim)} (paper: "{claim.statement}"): **{verdict.outcome}**'
-    if verdict.outcome == FLIPS:
-        head += ", the ordering flips between training seeds"
-    elif verdict.outcome == NOT_RESOLVED:
-        head += (
-            ", the 95 % intervals overlap"
-            if _overlap(verdict)
-            else ", the SR is on the claim's wrong side within the noise"
-        )
+    head = f'{labels[claim.left]} {claim.op} {labels[claim.right]}{_where(claim)} (paper: "{claim.statement}"): **{_wording(verdict, "effect")}**'
     return _with_numbers(head, verdict, labels)
 
 
-_DIFFERENCES = {
-    REPRODUCED: "higher",
-    CONTRADICTED: "lower",
-    NOT_RESOLVED: "not resolved, the 95 % intervals overlap",
-    FLIPS: "not resolved, the difference flips between training seeds",
-    PENDING: PENDING,
-}
+_AS_DIFFERENCE = {REPRODUCED: "higher", CONTRADICTED: "lower"}
 
 
 def difference_sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
     """One plain line for a comparison (a `left > right` verdict): is left higher, lower, or neither."""
     claim = verdict.claim
-    head = f"{labels[claim.left]} against {labels[claim.right]}{_where(claim)} ({claim.statement}): **{_DIFFERENCES[verdict.outcome]}**"
+    wording = _AS_DIFFERENCE.get(verdict.outcome) or _wording(verdict, "difference")
+    head = f"{labels[claim.left]} against {labels[claim.right]}{_where(claim)} ({claim.statement}): **{wording}**"
     return _with_numbers(head, verdict, labels)
+
+
+def _wording(verdict: Verdict, what: str) -> str:
+    if verdict.outcome == NO_EFFECT:
+        return f"no {what} as large as δ = {100 * verdict.margin:g} points"
+    return verdict.outcome
 
 
 def _where(claim: Claim) -> str:
@@ -103,20 +168,31 @@ def _where(claim: Claim) -> str:
 
 def _with_numbers(head: str, verdict: Verdict, labels: Mapping[str, str]) -> str:
     claim = verdict.claim
-    if verdict.left is None or verdict.right is None:
-        missing = [labels[n] for n, r in ((claim.left, verdict.left), (claim.right, verdict.right)) if r is None]
+    missing = [labels[name] for name, rates in ((claim.left, verdict.left), (claim.right, verdict.right)) if not rates]
+    if missing:
         return f"{head} ({', '.join(missing)} not run yet)."
-    numbers = f"{_rate(verdict.left)} vs {_rate(verdict.right)}"
-    if len(verdict.per_seed) >= 2:
-        numbers += "; per seed " + ", ".join(
-            f"{100 * left:.1f} vs {100 * right:.1f}" for _, left, right in verdict.per_seed
+    a, b = pooled(verdict.left.values()), pooled(verdict.right.values())
+    trial_level = f"Pooled, trial-level precision only: {_rate(a)} vs {_rate(b)}."
+    name = f"{labels[claim.left]} minus {labels[claim.right]}"
+    d = verdict.difference
+    if d is None:  # at most one seed in common: its difference, else the pooled one
+        seed = next(iter(set(verdict.left) & set(verdict.right)), None)
+        point, where = (
+            (a.sr - b.sr, "pooled, no training seed in common")
+            if seed is None
+            else (verdict.left[seed].sr - verdict.right[seed].sr, f"at training seed {seed}, the only one in common")
         )
-    return f"{head}. {numbers}."
+        return f"{head}. {name}: {_points(point)} points {where}. {trial_level}"
+    per_seed = ", ".join(f"{100 * verdict.left[s].sr:.1f} vs {100 * verdict.right[s].sr:.1f}" for s in d.seeds)
+    return (
+        f"{head}. {name}, paired over {d.n} seeds: {_points(d.mean)} points, 95 % CI [{_points(d.low)}, {_points(d.high)}]; "
+        f"between-seed SD of the difference {100 * d.sd:.1f} points; MDE (80 % power) {100 * minimum_detectable_effect(d.sd, d.n):.1f} "
+        f"points at {d.n} seeds, {100 * TARGET_MDE:g} points would need {seeds_for(d.sd)}. Per seed {per_seed}. {trial_level}"
+    )
 
 
-def _overlap(verdict: Verdict) -> bool:
-    a, b = verdict.left, verdict.right
-    return a.ci_low <= b.ci_high and b.ci_low <= a.ci_high
+def _points(fraction: float) -> str:
+    return f"{100 * fraction:+.1f}"
 
 
 def _rate(rate: SuccessRate) -> str:
