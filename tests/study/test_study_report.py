@@ -94,7 +94,9 @@ def test_a_partial_study_is_reported_as_far_as_it_got(tmp_path):
         'KT > pi0.5 (paper: "KT > baseline"): **one seed: no verdict**. KT minus pi0.5: +70.0 points at training seed 0'
         in text
     )
-    assert "1 training seed(s) of pi0.5: the seed-to-seed variation is not measured, so no claim gets a verdict" in text
+    assert (
+        "pi0.5 has 1 training seed(s): the seed-to-seed variation is not measured, so no claim gets a verdict" in text
+    )
     assert (
         "## Measured beyond the paper\n\n- KT + Mix-Mask against KT (Mix-Mask added): **no results yet** (KT + Mix-Mask not run yet)."
         in text

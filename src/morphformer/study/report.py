@@ -207,7 +207,7 @@ def seed_variation(study: Study, rows: Mapping[str, SeedRates], judged: Sequence
     reference = [metric_rate(rates, AVG) for rates in rows.get(study.reference.name, {}).values()]
     if len(reference) < 2:
         return [
-            f"{len(reference)} training seed(s) of {study.reference.label}: the seed-to-seed variation is not "
+            f"{study.reference.label} has {len(reference)} training seed(s): the seed-to-seed variation is not "
             "measured, so no claim gets a verdict (point estimates and trial-level intervals only)."
         ]
     p, trials = pooled(reference).sr, np.mean([r.trials for r in reference])
