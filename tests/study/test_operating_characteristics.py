@@ -75,9 +75,12 @@ def test_a_true_effect_of_the_mde_is_reproduced_with_80_percent_power():
         assert abs(power - 0.8) <= tolerance(0.8, studies), (seeds, mde, power)
 
 
-def test_no_effect_as_large_as_delta_needs_many_seeds_and_never_meets_a_10_point_effect():
-    rng, studies = np.random.default_rng(4), 500
+def test_no_effect_as_large_as_delta_needs_many_seeds_and_rarely_meets_a_true_effect_of_delta_or_more():
+    rng, studies = np.random.default_rng(4), 1000
     assert simulate(STRICT, 0.0, 30, studies, rng).get(NO_EFFECT, 0) > 0.6
     assert simulate(STRICT, 0.0, 3, studies, rng).get(NO_EFFECT, 0) < 0.05  # 3 seeds: intervals wider than ±δ
-    for seeds in (3, 6, 10, 30):
-        assert NO_EFFECT not in simulate(STRICT, 0.10, seeds, studies, rng), seeds
+    for seeds in (3, 10, 30):
+        # an equivalence test at 2.5 % per side: at most 2.5 % at a true effect of δ, far less at 2δ (not never:
+        # with 3 seeds the SD estimate is sometimes tiny)
+        assert simulate(STRICT, DELTA, seeds, studies, rng).get(NO_EFFECT, 0) <= 0.025 + tolerance(0.025, studies)
+        assert simulate(STRICT, 2 * DELTA, seeds, studies, rng).get(NO_EFFECT, 0) <= 0.01, seeds
