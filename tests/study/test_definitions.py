@@ -21,7 +21,7 @@ HEADLINE_TABLES_FIRST = [
     "film_axis_frame",
     "env_state_input",
 ]
-PAPER_PROTOCOL = ["sim_base", "droid_variants_apft", "multi_embodiment_apft", "g1_variants_base"]
+PAPER_PROTOCOL = ["sim_base", "droid_variants_apft", "multi_embodiment_apft", "g1_variants_base", "so101_low_data"]
 BASES = {study.base for study in STUDIES.values() if study.base}
 
 
@@ -36,7 +36,9 @@ def test_the_from_scratch_studies_come_first_then_the_paper_protocol():
 @pytest.mark.parametrize("name", HEADLINE_TABLES_FIRST + PAPER_PROTOCOL)
 def test_every_condition_is_a_valid_config_and_no_two_train_the_same_model(name):
     jobs = _jobs(STUDIES[name])
-    configs = [(job.config.model, [(d.embodiment, d.root) for d in job.config.datasets]) for job in jobs]
+    configs = [
+        (job.config.model, [(d.embodiment, d.root, d.episode_fraction) for d in job.config.datasets]) for job in jobs
+    ]
     assert len({repr(c) for c in configs}) == len(jobs)
     for job in jobs:  # one budget for every row
         assert job.config.steps == STUDIES[name].budget.train_steps and job.points[-1] == (
@@ -193,3 +195,20 @@ def test_a_subset_keeps_at_least_one_demonstration():
         Budget(demos=4, train_steps=10, trials=1, subset=0.1)
     with pytest.raises(StudyError, match="subset"):
         Budget(demos=4, train_steps=10, trials=1, subset=1.5)
+
+
+def test_the_low_data_so101_gets_the_same_seeded_demos_alone_and_in_the_mixture():
+    from morphformer.data.dataset import select_episodes
+
+    jobs = plan(STUDIES["so101_low_data"], RunOptions(out=Path("results"), work=Path("runs/x"), seeds=2, trials=10))
+    draws = {}
+    for job in jobs:
+        (so101,) = [d for d in job.config.datasets if d.embodiment == "so101"]
+        others = [d for d in job.config.datasets if d.embodiment != "so101"]
+        assert all(d.episode_fraction == 1.0 for d in others)
+        demos = int(job.condition.name.rsplit("_", 1)[1])
+        draw = tuple(select_episodes(200, so101.episode_fraction, so101.episode_seed))
+        assert len(draw) == demos
+        draws.setdefault((demos, job.seed), set()).add(draw)
+    assert all(len(d) == 1 for d in draws.values())  # mixture and alone, both variants: one draw
+    assert draws[(10, 0)] != draws[(10, 1)]

@@ -564,6 +564,67 @@ G1_VARIANTS_BASE = Study(
     claims=G1_VARIANTS.claims,
 )
 
+
+# The paper's promise for a robot with little data: the SO-101 with 10 or 25 demonstrations of its
+# task inside a Panda + G1 + SO-101 mixture (the others with all 200 per task), against the SO-101
+# alone with the same demonstrations (seed k draws the same ones for both), from the base, AP-FT.
+def _low_data_rows(demos: int, pool: int) -> tuple[Condition, ...]:
+    fraction = f"episode_fraction={demos / pool}"
+    rows = []
+    for variant, label, extra in (
+        ("baseline", "pi0.5", ()),
+        ("kt_mix_film", "KT + Mix + FiLM (lin_swiglu_lin)", _PAPER_KT),
+    ):
+        rows += [
+            Condition(
+                f"mix_{variant}_{demos}",
+                f"sim_panda_g1_so101/{variant}",
+                f"{label}, Panda + G1 + SO-101 ({demos} SO-101 demos)",
+                overrides=(*extra, f"--datasets.4.{fraction}"),
+            ),
+            Condition(
+                f"so101_{variant}_{demos}",
+                f"sim_panda_g1_so101/{variant}",
+                f"{label}, SO-101 alone ({demos} demos)",
+                overrides=(*extra, f"--datasets.0.{fraction}"),
+                train_tasks=("orange_on_plate",),
+            ),
+        ]
+    return tuple(rows)
+
+
+SO101_LOW_DATA = Study(
+    name="so101_low_data",
+    title="A robot with little data: the SO-101 with 10 or 25 demonstrations, alone or inside a Panda + G1 + SO-101 mixture (pretrained base, AP-FT)",
+    conditions=(*_low_data_rows(10, 200), *_low_data_rows(25, 200)),
+    budget=replace(
+        _PROTOCOL_PLACEHOLDER,
+        subset=1.0,
+        note="placeholder: 200 demos per task (the SO-101's 10 or 25 drawn per seed), 4000 steps; not chosen on the baseline yet",
+    ),
+    seeds=6,
+    overrides=("--finetune=apft",),
+    base="sim_base",
+    comparisons=tuple(
+        comparison
+        for demos in (10, 25)
+        for comparison in (
+            *(
+                Comparison(
+                    f"mix_{v}_{demos}", f"so101_{v}_{demos}", "transfer from the other robots if higher", "so101"
+                )
+                for v in ("baseline", "kt_mix_film")
+            ),
+            Comparison(
+                f"mix_kt_mix_film_{demos}",
+                f"mix_baseline_{demos}",
+                "knowing the body helps the low-data robot if higher",
+                "so101",
+            ),
+        )
+    ),
+)
+
 # The headline tables first: `study list` shows them in this order.
 STUDIES: dict[str, Study] = {
     s.name: s
@@ -581,6 +642,7 @@ STUDIES: dict[str, Study] = {
         DROID_VARIANTS_APFT,
         MULTI_EMBODIMENT_APFT,
         G1_VARIANTS_BASE,
+        SO101_LOW_DATA,
     )
 }
 

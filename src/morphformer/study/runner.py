@@ -148,12 +148,18 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
                 f"condition {condition.name}: {condition.preset} reads cameras; studies run the state track (sim_* presets)"
             )
     budget, steps = study.budget, study.budget.train_steps
-    # The seed's own share of the demos (the same for every condition of this seed index).
-    subset = dict(episode_fraction=budget.subset, episode_seed=seed) if budget.subset < 1 else {}
+    subset = dict(episode_fraction=budget.subset) if budget.subset < 1 else {}
     datasets = tuple(
         dataclasses.replace(spec, root=str(Path(work) / "data" / f"{e}_{t}"), **subset) for spec, (e, t) in chosen
     )
     config = with_overrides(preset.replace(datasets=datasets), [*study.overrides, *condition.overrides])
+    # A share of the demos (the budget's or a condition's own) is the seed's draw, the same for every
+    # condition of this seed index.
+    config = config.replace(
+        datasets=tuple(
+            dataclasses.replace(d, episode_seed=seed) if d.episode_fraction < 1 else d for d in config.datasets
+        )
+    )
     if study.base is not None:
         config = config.replace(init_weights=str(base_run_dir(study.base, work)))
     curves = budget.curve_points > 1

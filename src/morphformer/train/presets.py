@@ -13,6 +13,7 @@ baseline. The protocols are data, one row each:
 | sim_panda           | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks      |
 | sim_so101           | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: so101's task         |
 | sim_panda_so101     | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks (8) + so101 (2) |
+| sim_panda_g1_so101  | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks, g1_dex1's and so101's, one share each |
 | sim_g1              | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: g1_dex1's task       |
 | sim_base            | tiny  | Full-FT   | 32 | 16 | 20k   | our sim's base corpus: 4 tasks per robot that no study uses (panda, so101, g1_dex1: 4 each) |
 | sim_*_rgb           | small | Full-FT   | 16 | 16 | 6k    | the same tasks, rgb track (cameras at 64 px) |
@@ -89,6 +90,8 @@ SIM_PANDA_SO101 = tuple(("panda", t, 8 / len(SIM_PANDA_TASKS)) for t in SIM_PAND
 )
 SIM_SO101 = (("so101", "orange_on_plate", 1.0),)
 SIM_G1 = (("g1_dex1", "red_block_in_yellow_box", 1.0),)
+# Three robots, each task one share (Panda 3 : G1 1 : SO-101 1): the low-data cross-robot case.
+SIM_PANDA_G1_SO101 = SIM_PANDA + SIM_G1 + SIM_SO101
 # The benchmark's pi05-base: the tasks no study trains or evaluates on, each robot's share equal. Its
 # word tokenizer also covers every other sim task's prompt, which fine-tuning from it then meets.
 SIM_BASE = tuple((t.embodiment, t.name, 1.0) for t in BASE_TASKS)
@@ -172,6 +175,7 @@ PROTOCOLS: dict[str, TrainConfig] = {
     **_sim_protocols("sim_so101", SIM_SO101),
     **_sim_protocols("sim_panda_so101", SIM_PANDA_SO101),
     **_sim_protocols("sim_g1", SIM_G1),
+    **_sim_protocols("sim_panda_g1_so101", SIM_PANDA_G1_SO101),
     "sim_base": TrainConfig(
         **{**_SIM_STATE, "steps": 20_000}, datasets=sim_datasets(SIM_BASE, "state"), prompts=SIM_PROMPTS
     ),
