@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from morphformer.cli import main
+from morphformer.data.writer import STAGING_MARKER
 from morphformer.sim import collect, make_env
 from morphformer.sim.env import ENV_STATE_NAMES
 from morphformer.sim.robots import get_rig
@@ -219,7 +220,7 @@ def test_bad_input_is_a_one_line_error_with_status_2(case, tmp_path, capsys):
         assert not out.exists()
     if out.is_dir():
         assert (out / "notes.txt").read_text() == "keep me"
-    assert not [p.name for p in tmp_path.iterdir() if collect.STAGING_MARKER in p.name]
+    assert not [p.name for p in tmp_path.iterdir() if STAGING_MARKER in p.name]
 
 
 def test_overwrite_replaces_an_existing_dataset(collected, tmp_path):
@@ -251,7 +252,7 @@ def test_killed_collect_leaves_no_loadable_dataset(tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     command = [sys.executable, "-m", "morphformer.cli", *_collect(out, episodes=1000)]
     process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    staging = tmp_path / f".ds{collect.STAGING_MARKER}{process.pid}"
+    staging = tmp_path / f".ds{STAGING_MARKER}{process.pid}"
     deadline = time.monotonic() + 60
     # kill it once an episode is on disk, i.e. mid-way through a dataset that would load
     while not list(staging.glob("dataset/data/*/*.parquet")) and time.monotonic() < deadline:

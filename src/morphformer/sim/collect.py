@@ -7,9 +7,9 @@ in seed order, so the dataset depends on `--seed` and `--episodes` but never on 
 default first seed, DEMO_SEED, keeps demonstrations off the scenes that evaluation trials use
 (trial i: seed i, `morphformer eval`), so a default evaluation never replays a training scene.
 Worker processes roll episodes out in memory; the parent is the only writer (LeRobot's writer is
-single-process). The dataset is written into a hidden staging directory beside `--out` and
-renamed onto `--out` only after `finalize()`, so an interrupted collect never leaves a dataset
-that loads as complete. The `action` column holds the expert's actions in the env's action mode
+single-process). The dataset is written atomically (data/writer.py: staged beside `--out`,
+renamed onto it once finalised), so an interrupted collect never leaves a dataset that loads as
+complete. The `action` column holds the expert's actions in the env's action mode
 (`--action-mode`, default the rig's: joint velocities for the Panda). With `--action-noise` the
 executed actions carry DART noise while the recorded labels stay the expert's clean actions at the
 states it visited. See docs/design/datasets.md.
@@ -22,8 +22,6 @@ import contextlib
 import dataclasses
 import json
 import multiprocessing
-import os
-import shutil
 import sys
 import time
 from collections import deque
@@ -36,12 +34,12 @@ from pathlib import Path
 import numpy as np
 
 from morphformer.data.dataset import SIDECAR  # how the dataset was made (LeRobot's info.json warns on extra keys)
+from morphformer.data.writer import add_episode, create_dataset, image_feature, staged_dataset, vector_feature
 from morphformer.errors import SimError
 from morphformer.sim import make_env, make_expert
 from morphformer.sim.env import ACTION_MODES, CAMERAS, ENV_STATE_NAMES, OBS_MODES
 from morphformer.sim.robots import get_rig
 
-STAGING_MARKER = ".partial-"  # staging dirs are `.<out name>.partial-<pid>` beside --out
 DEMO_SEED = 1_000_000  # first demonstration seed; evaluation trials use seeds 0, 1, ... (disjoint scenes)
 NOISE_STREAM = 0xDA27  # DART noise of episode `seed` comes from default_rng([seed, NOISE_STREAM])
 
@@ -199,19 +197,14 @@ def collect(config: CollectConfig) -> CollectResult:
     expert succeeds on no attempt. Falling short of `config.episodes` is no error (`result.short`)."""
     start = time.perf_counter()
     out = config.out.expanduser().absolute()
-    _check_output(out, config.overwrite)
-    spec = _env_spec(config)
-    staging = _make_staging_dir(out)
-    try:
+    with staged_dataset(out, config.overwrite) as root:
+        spec = _env_spec(config)
         env, joint_names, fps = _open_env(spec, config.seed)
         spec = dataclasses.replace(spec, action_mode=env.action_mode)  # the sidecar names the mode used
         try:
-            kept, attempts, frames = _collect_into(staging / "dataset", spec, env, joint_names, fps, config)
+            kept, attempts, frames = _collect_into(root, spec, env, joint_names, fps, config)
         finally:
             env.close()
-        _publish(staging / "dataset", out)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
     return CollectResult(out, config.episodes, len(kept), attempts, frames, round(time.perf_counter() - start, 3))
 
 
@@ -247,23 +240,6 @@ def _env_spec(config: CollectConfig) -> EnvSpec:
         except SimError:
             noise = 0.0
     return EnvSpec(config.embodiment, config.task, config.image_size, config.obs_mode, config.action_mode, float(noise))
-
-
-def _check_output(out: Path, overwrite: bool) -> None:
-    """Refuse outputs we must not touch; the real write test is making the staging dir."""
-    if not out.exists():
-        return
-    if not out.is_dir():
-        raise SimError(f"--out {out} is an existing file; choose a directory path")
-    if not any(out.iterdir()):
-        return
-    if not overwrite:
-        raise SimError(f"--out {out} exists and is not empty; pass --overwrite to replace it or choose another path")
-    if not (out / "meta" / "info.json").is_file():
-        raise SimError(
-            f"--out {out} is not a LeRobot dataset (no meta/info.json); --overwrite only replaces datasets, "
-            "remove the directory yourself or choose another path"
-        )
 
 
 def _open_env(spec: EnvSpec, seed: int):
@@ -364,15 +340,12 @@ def _rollouts(env, spec: EnvSpec, seeds: range, workers: int) -> Iterator[Rollou
 def dataset_features(joint_names: list[str], image_size: int | None) -> dict[str, dict]:
     """LeRobot feature spec: state and action [J] float32 named by joint, environment state [14]
     float32 (ENV_STATE_NAMES), cameras as PNG images unless `image_size` is None (state mode)."""
-    vector = {"dtype": "float32", "shape": (len(joint_names),), "names": list(joint_names)}
-    env_state = {"dtype": "float32", "shape": (len(ENV_STATE_NAMES),), "names": list(ENV_STATE_NAMES)}
-    image = {"dtype": "image", "shape": (image_size, image_size, 3), "names": ["height", "width", "channels"]}
     cameras = CAMERAS if image_size is not None else ()
     return {
-        "observation.state": dict(vector),
-        "observation.environment_state": env_state,
-        **{f"observation.images.{camera}": dict(image) for camera in cameras},
-        "action": dict(vector),
+        "observation.state": vector_feature(joint_names),
+        "observation.environment_state": vector_feature(list(ENV_STATE_NAMES)),
+        **{f"observation.images.{camera}": image_feature(image_size, image_size) for camera in cameras},
+        "action": vector_feature(joint_names),
     }
 
 
@@ -380,21 +353,14 @@ def _collect_into(
     root: Path, spec: EnvSpec, env, joint_names: list[str], fps: int, config: CollectConfig
 ) -> tuple[list[int], int, int]:
     """Write successful rollouts into a new dataset at `root`. Returns (kept seeds, attempts, frames)."""
-    # Imported here, not at the top: worker processes load this module and never need torch.
-    import datasets
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
     from morphformer.progress import progress_bar
 
-    datasets.disable_progress_bars()  # one bar per saved episode otherwise; ours is the progress
-    dataset = LeRobotDataset.create(
-        repo_id=config.repo_id or f"local/{config.out.name}",
-        fps=fps,
-        features=dataset_features(joint_names, spec.image_size if spec.obs_mode == "rgb" else None),
-        root=root,
-        robot_type=spec.embodiment,  # training binds the embodiment from this
-        use_videos=False,
-        video_backend="pyav",  # only read back; avoids probing torchcodec at create time
+    dataset = create_dataset(
+        root,
+        config.repo_id or f"local/{config.out.name}",
+        fps,
+        dataset_features(joint_names, spec.image_size if spec.obs_mode == "rgb" else None),
+        robot_type=spec.embodiment,  # a record of the robot; training binds the config's `embodiment`
     )
     kept: list[int] = []
     attempts = frames = 0
@@ -449,55 +415,10 @@ def _collect_into(
 
 
 def _write_episode(dataset, episode: Rollout) -> None:
-    for t in range(episode.num_frames):
-        frame = {
-            "observation.state": episode.states[t],
-            "observation.environment_state": episode.env_states[t],
-            "action": episode.actions[t],
-            "task": episode.instruction,
-        }
-        for camera in episode.images:
-            frame[f"observation.images.{camera}"] = episode.images[camera][t]
-        dataset.add_frame(frame)
-    dataset.save_episode()
-
-
-# --- atomic publish --------------------------------------------------------------------------
-
-
-def _make_staging_dir(out: Path) -> Path:
-    """A fresh hidden sibling of `out`; also removes staging dirs left by killed collects."""
-    parent = out.parent
-    prefix = f".{out.name}{STAGING_MARKER}"
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        for stale in parent.glob(f"{prefix}*"):
-            pid = stale.name.removeprefix(prefix)
-            if pid.isdigit() and not _process_alive(int(pid)):
-                shutil.rmtree(stale, ignore_errors=True)
-        staging = parent / f"{prefix}{os.getpid()}"
-        shutil.rmtree(staging, ignore_errors=True)
-        staging.mkdir()
-    except OSError as err:
-        raise SimError(
-            f"--out {out}: cannot write there ({err.strerror}: {err.filename}); choose a writable location"
-        ) from err
-    return staging
-
-
-def _process_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _publish(dataset_root: Path, out: Path) -> None:
-    """Move the finished dataset onto `out` (checked by _check_output); the old one goes last."""
-    previous = dataset_root.parent / "previous"
-    if out.is_dir():
-        out.rename(previous)  # empty, or a dataset that --overwrite allowed
-    dataset_root.rename(out)
+    columns = {
+        "observation.state": episode.states,
+        "observation.environment_state": episode.env_states,
+        "action": episode.actions,
+        **{f"observation.images.{camera}": frames for camera, frames in episode.images.items()},
+    }
+    add_episode(dataset, columns, episode.instruction)
