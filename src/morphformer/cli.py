@@ -21,6 +21,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "model": ("morphformer.model.commands", "parameter counts and attention-mask pictures"),
     "sim": ("morphformer.sim.commands", "list simulated tasks and render their cameras"),
     "collect": ("morphformer.sim.collect", "record scripted-expert demonstrations as a LeRobotDataset"),
+    "import": (
+        "morphformer.data.importer",
+        "one's own recordings (.npz per episode) as a LeRobotDataset bound to a URDF/MJCF",
+    ),
     "train": ("morphformer.train.commands", "train a policy from a preset or config file"),
     "pretrain-vision": (
         "morphformer.train.pretrain_vision",

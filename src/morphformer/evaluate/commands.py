@@ -1,5 +1,8 @@
 """`morphformer eval`: seeded simulation trials of a checkpoint; SR, Wilson 95 % CI, Δ,
 time-to-success per task, macro SR over embodiments; per-trial CSV/JSON and a table under --out.
+
+The trials run in the built-in tasks (`--task`) or in any gymnasium env (`--env MODULE:ENV_ID
+--adapter FILE`, evaluate/gym_env.py); both write the same files, which `morphformer report` reads.
 """
 
 from __future__ import annotations
@@ -11,8 +14,9 @@ import time
 from pathlib import Path
 
 from morphformer.errors import CheckpointError, ConfigError
+from morphformer.evaluate.gym_env import EnvAdapter, GymEnvs, checkpoint_condition
 from morphformer.evaluate.periodic import evaluate_checkpoint
-from morphformer.evaluate.rollout import Condition, RolloutConfig, TaskResult
+from morphformer.evaluate.rollout import Condition, RolloutConfig, TaskResult, sim_env_factory
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,11 +26,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--task",
         action="append",
-        required=True,
-        help="task id to evaluate (repeat or comma-separate for several; see `morphformer sim list`)",
+        default=None,
+        help="built-in task id to evaluate (repeat or comma-separate for several; see `morphformer sim list`)",
     )
     parser.add_argument(
-        "--embodiment", default=None, help="embodiment to run the task on (default: the one that has the task)"
+        "--env", default=None, help="a gymnasium env instead of --task: MODULE:ENV_ID (MODULE registers ENV_ID)"
+    )
+    parser.add_argument("--env-kwargs", default=None, help="keyword arguments of the --env, as a JSON object")
+    parser.add_argument(
+        "--adapter", type=Path, default=None, help="YAML/JSON adapter of the --env (docs/design/evaluation.md)"
+    )
+    parser.add_argument(
+        "--embodiment",
+        default=None,
+        help="embodiment to run the task on (default: the one that has the task; with --env, the checkpoint's)",
     )
     parser.add_argument("--trials", type=int, default=300, help="seeded trials per task (paper: 300)")
     parser.add_argument("--seed", type=int, default=0, help="trial i uses seed SEED+i (sets the initial conditions)")
@@ -118,13 +131,37 @@ def describe(results: dict[Condition, TaskResult]) -> str:
     return "\n".join(lines)
 
 
+def env_source(args: argparse.Namespace, max_steps: int | None) -> GymEnvs | None:
+    """The --env behind its --adapter (checked: it builds and its trials end), or None for --task."""
+    if (args.env is None) == (args.task is None):
+        raise ConfigError("give --task (built-in tasks) or --env MODULE:ENV_ID with --adapter FILE, not both")
+    if args.env is None:
+        if args.adapter or args.env_kwargs:
+            raise ConfigError("--adapter and --env-kwargs go with --env, not with --task")
+        return None
+    if args.adapter is None:
+        raise ConfigError(
+            f"--env {args.env} needs --adapter FILE: how its observations and actions map to the policy's"
+        )
+    try:
+        kwargs = json.loads(args.env_kwargs) if args.env_kwargs else {}
+    except ValueError as err:
+        raise ConfigError(f"--env-kwargs {args.env_kwargs!r}: not JSON ({err})") from None
+    if not isinstance(kwargs, dict):
+        raise ConfigError(f"--env-kwargs {args.env_kwargs!r}: give a JSON object, e.g. '{{\"render_mode\": null}}'")
+    envs = GymEnvs(args.env, EnvAdapter.load(args.adapter), kwargs)
+    envs.check(max_steps)
+    return envs
+
+
 def run(args: argparse.Namespace) -> int:
     from morphformer.evaluate.report import report_markdown
     from morphformer.model.configuration import variant_of
     from morphformer.train.checkpoint import saved_config
 
     start = time.perf_counter()
-    conditions = task_conditions(args.task, args.embodiment)
+    envs = env_source(args, args.max_steps)
+    conditions = None if envs else task_conditions(args.task, args.embodiment)
     config = RolloutConfig(
         trials=args.trials,
         base_seed=args.seed,
@@ -135,11 +172,13 @@ def run(args: argparse.Namespace) -> int:
         videos=args.videos,
     )
     checkpoint = check_checkpoint(args.checkpoint)
+    if envs is not None:
+        conditions = [checkpoint_condition(envs, checkpoint, args.embodiment)]
     saved = saved_config(checkpoint)
     out = args.out or checkpoint / "eval"
     image_size = args.image_size or saved.model.vision.image_size
     config = dataclasses.replace(config, image_size=image_size, video_dir=out / "videos")
-    results = evaluate_checkpoint(checkpoint, conditions, config)
+    results = evaluate_checkpoint(checkpoint, conditions, config, envs or sim_env_factory)
     for result in results.values():
         result.save(out)
     # the table's row label: the paper's variant the morphology is, else the run's name

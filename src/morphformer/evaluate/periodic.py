@@ -16,9 +16,11 @@ from typing import TYPE_CHECKING
 
 from morphformer.evaluate.rollout import (
     Condition,
+    EnvSource,
     RolloutConfig,
     TaskResult,
     evaluate_policy,
+    sim_env_factory,
 )
 from morphformer.evaluate.stats import SuccessRate
 
@@ -39,9 +41,12 @@ class CheckpointLoader:
 
 
 def evaluate_checkpoint(
-    checkpoint_dir: str | Path, conditions: Sequence[Condition], config: RolloutConfig
+    checkpoint_dir: str | Path,
+    conditions: Sequence[Condition],
+    config: RolloutConfig,
+    envs: EnvSource = sim_env_factory,
 ) -> dict[Condition, TaskResult]:
-    return evaluate_policy(CheckpointLoader(Path(checkpoint_dir)), conditions, config)
+    return evaluate_policy(CheckpointLoader(Path(checkpoint_dir)), conditions, config, envs)
 
 
 def eval_hook(

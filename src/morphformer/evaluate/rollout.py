@@ -43,6 +43,11 @@ class ChunkPolicy(Protocol):
 
 
 PolicyLoader = Callable[[str], ChunkPolicy]  # embodiment name -> policy; picklable for workers > 1
+# (embodiment, task, config, policy) -> a function that builds one env of the condition. Envs follow
+# the built-in sim's convention (observations `{"state", "images", "task"}`, actions the policy's
+# chunk rows, `info["success"]`); `sim_env_factory` gives the built-in tasks', and
+# `morphformer.evaluate.gym_env.GymEnvs` any gymnasium env's through an adapter. Picklable for workers > 1.
+EnvSource = Callable[[str, str, "RolloutConfig", ChunkPolicy], Callable[[], Any]]
 
 
 @dataclass(frozen=True)
@@ -289,7 +294,11 @@ def _seed_sampling(seed: int) -> None:
 
 
 def trials_in_process(
-    policy: ChunkPolicy, condition: Condition, seeds: Sequence[int], config: RolloutConfig
+    policy: ChunkPolicy,
+    condition: Condition,
+    seeds: Sequence[int],
+    config: RolloutConfig,
+    envs: EnvSource = sim_env_factory,
 ) -> list[TrialResult]:
     """One shard of seeds in this process. Its results depend on the policy, the seeds and the
     config, not on which process runs it or what ran there before (the sampling noise is seeded
@@ -304,26 +313,28 @@ def trials_in_process(
         return Path(config.video_dir) / f"{embodiment}_{task}_seed{seed}.gif"
 
     _seed_sampling(seeds[0])
-    make_env = sim_env_factory(embodiment, task, config, policy)
+    make_env = envs(embodiment, task, config, policy)
     return run_trials(policy, make_env, seeds, config.replan_steps, config.num_envs, config.max_steps, record)
 
 
 def _worker(
-    loader: PolicyLoader, condition: Condition, seeds: Sequence[int], config: RolloutConfig
+    loader: PolicyLoader, condition: Condition, seeds: Sequence[int], config: RolloutConfig, envs: EnvSource
 ) -> list[TrialResult]:
     import torch
 
     torch.set_num_threads(1)  # workers share the cores; one intra-op thread each
-    return trials_in_process(loader(condition[0]), condition, seeds, config)
+    return trials_in_process(loader(condition[0]), condition, seeds, config, envs)
 
 
 def evaluate_policy(
     policy: ChunkPolicy | PolicyLoader,
     conditions: Sequence[Condition],
     config: RolloutConfig = RolloutConfig(),
+    envs: EnvSource = sim_env_factory,
 ) -> dict[Condition, TaskResult]:
-    """Runs `config.trials` seeded trials of each (embodiment, task); the trainer's periodic
-    evaluation hook and `morphformer eval` both call this.
+    """Runs `config.trials` seeded trials of each (embodiment, task) in the envs `envs` builds (by
+    default the built-in sim's); the trainer's periodic evaluation hook, `morphformer eval` and
+    `evaluate_env` (any gymnasium env) all call this.
 
     `policy` is a policy object (used for every condition; workers must be 1) or a loader
     `embodiment -> policy` (called once per condition and worker process).
@@ -339,14 +350,14 @@ def evaluate_policy(
             if is_loader and condition[0] not in policies:
                 policies[condition[0]] = policy(condition[0])
             trials[condition] = trials_in_process(
-                policies[condition[0]] if is_loader else policy, condition, seeds, config
+                policies[condition[0]] if is_loader else policy, condition, seeds, config, envs
             )
     else:
         jobs = [
             (c, shard.tolist()) for c in conditions for shard in np.array_split(seeds, config.workers) if len(shard)
         ]
         with ProcessPoolExecutor(config.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = [(c, pool.submit(_worker, policy, c, shard, config)) for c, shard in jobs]
+            futures = [(c, pool.submit(_worker, policy, c, shard, config, envs)) for c, shard in jobs]
             trials = {c: [] for c in conditions}
             for c, future in futures:
                 trials[c].extend(future.result())
