@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "morphformer.data.importer",
         "one's own recordings (.npz per episode) as a LeRobotDataset bound to a URDF/MJCF",
     ),
+    "check": ("morphformer.train.check", "check a training config's bindings against its datasets and robots"),
     "train": ("morphformer.train.commands", "train a policy from a preset or config file"),
     "pretrain-vision": (
         "morphformer.train.pretrain_vision",

@@ -125,6 +125,78 @@ def recorded_sidecar(root: Path | None) -> dict:
     return json.loads(sidecar.read_text()) if sidecar is not None and sidecar.is_file() else {}
 
 
+def meta_root(spec: DatasetSpec) -> Path | None:
+    return Path(spec.root).expanduser() if spec.root else None
+
+
+def open_metadata(spec: DatasetSpec):
+    """The dataset's LeRobotDatasetMetadata (its meta/ files only: features, tasks, episodes)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
+    root = meta_root(spec)
+    if root is not None and not (root / "meta" / "info.json").is_file():
+        raise ConfigError(
+            f"dataset {spec.repo_id!r}: no LeRobot dataset at {root} (meta/info.json missing); "
+            "record it with `morphformer collect` or `morphformer import`, or fix the dataset's root"
+        )
+    try:
+        with _quiet_datasets_log():
+            return LeRobotDatasetMetadata(spec.repo_id, root=root)
+    except Exception as err:  # hub errors come in many types; the fix is the same
+        if root is not None:  # a local dataset whose meta/ files do not read
+            raise DatasetMismatchError(
+                f"dataset {spec.label}: cannot read its meta/ files ({_reason(err)}); they are truncated or corrupt: "
+                "record or download the dataset again"
+            ) from None
+        raise ConfigError(
+            f"dataset {spec.repo_id!r}: cannot open it ({_reason(err)}); "
+            "give a local root or check the hub id and your network"
+        ) from err
+
+
+def check_recorded_mode(spec: DatasetSpec, root: Path | None) -> None:
+    """A dataset `morphformer collect` wrote says which action mode its env ran in: it must be the
+    column `action_space` reads (velocities for `velocity`, position targets otherwise)."""
+    recorded = recorded_sidecar(root).get("action_mode")
+    if recorded is not None and recorded != COMMAND_MODE[spec.action_space]:
+        raise DatasetMismatchError(
+            f"dataset {spec.label}: its actions were recorded as {recorded!r} (meta/morphformer.json) but the "
+            f"binding reads them as action_space={spec.action_space!r}; set action_space to match, or collect "
+            f"again with --action-mode {COMMAND_MODE[spec.action_space]}"
+        )
+
+
+def check_features(spec: DatasetSpec, emb: Embodiment, features: dict) -> None:
+    """The binding's columns exist, and state and action are the embodiment's action joints (by
+    count, and by name where the dataset names them)."""
+    if spec.env_state_key and spec.env_state_key not in features:
+        raise DatasetMismatchError(
+            f"dataset {spec.label}: no feature {spec.env_state_key!r} (has {', '.join(sorted(features))}); "
+            "collect it with `morphformer collect` (it records observation.environment_state) or set env_state_key=null"
+        )
+    for field_name, keys in (("state_key", (spec.state_key,)), ("action_key", column_keys(spec.action_key))):
+        missing = [k for k in keys if k not in features]
+        if missing:
+            raise DatasetMismatchError(
+                f"dataset {spec.label}: no feature {missing[0]!r} (has {', '.join(sorted(features))}); set the dataset's {field_name}"
+            )
+        label = "+".join(keys)
+        dims = sum(int(np.prod(features[k]["shape"])) for k in keys)
+        if dims != emb.num_joints:
+            raise DatasetMismatchError(
+                f"dataset {spec.label}: {label!r} has {dims} dims but embodiment {emb.name!r} has "
+                f"{emb.num_joints} action joints ({', '.join(emb.joint_names)}); bind the dataset to the "
+                "embodiment it was recorded with, or choose matching action_joints"
+            )
+        names = [feature_names(features[k]) for k in keys]
+        names = None if None in names else [n for part in names for n in part]
+        if spec.check_joint_names and names and list(map(_joint_key, names)) != list(map(_joint_key, emb.joint_names)):
+            raise DatasetMismatchError(
+                f"dataset {spec.label}: {label!r} names {names} differ from embodiment {emb.name!r}'s action "
+                f"joints {emb.joint_names}; reorder with action_joints or set check_joint_names=false"
+            )
+
+
 class EmbodimentDataset:
     """Raw samples `{"state": [J], "actions": [H, J] (as the model predicts them, `action_space`),
     "images": {camera: [3,h,w] float}, "task": str}` (+ `"environment_state": [E]` with `env_state_key`).
@@ -133,31 +205,14 @@ class EmbodimentDataset:
     """
 
     def __init__(self, spec: DatasetSpec, embodiment: Embodiment, horizon: int):
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
         self.spec, self.embodiment, self.horizon = spec, embodiment, horizon
         self.action_space = ActionSpace.of(spec.action_space, embodiment, spec.absolute_joints)
-        root = Path(spec.root).expanduser() if spec.root else None
-        if root is not None and not (root / "meta" / "info.json").is_file():
-            raise ConfigError(
-                f"dataset {spec.repo_id!r}: no LeRobot dataset at {root} (meta/info.json missing); "
-                "record it with `morphformer collect` or fix the dataset's root"
-            )
-        try:
-            with _quiet_datasets_log():
-                meta = LeRobotDatasetMetadata(spec.repo_id, root=root)
-        except Exception as err:  # hub errors come in many types; the fix is the same
-            if root is not None:  # a local dataset whose meta/ files do not read
-                raise DatasetMismatchError(
-                    f"dataset {spec.label}: cannot read its meta/ files ({_reason(err)}); they are truncated or corrupt: "
-                    "record or download the dataset again"
-                ) from None
-            raise ConfigError(
-                f"dataset {spec.repo_id!r}: cannot open it ({_reason(err)}); "
-                "give a local root or check the hub id and your network"
-            ) from err
-        self._check_features(meta.features)
-        self._check_recorded_mode(root)
+        meta = open_metadata(spec)
+        root = meta_root(spec)
+        check_features(spec, embodiment, meta.features)
+        check_recorded_mode(spec, root)
         self.episodes = select_episodes(meta.total_episodes, spec.episode_fraction, spec.episode_seed)
         action_keys = column_keys(spec.action_key)
         keys = [spec.state_key, *action_keys, "episode_index", "task_index"] + (
@@ -214,50 +269,6 @@ class EmbodimentDataset:
                 raise DatasetMismatchError(
                     f"dataset {self.spec.label}: non-finite {key!r} values in {len(bad)} frame(s), the first is frame {frame} "
                     f"({values[frame].tolist()}); fix or drop those frames"
-                )
-
-    def _check_recorded_mode(self, root: Path | None) -> None:
-        """A dataset `morphformer collect` wrote says which action mode its env ran in: it must be the
-        column `action_space` reads (velocities for `velocity`, position targets otherwise)."""
-        recorded = recorded_sidecar(root).get("action_mode")
-        if recorded is not None and recorded != COMMAND_MODE[self.spec.action_space]:
-            raise DatasetMismatchError(
-                f"dataset {self.spec.label}: its actions were recorded as {recorded!r} (meta/morphformer.json) but the "
-                f"binding reads them as action_space={self.spec.action_space!r}; set action_space to match, or collect "
-                f"again with --action-mode {COMMAND_MODE[self.spec.action_space]}"
-            )
-
-    def _check_features(self, features: dict) -> None:
-        spec, emb = self.spec, self.embodiment
-        if spec.env_state_key and spec.env_state_key not in features:
-            raise DatasetMismatchError(
-                f"dataset {spec.label}: no feature {spec.env_state_key!r} (has {', '.join(sorted(features))}); "
-                "collect it with `morphformer collect` (it records observation.environment_state) or set env_state_key=null"
-            )
-        for field_name, keys in (("state_key", (spec.state_key,)), ("action_key", column_keys(spec.action_key))):
-            missing = [k for k in keys if k not in features]
-            if missing:
-                raise DatasetMismatchError(
-                    f"dataset {spec.label}: no feature {missing[0]!r} (has {', '.join(sorted(features))}); set the dataset's {field_name}"
-                )
-            label = "+".join(keys)
-            dims = sum(int(np.prod(features[k]["shape"])) for k in keys)
-            if dims != emb.num_joints:
-                raise DatasetMismatchError(
-                    f"dataset {spec.label}: {label!r} has {dims} dims but embodiment {emb.name!r} has "
-                    f"{emb.num_joints} action joints ({', '.join(emb.joint_names)}); bind the dataset to the "
-                    "embodiment it was recorded with, or choose matching action_joints"
-                )
-            names = [feature_names(features[k]) for k in keys]
-            names = None if None in names else [n for part in names for n in part]
-            if (
-                spec.check_joint_names
-                and names
-                and list(map(_joint_key, names)) != list(map(_joint_key, emb.joint_names))
-            ):
-                raise DatasetMismatchError(
-                    f"dataset {spec.label}: {label!r} names {names} differ from embodiment {emb.name!r}'s action "
-                    f"joints {emb.joint_names}; reorder with action_joints or set check_joint_names=false"
                 )
 
     def __len__(self) -> int:

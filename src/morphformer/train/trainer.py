@@ -39,6 +39,7 @@ from morphformer.model.convert import load_pretrained, read_safetensors
 from morphformer.train import bindings
 from morphformer.train import checkpoint as ckpt
 from morphformer.train import fsdp as sharding
+from morphformer.train.check import check_config
 from morphformer.train.config import CONFIG_FILE, TrainConfig, write_config_file
 from morphformer.train.state_io import set_rng_state
 
@@ -324,6 +325,7 @@ def train(
     on_gpu = accelerator.device.type == "cuda"
     bf16 = use_bf16(config.mixed_precision, accelerator.device)
     model_config = config.model.replace(gradient_checkpointing=on_gpu and config.gradient_checkpointing)
+    check_config(config)  # `morphformer check`: the bindings against the datasets' meta/ files, before any write
     embodiments = bindings.load_embodiments(config)
     if start_dir is not None:
         ckpt.check_same_embodiments(start_dir, embodiments)
