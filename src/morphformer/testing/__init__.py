@@ -6,6 +6,8 @@
   `Pi05Config`'s sizes, the reference that parity tests and benchmarks compare against.
 - `checkpoints.random_checkpoint`, `checkpoints.smoke_config`: a real checkpoint from a step or two
   of training on random datasets, and the short `TrainConfig` behind it.
+- `reacher`: a two-joint planar reacher gymnasium env with its own observation keys and action
+  convention, its URDF and scripted `.npz` recordings: the "own robot" of docs/guide/own-robot.md.
 - `sentencepiece_model.write_sentencepiece_model`: a small SentencePiece model with PaliGemma's
   special ids, so the SentencePiece tokenizer's code path runs offline.
 
