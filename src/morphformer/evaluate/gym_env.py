@@ -60,6 +60,9 @@ class GripperMap:
 
 @dataclass(frozen=True)
 class EnvAdapter:
+    """How one gymnasium env's observations, actions and success map to the policy's (the
+    module's docstring and docs/design/evaluation.md describe each field)."""
+
     state: tuple[str, ...]
     prompt: str = ""
     prompt_key: str | None = None

@@ -18,6 +18,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from morphformer.errors import ConfigError
+from morphformer.train.commands import (
+    parse_args,  # noqa: F401 (the CLI's hook: other flags override the config, as for train)
+)
 from morphformer.train.config import TrainConfig
 
 
@@ -125,12 +128,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.allow_abbrev = False
     parser.epilog = "Any other --field=value overrides the config, as for `morphformer train`."
     parser.add_argument("--config", required=True, help="a preset name, a .yaml/.json file or a run folder")
-
-
-def parse_args(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
-    args, overrides = parser.parse_known_args(argv)
-    args.overrides = overrides
-    return args
 
 
 def run(args: argparse.Namespace) -> int:
