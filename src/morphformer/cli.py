@@ -31,7 +31,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "morphformer.train.pretrain_vision",
         "pretrain the vision tower to find the objects in rendered sim layouts (the image track)",
     ),
-    "eval": ("morphformer.evaluate.commands", "evaluate a checkpoint in simulation (success rate, Wilson CI)"),
+    "eval": (
+        "morphformer.evaluate.commands",
+        "evaluate a checkpoint in a built-in task or any gymnasium env (success rate, Wilson CI)",
+    ),
     "report": (
         "morphformer.evaluate.report_command",
         "one paper-style table (SR ± Δ, progress) from several eval folders",
