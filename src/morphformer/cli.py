@@ -21,12 +21,20 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "model": ("morphformer.model.commands", "parameter counts and attention-mask pictures"),
     "sim": ("morphformer.sim.commands", "list simulated tasks and render their cameras"),
     "collect": ("morphformer.sim.collect", "record scripted-expert demonstrations as a LeRobotDataset"),
+    "import": (
+        "morphformer.data.importer",
+        "one's own recordings (.npz per episode) as a LeRobotDataset bound to a URDF/MJCF",
+    ),
+    "check": ("morphformer.train.check", "check a training config's bindings against its datasets and robots"),
     "train": ("morphformer.train.commands", "train a policy from a preset or config file"),
     "pretrain-vision": (
         "morphformer.train.pretrain_vision",
         "pretrain the vision tower to find the objects in rendered sim layouts (the image track)",
     ),
-    "eval": ("morphformer.evaluate.commands", "evaluate a checkpoint in simulation (success rate, Wilson CI)"),
+    "eval": (
+        "morphformer.evaluate.commands",
+        "evaluate a checkpoint in a built-in task or any gymnasium env (success rate, Wilson CI)",
+    ),
     "report": (
         "morphformer.evaluate.report_command",
         "one paper-style table (SR ± Δ, progress) from several eval folders",
