@@ -3,7 +3,8 @@ action chunks in robot units out). Evaluation, the policy server and users' own 
 here; nothing of the trainer is loaded.
 
 `load_policy(dir)` accepts a step folder or a run folder (then its latest step). Loading reads
-nothing but that folder (train/checkpoint.py: the layout, and why nothing in it can run code).
+nothing but that folder (train/checkpoint.py: the layout, and why nothing in it can run code),
+and every file of it is validated first (train/checkpoint_check.py).
 """
 
 from __future__ import annotations
@@ -17,22 +18,13 @@ import numpy as np
 import torch
 
 from morphformer.data.actions import COMMAND_MODE
-from morphformer.data.normalize import load_norm_stats
-from morphformer.data.tokenizer import load_tokenizer
 from morphformer.data.transforms import PolicyTransform, collate
 from morphformer.embodiment import Embodiment, EmbodimentBatch
-from morphformer.errors import CheckpointError, ConfigError
+from morphformer.errors import ConfigError
 from morphformer.model import Pi05Policy
-from morphformer.train.bindings import check_fits_model, make_transform
-from morphformer.train.checkpoint import (
-    EMBODIMENTS_FILE,
-    load_into,
-    load_weights,
-    read_meta,
-    resolve_checkpoint,
-    saved_config,
-    stored_embodiments,
-)
+from morphformer.train.bindings import make_transform
+from morphformer.train.checkpoint import load_into
+from morphformer.train.checkpoint_check import validate_checkpoint
 
 
 @dataclass
@@ -95,27 +87,21 @@ def load_policy(
     checkpoint_dir: str | Path, device: str | torch.device = "cpu", embodiment: str | None = None, use_ema: bool = True
 ) -> RobotPolicy:
     """A step or run folder -> RobotPolicy (EMA weights when the checkpoint has them and `use_ema`)."""
-    directory = resolve_checkpoint(Path(checkpoint_dir))
-    meta = read_meta(directory)
+    checkpoint = validate_checkpoint(Path(checkpoint_dir))  # every file, before a model is built
     # Self-contained: the model is the saved config's (no preset is looked up) and the robots are
     # the resolved ones in embodiments.json (no description file is read).
-    config = saved_config(directory, meta)
+    config, by_key = checkpoint.config, checkpoint.embodiments
     model_config = config.model.replace(gradient_checkpointing=False)
-    by_key = stored_embodiments(directory)
-    if set(by_key) != {spec.embodiment for spec in config.datasets}:
-        raise CheckpointError(
-            f"{directory / EMBODIMENTS_FILE}: holds {sorted(by_key)}, but the config binds "
-            f"{sorted({spec.embodiment for spec in config.datasets})}; the checkpoint is corrupt"
-        )
-    check_fits_model(by_key, model_config)
     model = Pi05Policy(model_config)
-    load_into(model, load_weights(directory), directory)
-    if use_ema and (directory / "ema.safetensors").is_file():
-        load_into(model, load_weights(directory, "ema.safetensors"), directory, strict=False)
+    load_into(model, checkpoint.weights, checkpoint.directory)
+    if use_ema and checkpoint.ema is not None:
+        load_into(model, checkpoint.ema, checkpoint.directory, strict=False)
     model.to(device).eval()
-    transform = make_transform(config, model_config, load_tokenizer(directory), load_norm_stats(directory), by_key)
+    transform = make_transform(config, model_config, checkpoint.tokenizer, checkpoint.norm_stats, by_key)
     embodiments = {e.name: e for e in by_key.values()}
     if embodiment is not None and embodiment not in embodiments:
-        raise ConfigError(f"embodiment {embodiment!r}: checkpoint {directory} was trained on {', '.join(embodiments)}")
+        raise ConfigError(
+            f"embodiment {embodiment!r}: checkpoint {checkpoint.directory} was trained on {', '.join(embodiments)}"
+        )
     default = embodiment or (next(iter(embodiments)) if len(embodiments) == 1 else None)
-    return RobotPolicy(model, transform, embodiments, default, torch.device(device), int(meta["step"]))
+    return RobotPolicy(model, transform, embodiments, default, torch.device(device), checkpoint.step)

@@ -8,9 +8,12 @@ leaves every file it was given (and its output folder) as it was.
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 from morphformer.cli import main
+
+TASK = "put the cube in the bowl"  # the checkpoint fixture's task (conftest.py `run`)
 
 
 def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
@@ -66,4 +69,26 @@ def revolute(name: str = "j1", parent: str = "base", child: str = "l1", axis: st
     return (
         f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
         f'<origin xyz="0 0 0.1" rpy="{rpy}"/><axis xyz="{axis}"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+    )
+
+
+def copy_run(run: Path, tmp_path: Path) -> Path:
+    """A copy of the `run` fixture's run folder, to damage."""
+    shutil.copytree(run / "run", tmp_path / "run")
+    return tmp_path / "run"
+
+
+def resume(capsys, run_root: Path, folder: Path, *extra):
+    """`morphformer train --resume` of the fixture's config into `folder`, to step 4."""
+    return run_cli(
+        capsys,
+        "train",
+        "--config",
+        run_root / "c.yaml",
+        "--output",
+        folder,
+        "--resume",
+        "steps=4",
+        "--no-progress",
+        *extra,
     )

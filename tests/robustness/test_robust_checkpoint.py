@@ -9,16 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from robust_helpers import assert_bad_input, run_cli, snapshot
+from robust_helpers import TASK, assert_bad_input, copy_run, resume, run_cli, snapshot
 
-from morphformer.embodiment import BUILTIN_EMBODIMENTS, load_embodiment
+from morphformer.embodiment import load_embodiment
 from morphformer.errors import CheckpointError
 from morphformer.policy import load_policy
-from morphformer.testing.random_dataset import write_random_dataset
 from morphformer.train import checkpoint as ckpt
 from morphformer.train.state_io import load_state, rng_state, save_state, set_rng_state
 
-TASK = "put the cube in the bowl"
 SRC = Path(__file__).resolve().parents[2] / "src" / "morphformer"
 
 
@@ -34,57 +32,6 @@ class Payload:
 
 def plant(path: Path, marker: Path) -> None:
     path.write_bytes(pickle.dumps({"optimizer": Payload(marker)}))
-
-
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    """A 2-step tiny run on a panda whose description is a copied URDF (deleted by one test's copy)."""
-    root = tmp_path_factory.mktemp("ckpt_run")
-    robot = root / "robots" / "my_panda.urdf"
-    robot.parent.mkdir()
-    shutil.copy(BUILTIN_EMBODIMENTS["panda"], robot)
-    data = write_random_dataset(
-        root / "data", load_embodiment("panda").joint_names, episodes=1, frames=8, tasks=(TASK,)
-    )
-    config = root / "c.yaml"
-    config.write_text(
-        json.dumps(
-            {
-                "preset": "sim_tiny",
-                "steps": 2,
-                "save_interval": 1,
-                "warmup_steps": 0,
-                "num_workers": 0,
-                "batch_size": 2,
-                "keep_checkpoints": 0,
-                "datasets": [{"repo_id": "local/p", "embodiment": str(robot), "root": str(data)}],
-            }
-        )
-    )
-    import morphformer.cli
-
-    assert morphformer.cli.main(["train", "--config", str(config), "--output", str(root / "run"), "--no-progress"]) == 0
-    return root
-
-
-def copy_run(run: Path, tmp_path: Path) -> Path:
-    shutil.copytree(run / "run", tmp_path / "run")
-    return tmp_path / "run"
-
-
-def resume(capsys, run_root: Path, folder: Path, *extra):
-    return run_cli(
-        capsys,
-        "train",
-        "--config",
-        run_root / "c.yaml",
-        "--output",
-        folder,
-        "--resume",
-        "steps=4",
-        "--no-progress",
-        *extra,
-    )
 
 
 def test_a_checkpoint_holds_no_pickle(run):

@@ -12,9 +12,11 @@ in the data) would blow values up; such dims keep unit scale and are only centre
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -22,6 +24,7 @@ from morphformer.errors import CheckpointError
 
 MIN_RANGE = 1e-4  # q99 - q01 below this is treated as a constant dim (unit scale, centred only)
 NORM_STATS_FILE = "norm_stats.json"
+STATS_KEYS = ("state", "action", "env_state")
 
 
 @dataclass(frozen=True)
@@ -64,8 +67,24 @@ class QuantileStats:
         return {"q01": self.q01.tolist(), "q99": self.q99.tolist()}
 
     @classmethod
-    def from_json(cls, data: dict) -> QuantileStats:
-        return cls(q01=np.asarray(data["q01"], np.float64), q99=np.asarray(data["q99"], np.float64))
+    def from_json(cls, data: Any, where: str = "stats") -> QuantileStats:
+        """`{"q01": [D], "q99": [D]}` -> QuantileStats; ValueError unless both are lists of D >= 1
+        finite numbers with q01 <= q99."""
+        if not isinstance(data, dict) or set(data) != {"q01", "q99"}:
+            raise ValueError(f"{where} must be {{'q01': [...], 'q99': [...]}}")
+        for key in ("q01", "q99"):
+            values = data[key]
+            if not isinstance(values, list) or not values:
+                raise ValueError(f"{where}.{key} must be a non-empty list of numbers")
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
+                raise ValueError(f"{where}.{key} holds a value that is not a finite number")
+        q01, q99 = np.asarray(data["q01"], np.float64), np.asarray(data["q99"], np.float64)
+        if len(q01) != len(q99):
+            raise ValueError(f"{where}: q01 has {len(q01)} values, q99 {len(q99)}")
+        if (q01 > q99).any():
+            i = int(np.flatnonzero(q01 > q99)[0])
+            raise ValueError(f"{where} dim {i}: q01 {q01[i]:g} > q99 {q99[i]:g}")
+        return cls(q01=q01, q99=q99)
 
 
 @dataclass(frozen=True)
@@ -82,11 +101,7 @@ class EmbodimentStats:
         return cls(**{key: QuantileStats.from_data(values, max_samples, seed) for key, values in arrays.items()})
 
     def to_json(self) -> dict:
-        return {
-            key: getattr(self, key).to_json()
-            for key in ("state", "action", "env_state")
-            if getattr(self, key) is not None
-        }
+        return {key: getattr(self, key).to_json() for key in STATS_KEYS if getattr(self, key) is not None}
 
 
 def save_norm_stats(stats: dict[str, EmbodimentStats], directory: Path) -> Path:
@@ -96,12 +111,23 @@ def save_norm_stats(stats: dict[str, EmbodimentStats], directory: Path) -> Path:
 
 
 def load_norm_stats(directory: Path) -> dict[str, EmbodimentStats]:
+    """`norm_stats.json` -> statistics by embodiment name: each holds `state` and `action` (and
+    optionally `env_state`), each valid for `QuantileStats.from_json`; anything else is a CheckpointError."""
     path = Path(directory) / NORM_STATS_FILE
     try:
         data = json.loads(path.read_text())
-        return {
-            name: EmbodimentStats(**{key: QuantileStats.from_json(v) for key, v in s.items()})
-            for name, s in data.items()
-        }
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise CheckpointError(f"{path}: unreadable normalisation statistics ({err}); re-save the checkpoint") from err
+        if not isinstance(data, dict):
+            raise ValueError(f"expected a mapping of embodiment names, got {type(data).__name__}")
+        out = {}
+        for name, stats in data.items():
+            if not isinstance(stats, dict) or not {"state", "action"} <= set(stats) <= set(STATS_KEYS):
+                raise ValueError(f"{name!r} must hold 'state', 'action' (and optionally 'env_state')")
+            out[name] = EmbodimentStats(
+                **{key: QuantileStats.from_json(v, f"{name}.{key}") for key, v in stats.items()}
+            )
+        return out
+    except (OSError, ValueError, RecursionError) as err:
+        raise CheckpointError(
+            f"{path}: unreadable normalisation statistics ({' '.join(str(err).split())[:300]}); "
+            "the checkpoint is corrupt, use an earlier one"
+        ) from None

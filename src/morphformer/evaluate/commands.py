@@ -73,14 +73,15 @@ def task_conditions(tasks: list[str], embodiment: str | None) -> list[Condition]
 
 
 def check_checkpoint(checkpoint_dir: Path) -> Path:
-    """The step folder to evaluate (a run folder means its latest step), before any env starts."""
+    """The step folder to evaluate (a run folder means its latest step), validated whole
+    (train/checkpoint_check.py) before any env starts or anything is written."""
     if not checkpoint_dir.is_dir():
         raise CheckpointError(
             f"--checkpoint {checkpoint_dir} is not a directory; pass the folder `morphformer train` wrote"
         )
-    from morphformer.train.checkpoint import resolve_checkpoint
+    from morphformer.train.checkpoint_check import validate_checkpoint
 
-    return resolve_checkpoint(checkpoint_dir)
+    return validate_checkpoint(checkpoint_dir).directory
 
 
 def results_summary(results: dict[Condition, TaskResult]) -> dict:

@@ -46,7 +46,7 @@ from morphformer.embodiment.serialize import (
 )
 from morphformer.errors import CheckpointError, ConfigError, EmbodimentError
 from morphformer.train.config import RESUME_FIELDS, TrainConfig
-from morphformer.train.state_io import load_state, rng_state, save_state
+from morphformer.train.state_io import rng_state, save_state
 
 FORMAT_VERSION = 3  # 3: the complete config (format 2 named a model preset; 1 also pickled its training state)
 CONFIG_JSON = "config.json"
@@ -288,26 +288,3 @@ def load_into(policy: torch.nn.Module, weights: dict[str, torch.Tensor], where: 
         raise CheckpointError(
             f"{where}: weights do not fit the model (missing {missing[:3]}, unexpected {unexpected[:3]})"
         )
-
-
-def load_training_state(directory: Path, rank: int) -> tuple[dict, dict | None]:
-    """(optimizer/scheduler state, this rank's RNG state or None when the checkpoint was written by
-    fewer processes). Safetensors + JSON only: nothing is unpickled, so nothing in a run folder
-    handed over by someone else can run."""
-    directory = Path(directory)
-    read_meta(directory)  # refuses older formats
-    if not (directory / TRAINING_STATE_FILE).is_file():
-        raise CheckpointError(
-            f"{directory}: no {TRAINING_STATE_FILE}; the checkpoint is incomplete: "
-            "start a new run (a new --output) or resume from a complete checkpoint"
-        )
-    state = load_state(directory / TRAINING_STATE_FILE)
-    if not isinstance(state, dict) or not {"optimizer", "scheduler"} <= set(state):
-        raise CheckpointError(
-            f"{directory / TRAINING_STATE_FILE}: unreadable training state (no optimizer/scheduler); the checkpoint is corrupt, use an earlier one"
-        )
-    rng_file = directory / f"rng_state_{rank}.safetensors"
-    rng = load_state(rng_file) if rng_file.is_file() else None
-    if rng is not None and not isinstance(rng, dict):
-        raise CheckpointError(f"{rng_file}: unreadable RNG state; the checkpoint is corrupt, use an earlier one")
-    return state, rng

@@ -29,8 +29,8 @@ from torch import nn
 
 from morphformer.data.dataset import EmbodimentDataset
 from morphformer.data.mixture import MixtureDataset, make_loader, make_sampler
-from morphformer.data.normalize import EmbodimentStats, load_norm_stats
-from morphformer.data.tokenizer import load_tokenizer, make_tokenizer
+from morphformer.data.normalize import EmbodimentStats
+from morphformer.data.tokenizer import make_tokenizer
 from morphformer.data.transforms import PolicyBatch, random_shift
 from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedError
 from morphformer.model import Pi05Policy
@@ -39,6 +39,7 @@ from morphformer.model.convert import load_pretrained, read_safetensors
 from morphformer.train import bindings
 from morphformer.train import checkpoint as ckpt
 from morphformer.train import fsdp as sharding
+from morphformer.train.checkpoint_check import ValidCheckpoint, non_finite, validate_checkpoint
 from morphformer.train.config import CONFIG_FILE, TrainConfig, write_config_file
 from morphformer.train.state_io import set_rng_state
 
@@ -74,11 +75,11 @@ def load_vision(policy: Pi05Policy, path: str) -> None:
     policy.vision.load_state_dict(tower)
 
 
-def load_initial_weights(policy: Pi05Policy, config: TrainConfig, start_dir: Path | None, report: bool) -> None:
-    """The run's starting weights into `policy`: a checkpoint to resume from (`start_dir`), else
+def load_initial_weights(policy: Pi05Policy, config: TrainConfig, start: ValidCheckpoint | None, report: bool) -> None:
+    """The run's starting weights into `policy`: a checkpoint to resume from (`start`), else
     `init_weights` (pi0.5 weights) and `init_vision` (a vision tower) over its random init."""
-    if start_dir is not None:
-        ckpt.load_into(policy, ckpt.load_weights(start_dir), start_dir)
+    if start is not None:
+        ckpt.load_into(policy, start.weights, start.directory)
         return
     if config.init_weights:
         loaded = load_pretrained(policy, resolve_weights(config.init_weights))
@@ -246,10 +247,12 @@ class _Logger:
             self.wandb.finish()
 
 
-def _tokenizer_and_stats(config: TrainConfig, model_config, datasets: list[EmbodimentDataset], start_dir: Path | None):
+def _tokenizer_and_stats(
+    config: TrainConfig, model_config, datasets: list[EmbodimentDataset], start: ValidCheckpoint | None
+):
     """A resumed run keeps its checkpoint's tokenizer and statistics; a fresh run builds them."""
-    if start_dir is not None:
-        tokenizer, norm_stats = load_tokenizer(start_dir), load_norm_stats(start_dir)
+    if start is not None:
+        tokenizer, norm_stats = start.tokenizer, start.norm_stats
     else:
         tokenizer = make_tokenizer(config.tokenizer, [t for d in datasets for t in d.tasks], model_config.state_bins)
         norm_stats = compute_norm_stats(datasets, config.norm_max_samples, config.seed)
@@ -310,6 +313,8 @@ def train(
             f"{run_dir} already holds checkpoints (latest {existing[-1].name}); pass --resume or a new --output"
         )
     start_dir = existing[-1] if resume and existing else None
+    # the checkpoint to resume from, every file validated (train/checkpoint_check.py) before anything is written
+    start = validate_checkpoint(start_dir, rank) if start_dir is not None else None
     if start_dir is not None:
         ckpt.check_compatible(start_dir, config)
     elif config.init_vision and not Path(config.init_vision).is_file():  # before the datasets are read
@@ -328,7 +333,7 @@ def train(
     if start_dir is not None:
         ckpt.check_same_embodiments(start_dir, embodiments)
     datasets = open_datasets(config, embodiments, model_config.horizon)
-    tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start_dir)
+    tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start)
     transform = bindings.make_transform(config, model_config, tokenizer, norm_stats, embodiments)
     setup = ckpt.RunSetup(config, tokenizer, norm_stats, embodiments)
 
@@ -339,7 +344,7 @@ def train(
     with contextlib.nullcontext() if builds_weights else torch.device("meta"):
         policy = Pi05Policy(model_config)
     if builds_weights:
-        load_initial_weights(policy, config, start_dir, accelerator.is_main_process)
+        load_initial_weights(policy, config, start, accelerator.is_main_process)
     if config.freeze_vision and not (config.init_weights or config.init_vision) and accelerator.is_main_process:
         print("freeze_vision without init_weights or init_vision: the tower stays at its random init", file=sys.stderr)
     for module in frozen_modules(policy, config.finetune, config.freeze_vision):
@@ -352,24 +357,23 @@ def train(
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: lr_factor(step, config))
     ema = {k: p.detach().clone() for k, p in trainable.items()} if config.ema_decay else None
     step, rng_state = 0, None
-    if start_dir is not None:
+    if start is not None:
         if ema is not None:
-            saved = ckpt.load_weights(start_dir, "ema.safetensors")
-            if saved.keys() != ema.keys():
+            if start.ema is None or start.ema.keys() != ema.keys():
                 raise CheckpointError(
                     f"{start_dir}/ema.safetensors does not hold the EMA of this run's trainable weights"
                 )
             ema = {
-                k: sharding.shard_like(saved[k], p) for k, p in trainable.items()
+                k: sharding.shard_like(start.ema[k], p) for k, p in trainable.items()
             }  # the order the update zips against
-        state, rng_state = ckpt.load_training_state(start_dir, rank)
+        state, rng_state = start.training_state, start.rng_state
         optimizer.load_state_dict(sharding.shard_optimizer_state(state["optimizer"], list(trainable.values())))
         peaks = scheduler.base_lrs  # this config's lr (and vision_lr): a changed one counts from the first step on
         scheduler.load_state_dict(state["scheduler"])
         scheduler.base_lrs = peaks
         for group, peak in zip(optimizer.param_groups, peaks, strict=True):
             group["lr"] = peak * lr_factor(scheduler.last_epoch, config)
-        step = int(ckpt.read_meta(start_dir)["step"])
+        step = start.step
     if not fsdp:  # FSDP is distributed already: accelerate then only places batches and reduces metrics
         loss_model, optimizer = accelerator.prepare(loss_model, optimizer)
     if ema is not None:
@@ -401,6 +405,13 @@ def train(
     last_saved = start_dir
 
     def save(at: int) -> Path:
+        # a checkpoint is never written with non-finite weights: the last good one stays the latest
+        bad = non_finite({**dict(policy.named_parameters()), **{f"ema {k}": v for k, v in (ema or {}).items()}})
+        if world > 1:
+            flag = accelerator.reduce(torch.tensor([float(len(bad))], device=accelerator.device), "sum")
+            bad = bad or (["in another process"] if flag.item() > 0 else [])
+        if bad:
+            raise diverged(f"{len(bad)} weight tensors hold NaN or inf (first {bad[0]}), not saved", at)
         final = ckpt.step_dir(run_dir, at)
         ckpt.write_rank_state(final, rank)
         # Under FSDP every process takes part in gathering the full state; the main process writes it.
@@ -415,9 +426,10 @@ def train(
         accelerator.wait_for_everyone()
         return final
 
-    def diverged(message: str) -> TrainingDivergedError:
+    def diverged(message: str, at: int | None = None) -> TrainingDivergedError:
+        """Step `at` (default: the one being taken) went wrong: the error to stop the run with."""
         kept = f"the last good checkpoint {last_saved} is kept" if last_saved else "no checkpoint was written yet"
-        return TrainingDivergedError(f"step {step + 1}: {message}; training stopped, {kept}")
+        return TrainingDivergedError(f"step {step + 1 if at is None else at}: {message}; training stopped, {kept}")
 
     progress = progress_bar(
         total=config.steps,
