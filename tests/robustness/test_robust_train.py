@@ -83,20 +83,51 @@ def test_one_joint_robot_trains_and_infers(capsys, workdir):
     assert actions.shape == (16, 1) and np.isfinite(actions).all()
 
 
-def test_nan_in_the_state_column_is_refused_when_the_dataset_opens(capsys, workdir):
+@pytest.mark.parametrize(("column", "value"), [("observation.state", np.nan), ("action", np.inf)])
+def test_a_non_finite_column_is_refused_when_the_dataset_opens(column, value, capsys, workdir):
     joints = load_embodiment("so101").joint_names
-    data = write_random_dataset(workdir / "nan_state", joints, episodes=1, frames=6, tasks=(TASK,))
-    _poke_parquet(data, "observation.state", frame=3, value=np.nan)
+    data = write_random_dataset(workdir / "bad_values", joints, episodes=1, frames=6, tasks=(TASK,))
+    _poke_parquet(data, column, frame=3, value=value)
     config = config_file(
         workdir / "c.json", [{"repo_id": "local/s", "embodiment": "so101", "root": str(data)}], steps=1, batch_size=2
     )
     before = snapshot(workdir)
     assert_bad_input(
         train(capsys, config, workdir / "run"),
-        f"dataset {data}: non-finite 'observation.state' values in 1 frame(s), the first is frame 3",
+        f"dataset {data}: non-finite {column!r} values in 1 frame(s), the first is frame 3",
         "fix or drop those frames",
     )
+    assert snapshot(workdir) == before  # before the run folder: not at the first batch
+
+
+def test_a_dataset_without_episodes_says_so(capsys, workdir):
+    """(was: "cannot reach the hub": LeRobot looked for the missing data files online)"""
+    data = write_random_dataset(workdir / "empty", load_embodiment("so101").joint_names, episodes=0, tasks=(TASK,))
+    config = config_file(workdir / "c.json", [{"repo_id": "local/e", "embodiment": "so101", "root": str(data)}])
+    before = snapshot(workdir)
+    assert_bad_input(
+        train(capsys, config, workdir / "run"),
+        f"dataset {data}: holds no episode (meta/info.json: total_episodes 0); record at least one episode",
+    )
     assert snapshot(workdir) == before
+
+
+def test_a_prompt_longer_than_max_token_len_is_refused_before_the_run_folder(capsys, workdir):
+    long_task = " ".join(f"word{i}" for i in range(80))
+    data = write_random_dataset(
+        workdir / "long", load_embodiment("so101").joint_names, episodes=2, frames=4, tasks=(TASK, long_task)
+    )
+    config = config_file(
+        workdir / "c.json", [{"repo_id": "local/l", "embodiment": "so101", "root": str(data)}], steps=1, batch_size=2
+    )
+    before = snapshot(workdir)
+    assert_bad_input(
+        train(capsys, config, workdir / "run"),
+        "the prompt of embodiment 'so101' is",
+        "more than max_token_len=",
+        "raise it (e.g. model.max_token_len=",
+    )
+    assert snapshot(workdir) == before  # no runs/<name>/config.yaml nor tensorboard/
 
 
 @pytest.mark.parametrize("damage", ["truncated", "garbled"])

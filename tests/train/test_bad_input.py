@@ -108,8 +108,9 @@ def test_corrupt_checkpoint_is_a_checkpoint_error(trained, tmp_path):
         load_policy(broken)
 
 
-def test_nan_in_a_batch_stops_naming_step_and_sample_and_keeps_the_checkpoints(trained, datasets, tmp_path, capsys):
-    """Resumed on panda data whose every action chunk holds a NaN: the first panda batch stops the run."""
+def test_nan_actions_stop_a_resumed_run_before_anything_is_written(trained, datasets, tmp_path, capsys):
+    """Resumed on panda data holding a NaN action: refused when the dataset opens (not at its first
+    batch), the run folder untouched."""
     import shutil
 
     config, run = trained
@@ -119,15 +120,12 @@ def test_nan_in_a_batch_stops_naming_step_and_sample_and_keeps_the_checkpoints(t
         tmp_path / "nan_panda", joints, episodes=1, frames=12, tasks=(TASK,), nan_action_at=(0, 11)
     )
     config = write_config(tmp_path / "c.yaml", {**datasets, "panda": nan}, steps=40, save_interval=2, warmup_steps=1)
+    before = sorted((p, p.stat().st_mtime_ns) for p in (tmp_path / "run").rglob("*"))
     code, lines = _train(capsys, "--config", str(config), "--output", str(tmp_path / "run"), "--resume")
     line = _error_line(lines)
     assert code == 2
-    assert "non-finite action values in sample" in line and "nan_panda[" in line  # the sample, by dataset and frame
-    step = int(line.removeprefix("error: step ").split(":")[0])
-    kept = list_checkpoints(tmp_path / "run")
-    assert step > 4 and int(kept[-1].name.split("_")[1]) == step - 1 - (step - 1) % 2  # nothing lost, nothing bad saved
-    assert f"the last good checkpoint {kept[-1]} is kept" in line
-    assert load_policy(kept[-1], embodiment="panda").step == int(kept[-1].name.split("_")[1])
+    assert f"dataset {nan}: non-finite 'action' values in 1 frame(s), the first is frame 11" in line
+    assert sorted((p, p.stat().st_mtime_ns) for p in (tmp_path / "run").rglob("*")) == before
 
 
 def test_non_finite_image_or_loss_names_the_sample():

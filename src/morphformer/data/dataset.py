@@ -156,6 +156,11 @@ class EmbodimentDataset:
                 f"dataset {spec.repo_id!r}: cannot open it ({_reason(err)}); "
                 "give a local root or check the hub id and your network"
             ) from err
+        if meta.total_episodes < 1:  # LeRobot would look for the missing data files on the hub
+            raise DatasetMismatchError(
+                f"dataset {spec.label}: holds no episode (meta/info.json: total_episodes {meta.total_episodes}); "
+                "record at least one episode"
+            )
         self._check_features(meta.features)
         self._check_recorded_mode(root)
         self.episodes = select_episodes(meta.total_episodes, spec.episode_fraction, spec.episode_seed)
@@ -201,10 +206,11 @@ class EmbodimentDataset:
         self._episode_last = np.repeat(starts + lengths - 1, lengths)  # [N] last row of each row's episode
 
     def _check_finite(self) -> None:
-        """NaN/inf in the state (or environment state) column is refused when the dataset opens: the
-        state reaches the model only as prompt bins (NaN would silently become the top bin), so the
-        trainer's batch check, which covers actions, images and the loss, cannot see it."""
-        columns = [(self.spec.state_key, self._states)]
+        """NaN/inf in any column the run reads (state, actions, environment state) is refused when
+        the dataset opens, before the run folder is written: the state reaches the model only as
+        prompt bins (NaN would silently become the top bin), and an action would be caught only at
+        its batch."""
+        columns = [(self.spec.state_key, self._states), ("+".join(column_keys(self.spec.action_key)), self._actions)]
         if self._env_states is not None:
             columns.append((self.spec.env_state_key, self._env_states))
         for key, values in columns:

@@ -142,6 +142,17 @@ def open_datasets(config: TrainConfig, embodiments: dict, horizon: int) -> list[
     return [EmbodimentDataset(spec, embodiments[spec.embodiment], horizon) for spec in config.datasets]
 
 
+def check_samples(datasets: list[EmbodimentDataset], transform) -> None:
+    """Each dataset's first sample through the run's transform, then its state with each of the
+    dataset's tasks (images left out: they do not change the prompt): a binding that does not fit
+    or a prompt longer than max_token_len fails here, before the run folder is written."""
+    for d in datasets:
+        sample = d[0]
+        transform(sample, d.embodiment.name)
+        for task in d.tasks:
+            transform({**sample, "images": {}, "task": task}, d.embodiment.name)
+
+
 def compute_norm_stats(datasets: list[EmbodimentDataset], max_samples: int, seed: int) -> dict[str, EmbodimentStats]:
     """q01/q99 of state, action (as the model predicts it) and environment state per embodiment, over
     all its datasets' frames."""
@@ -335,6 +346,7 @@ def train(
     datasets = open_datasets(config, embodiments, model_config.horizon)
     tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start)
     transform = bindings.make_transform(config, model_config, tokenizer, norm_stats, embodiments)
+    check_samples(datasets, transform)
     setup = ckpt.RunSetup(config, tokenizer, norm_stats, embodiments)
 
     torch.manual_seed(config.seed)  # the same initial weights in every process that builds them
