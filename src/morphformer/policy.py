@@ -78,9 +78,21 @@ class RobotPolicy:
         space = self.transform.action_spaces.get(self._embodiment(embodiment).name)
         return "absolute" if space is None else COMMAND_MODE[space.kind]
 
-    def infer(self, obs: Mapping[str, Any], embodiment: str | None = None) -> np.ndarray:
-        """One observation -> actions [H, J] float32 in robot units."""
-        return self.infer_batch([obs], embodiment)[0]
+    def env_state_dim(self, embodiment: str | None = None) -> int:
+        """E of the environment state the policy reads for this embodiment (0: it reads none)."""
+        transform, name = self.transform, self._embodiment(embodiment).name
+        env_state = transform.norm_stats[name].env_state
+        reads = transform.env_state_dim or transform.env_state_in_prompt
+        return env_state.dim if reads and env_state is not None else 0
+
+    def infer(self, obs: Mapping[str, Any], embodiment: str | None = None, seed: int | None = None) -> np.ndarray:
+        """One observation -> actions [H, J] float32 in robot units; `seed` fixes the sampling
+        noise (the same observation and seed give the same actions)."""
+        noise = None
+        if seed is not None:
+            shape = (1, self.model.config.horizon, self.model.config.max_action_dim)
+            noise = torch.randn(shape, generator=torch.Generator().manual_seed(seed))
+        return self.infer_batch([obs], embodiment, noise)[0]
 
 
 def load_policy(

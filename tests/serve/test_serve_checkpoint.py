@@ -159,3 +159,22 @@ def test_a_checkpoint_of_two_robots_is_served_by_one_server(tmp_path):
     np.testing.assert_allclose(served, local, rtol=1e-5, atol=1e-6)
     only = policy_server_for(str(tmp_path / "run"), device="cpu", embodiment="so101")  # --embodiment: one robot
     assert list(only.embodiments) == ["so101"] and only.metadata["embodiment"] == "so101"
+
+
+def test_a_seed_makes_the_served_actions_reproducible(checkpoint):
+    """`serve --seed 0`: the same request gives the same actions twice; a request's own seed
+    overrides the server's; without any seed the noise is fresh."""
+    with policy_server_for(str(checkpoint), device="cpu", seed=0).running() as address:
+        client = WebsocketClientPolicy(*address)
+        first, second = (client.infer(request())["actions"] for _ in range(2))
+        other = client.infer({**request(), "seed": 5})["actions"]
+        again = client.infer({**request(), "seed": 5})["actions"]
+        client._ws.close()
+    np.testing.assert_array_equal(first, second)
+    np.testing.assert_array_equal(other, again)
+    assert not np.array_equal(first, other)
+    with policy_server_for(str(checkpoint), device="cpu").running() as address:
+        client = WebsocketClientPolicy(*address)
+        fresh = [client.infer(request())["actions"] for _ in range(2)]
+        client._ws.close()
+    assert not np.array_equal(*fresh)

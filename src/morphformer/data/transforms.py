@@ -183,7 +183,8 @@ class PolicyTransform:
                 return None
             raise DatasetMismatchError(
                 f"the model reads the environment state (object and target poses) but the sample of {embodiment!r} has "
-                "none; bind its datasets with env_state_key=observation.environment_state (or send 'environment_state')"
+                "none; bind its datasets with env_state_key=observation.environment_state (at inference: give the "
+                "observation an 'environment_state'; over `morphformer serve`: 'observation/environment_state')"
             )
         env = np.asarray(sample["environment_state"], np.float64).reshape(-1)
         if env.shape != (stats.env_state.dim,) or (width and env.shape[0] > width):

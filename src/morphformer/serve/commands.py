@@ -1,4 +1,4 @@
-"""`morphformer serve --checkpoint DIR [--host 127.0.0.1] [--port 8000]`."""
+"""`morphformer serve --checkpoint DIR [--host 127.0.0.1] [--port 8000] [--seed S]`."""
 
 from __future__ import annotations
 
@@ -27,6 +27,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--device", default=None, help="torch device for inference (default: cuda if available, else cpu)"
     )
     parser.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of the sampling noise for requests without their own 'seed' (default: fresh noise); "
+        "with a seed, the same request gives the same actions",
+    )
+    parser.add_argument(
         "--max-message-mb",
         type=float,
         default=DEFAULT_MAX_MESSAGE_BYTES / 2**20,
@@ -44,6 +51,8 @@ def check_arguments(args: argparse.Namespace) -> int:
         raise ConfigError(
             f"--max-message-mb {args.max_message_mb:g}: give a size > 0 in MiB (default {DEFAULT_MAX_MESSAGE_BYTES / 2**20:g})"
         )
+    if args.seed is not None and not 0 <= args.seed < 2**63:
+        raise ConfigError(f"--seed {args.seed}: give an integer in [0, 2**63)")
     return int(args.max_message_mb * 2**20)
 
 
@@ -69,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     resolve_checkpoint(Path(args.checkpoint))  # a wrong folder fails before the port is taken
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     with listen(args.host, args.port) as sock:
-        server = policy_server_for(args.checkpoint, args.device, args.embodiment, max_message_bytes=max_message_bytes)
+        server = policy_server_for(args.checkpoint, args.device, args.embodiment, max_message_bytes, args.seed)
         with server.make_server(sock=sock) as websocket_server:
             port = websocket_server.socket.getsockname()[1]
             print(f"serving {args.checkpoint} on ws://{args.host}:{port} (metadata: {server.metadata})", flush=True)

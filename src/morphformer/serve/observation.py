@@ -8,7 +8,7 @@ A request is a flat dict (openpi convention). Keys we read, for a policy whose c
 | `state` [J] float32 | `observation/state`; or DROID's `observation/joint_position` [7] followed by `observation/gripper_position` [1] |
 | `images[cam]`       | `observation/images/<cam>`, `observation/<cam>`; base camera also `observation/exterior_image_1_left` (DROID, sim-evals), `observation/image` (openpi LIBERO/ALOHA examples); wrist camera also `observation/wrist_image_left` (DROID), `observation/wrist_image` |
 | `task` str          | `prompt`                                                                   |
-| `environment_state` [E] float32 | `observation/environment_state` (state-track policies: object and target poses; optional) |
+| `environment_state` [E] float32 | `observation/environment_state` (state-track policies: object and target poses; required, of width E, when the policy reads it) |
 
 Images are H x W x 3 (or 3 x H x W) uint8, or float in [0, 1]; the policy's own transform
 resizes them. Other keys are ignored, as openpi's input transforms ignore them.
@@ -24,6 +24,7 @@ import numpy as np
 from morphformer.errors import RequestError
 
 MAX_PROMPT_CHARS = 2_000
+ENV_STATE_KEY = "observation/environment_state"
 DROID_STATE_KEYS = ("observation/joint_position", "observation/gripper_position")
 BASE_CAMERA_ALIASES = ("observation/exterior_image_1_left", "observation/image")
 WRIST_CAMERA_ALIASES = ("observation/wrist_image_left", "observation/wrist_image")
@@ -35,6 +36,7 @@ class ObservationSpec:
 
     state_dim: int
     cameras: tuple[str, ...]
+    env_state_dim: int = 0  # E > 0: the policy reads an environment state of E values (0: none)
 
     @property
     def wrist_camera(self) -> str | None:
@@ -115,11 +117,18 @@ def request_to_observation(request: Any, spec: ObservationSpec) -> dict:
             )
         images[camera] = _image(*found)
     observation = {"state": _state(request, spec), "images": images, "task": prompt}
-    if "observation/environment_state" in request:  # the policy's transform checks its width
-        env_state = _numeric_vector("observation/environment_state", request["observation/environment_state"]).astype(
-            np.float32
-        )
+    if ENV_STATE_KEY in request:
+        env_state = _numeric_vector(ENV_STATE_KEY, request[ENV_STATE_KEY]).astype(np.float32)
         if not np.isfinite(env_state).all():
-            raise RequestError("'observation/environment_state' contains NaN or inf")
+            raise RequestError(f"{ENV_STATE_KEY!r} contains NaN or inf")
+        if spec.env_state_dim and env_state.shape != (spec.env_state_dim,):
+            raise RequestError(
+                f"{ENV_STATE_KEY!r} has {env_state.shape[0]} values; this policy's has {spec.env_state_dim}"
+            )
         observation["environment_state"] = env_state
+    elif spec.env_state_dim:
+        raise RequestError(
+            f"this policy reads the environment state (object and target poses): send {ENV_STATE_KEY!r} "
+            f"({spec.env_state_dim} floats)"
+        )
     return observation
