@@ -14,6 +14,8 @@ from morphformer.embodiment.core import DESCRIPTOR_FEATURES, SPD_UNREACHABLE, Em
 from morphformer.embodiment.loader import BUILTIN_EMBODIMENTS, load_embodiment
 from morphformer.errors import ConfigError
 
+MAX_PRINTED_MATRIX = 64  # joints up to which `show` prints the adjacency and SPD matrices as text
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="subcommand", required=True, metavar="show")
@@ -123,6 +125,9 @@ def print_embodiment(emb: Embodiment) -> None:
             c.source,
         )
     console.print(table)
+    if emb.num_joints > MAX_PRINTED_MATRIX:  # a J x J text matrix of a long chain is megabytes nobody reads
+        console.print(f"adjacency and shortest-path distances: {emb.num_joints} x {emb.num_joints}, in `--json`")
+        return
     console.print("adjacency M_ij (1 = self or edge):")
     console.print(_matrix_text(emb.adjacency.astype(int)), highlight=False)
     console.print(f"shortest-path distance d(i, j) ({SPD_UNREACHABLE} = unreachable):")

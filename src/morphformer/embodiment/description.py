@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from morphformer.embodiment.core import ContactParams
+from morphformer.embodiment.errors import InvalidDescriptionError
 
 MOVABLE_TYPES = ("revolute", "continuous", "prismatic")  # one scalar DoF: may be an action joint
 # Joints that connect a body to nothing kinematically (free-floating objects, floating bases).
@@ -16,6 +17,9 @@ FLOATING_TYPES = ("floating",)  # MJCF free joints are read as "floating"
 # An axis shorter than this is a typo, not a direction (descriptions write unit vectors); normalising
 # it would blow rounding noise up into the descriptor, or divide by zero.
 MIN_AXIS_LENGTH = 1e-6
+# Joints of one description (all types): humanoids with hands have ~70. Above it a description is
+# refused before its tree is built (its SPD matrix alone grows as the square).
+MAX_JOINTS = 1024
 
 
 @dataclass(frozen=True)
@@ -56,3 +60,38 @@ class RobotDescription:
     contacts: dict[str, ContactParams]
     robot_contact: ContactParams | None
     cameras: tuple[str, ...] = ()
+
+
+def check_joint_count(count: int, where: str) -> None:
+    if count > MAX_JOINTS:
+        raise InvalidDescriptionError(
+            f"{where}: {count} joints, more than the {MAX_JOINTS} a description may have; "
+            "describe the part of the robot the policy drives"
+        )
+
+
+def check_mimics(joints: tuple[JointSpec, ...], where: str) -> None:
+    """Every mimic names a joint of the description that is movable, and following mimics never
+    comes back to where it started (a cycle has no joint that drives it)."""
+    by_name = {j.name: j for j in joints}
+    for j in joints:
+        if j.mimic is None:
+            continue
+        target = by_name.get(j.mimic)
+        if target is None:
+            raise InvalidDescriptionError(
+                f"{where}: joint {j.name!r} mimics {j.mimic!r}, which the description does not have; "
+                "fix <mimic joint=...> or remove it"
+            )
+        if target.type not in MOVABLE_TYPES:
+            raise InvalidDescriptionError(
+                f"{where}: joint {j.name!r} mimics {j.mimic!r}, a {target.type} joint; a mimic copies a movable joint"
+            )
+        seen = [j.name]
+        while target.mimic is not None and target.name not in seen:
+            seen.append(target.name)
+            target = by_name[target.mimic]
+        if target.name in seen:
+            raise InvalidDescriptionError(
+                f"{where}: mimic joints form a cycle ({' -> '.join([*seen, target.name])}); one of them must be driven"
+            )

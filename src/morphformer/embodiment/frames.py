@@ -58,16 +58,25 @@ def base_axes(
     joints: tuple[JointSpec, ...], names: list[str], parent_of: dict[str, JointSpec]
 ) -> dict[str, tuple[float, float, float]]:
     """Joint name -> its unit axis in the base frame, for `names`. `parent_of`: child link -> joint
-    (`graph.parent_joints`, which has already refused cycles)."""
+    (`graph.parent_joints`, which has already refused cycles). Each joint's frame is composed once
+    from its parent's (memoised): time linear in the number of joints, not depth x joints."""
     by_name = {j.name: j for j in joints}
+    frame: dict[str, np.ndarray] = {}  # joint name -> rotation of its frame in the base frame
+
+    def frame_of(joint: JointSpec) -> np.ndarray:
+        pending = []  # the joints from `joint` up to the first one whose frame is known
+        current: JointSpec | None = joint
+        while current is not None and current.name not in frame:
+            pending.append(current)
+            current = parent_of.get(current.parent)
+        above = np.eye(3) if current is None else frame[current.name]
+        for j in reversed(pending):  # root-most first: its rotation ends up leftmost
+            above = frame[j.name] = above @ np.asarray(j.rotation, np.float64).reshape(3, 3)
+        return frame[joint.name]
+
     out = {}
     for name in names:
         joint = by_name[name]
-        rotation = np.eye(3)
-        current: JointSpec | None = joint
-        while current is not None:  # root-most rotation ends up leftmost
-            rotation = np.asarray(current.rotation, np.float64).reshape(3, 3) @ rotation
-            current = parent_of.get(current.parent)
         axis = np.asarray(joint.axis, np.float64)
-        out[name] = clean_unit(rotation @ (axis / math.hypot(*axis)))
+        out[name] = clean_unit(frame_of(joint) @ (axis / math.hypot(*axis)))
     return out

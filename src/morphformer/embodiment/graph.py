@@ -14,8 +14,6 @@ joints are at distance 2 (shoulder - virtual root - shoulder); wrist to wrist is
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 from morphformer.embodiment.core import SPD_UNREACHABLE
@@ -33,16 +31,17 @@ def parent_joints(joints: tuple[JointSpec, ...], where: str) -> dict[str, JointS
                 "a kinematic loop cannot be an embodiment tree — make one of them the child of a new link"
             )
         parent_of[j.child] = j
-    for j in joints:  # every link must reach a root by walking up
-        seen = {j.child}
-        link = j.parent
-        while link in parent_of:
-            if link in seen:
+    rooted: set[str] = set()  # links known to reach a root: each link is walked up once in all
+    for j in joints:
+        path, link = [], j.child
+        while link in parent_of and link not in rooted:
+            if link in path:
                 raise KinematicCycleError(
                     f"{where}: the joints form a cycle through link {link!r}; a robot description must be a tree"
                 )
-            seen.add(link)
+            path.append(link)
             link = parent_of[link].parent
+        rooted.update(path)
     return parent_of
 
 
@@ -73,30 +72,18 @@ def contracted_edges(
 def adjacency_and_spd(
     num: int, edges: list[tuple[int, int]], root_groups: list[list[int]]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """M_ij ([J, J] bool, self included) and d(i, j) ([J, J] int64) by BFS; virtual roots are
-    extra nodes J, J+1, ... that count as a hop but are not returned."""
+    """M_ij ([J, J] bool, self included) and d(i, j) ([J, J] int64) by BFS from each joint
+    (scipy's, O(J^2) for a tree); virtual roots are extra nodes J, J+1, ... that count as a hop
+    but are not returned."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    pairs = list(edges) + [(num + k, i) for k, group in enumerate(root_groups) for i in group]
     total = num + len(root_groups)
-    neighbours: list[list[int]] = [[] for _ in range(total)]
-    for a, b in edges:
-        neighbours[a].append(b)
-        neighbours[b].append(a)
-    for k, group in enumerate(root_groups):
-        for i in group:
-            neighbours[num + k].append(i)
-            neighbours[i].append(num + k)
-    spd = np.full((num, num), SPD_UNREACHABLE, dtype=np.int64)
-    for source in range(num):
-        dist = {source: 0}
-        queue = deque([source])
-        while queue:
-            node = queue.popleft()
-            for nxt in neighbours[node]:
-                if nxt not in dist:
-                    dist[nxt] = dist[node] + 1
-                    queue.append(nxt)
-        for target, d in dist.items():
-            if target < num:
-                spd[source, target] = d
+    rows, cols = (np.asarray([p[side] for p in pairs], dtype=np.int64) for side in (0, 1))
+    graph = coo_matrix((np.ones(len(pairs)), (rows, cols)), shape=(total, total)).tocsr()
+    hops = shortest_path(graph, directed=False, unweighted=True, indices=np.arange(num))[:, :num]  # BFS in C
+    spd = np.where(np.isinf(hops), SPD_UNREACHABLE, hops).astype(np.int64)
     adjacency = np.eye(num, dtype=bool)
     for a, b in edges:
         adjacency[a, b] = adjacency[b, a] = True

@@ -4,10 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import Counter
 from pathlib import Path
 
 from morphformer.embodiment.core import ContactParams, Embodiment, Joint
-from morphformer.embodiment.description import MIN_AXIS_LENGTH, MOVABLE_TYPES, JointSpec, RobotDescription
+from morphformer.embodiment.description import (
+    MIN_AXIS_LENGTH,
+    MOVABLE_TYPES,
+    JointSpec,
+    RobotDescription,
+    check_joint_count,
+    check_mimics,
+)
 from morphformer.embodiment.descriptors import DEFAULT_CONTACT, descriptor_matrix
 from morphformer.embodiment.errors import (
     DescriptionNotFoundError,
@@ -19,7 +27,7 @@ from morphformer.embodiment.errors import (
 )
 from morphformer.embodiment.frames import AXIS_FRAMES, base_axes
 from morphformer.embodiment.graph import adjacency_and_spd, contracted_edges, parent_joints
-from morphformer.embodiment.xml import parse_xml
+from morphformer.embodiment.xml import check_numbers, parse_xml
 from morphformer.errors import ConfigError
 
 ASSETS = Path(__file__).parent / "assets"
@@ -50,10 +58,14 @@ def load_embodiment(
     elif root.tag == "mujoco":
         from morphformer.embodiment.mjcf import read_mjcf
 
+        check_joint_count(len(root.findall(".//body")), str(path))  # before MuJoCo compiles it: a body is >= 1 joint
+
         description = read_mjcf(path)
     else:
         raise InvalidDescriptionError(f"{path}: root element <{root.tag}> is neither URDF <robot> nor MJCF <mujoco>")
-    return build_embodiment(description, action_joints, name or description.name, path, axis_frame)
+    embodiment = build_embodiment(description, action_joints, name or description.name, path, axis_frame)
+    check_numbers(root, path)  # the attributes no reader checked (the readers' own messages come first)
+    return embodiment
 
 
 def _resolve(name_or_path: str | Path) -> tuple[Path, str | None]:
@@ -73,6 +85,8 @@ def build_embodiment(
     description: RobotDescription, action_joints: list[str] | None, name: str, source: Path, axis_frame: str = "joint"
 ) -> Embodiment:
     where = str(source)
+    check_joint_count(len(description.joints), where)
+    check_mimics(description.joints, where)
     by_name = {j.name: j for j in description.joints}
     movable = [j.name for j in description.joints if j.type in MOVABLE_TYPES and j.mimic is None]
     if not movable:
@@ -102,7 +116,7 @@ def build_embodiment(
 
 
 def _check_selection(selected: list[str], by_name: dict[str, JointSpec], movable: list[str], where: str) -> None:
-    duplicates = sorted({n for n in selected if selected.count(n) > 1})
+    duplicates = sorted(n for n, count in Counter(selected).items() if count > 1)
     if duplicates:
         raise UnknownJointError(f"{where}: action joints listed twice: {', '.join(duplicates)}")
     for n in selected:

@@ -8,12 +8,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import Counter
 from pathlib import Path
 
 from lxml import etree
 
 from morphformer.embodiment.core import ContactParams
-from morphformer.embodiment.description import MIN_AXIS_LENGTH, MOVABLE_TYPES, JointSpec, RobotDescription
+from morphformer.embodiment.description import (
+    MIN_AXIS_LENGTH,
+    MOVABLE_TYPES,
+    JointSpec,
+    RobotDescription,
+    check_joint_count,
+)
 from morphformer.embodiment.descriptors import DEFAULT_CONTACT
 from morphformer.embodiment.errors import InvalidDescriptionError
 from morphformer.embodiment.frames import rpy_matrix
@@ -112,11 +119,16 @@ def read_urdf(root: etree._Element, path: Path) -> RobotDescription:
         contacts[link.get("name")] = contact
         if robot_contact is None:
             robot_contact = dataclasses.replace(contact, source="robot")
-    joints = tuple(_read_joint(j, path) for j in root.findall("joint"))
-    names = [j.name for j in joints]
-    duplicates = sorted({n for n in names if names.count(n) > 1})
-    if duplicates:
-        raise InvalidDescriptionError(f"{path}: joint names used twice: {', '.join(duplicates)}")
+    elements = root.findall("joint")
+    check_joint_count(len(elements), str(path))  # before any joint is read
+    joints = tuple(_read_joint(j, path) for j in elements)
+    for kind, names in (
+        ("joint", [j.name for j in joints]),
+        ("link", [link.get("name") for link in root.findall("link")]),
+    ):
+        duplicates = sorted(n for n, count in Counter(names).items() if count > 1)
+        if duplicates:
+            raise InvalidDescriptionError(f"{path}: {kind} names used twice: {', '.join(map(str, duplicates))}")
     declared = {link.get("name") for link in root.findall("link")}
     for j in joints:
         for role, link in (("parent", j.parent), ("child", j.child)):
