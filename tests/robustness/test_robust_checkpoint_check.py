@@ -85,7 +85,7 @@ CASES = [
     ("nan_ema", lambda s: edit_tensors(s, "ema.safetensors", lambda k, v: torch.full_like(v, float("nan"))), "ema.safetensors", "tensors hold NaN or inf", False),
     ("inf_weight", lambda s: edit_tensors(s, "model.safetensors", lambda k, v: v.clone().fill_(float("inf")) if k.endswith("bias") else v), "model.safetensors", "tensors hold NaN or inf", False),
     ("weight_shape", lambda s: edit_tensors(s, "model.safetensors", lambda k, v: v.reshape(-1) if v.dim() == 2 else v), "model.safetensors", "has shape", False),
-    ("nan_stats", lambda s: edit_json(s, "norm_stats.json", nan_q01), "norm_stats.json", "not a finite number", False),
+    ("nan_stats", lambda s: edit_json(s, "norm_stats.json", nan_q01), "norm_stats.json", "not a finite number within", False),
     ("crossed_quantiles", lambda s: edit_json(s, "norm_stats.json", crossed_quantiles), "norm_stats.json", "q01 1 > q99 -1", False),
     ("stats_list", lambda s: edit_json(s, "norm_stats.json", lambda d: [d]), "norm_stats.json", "expected a mapping", False),
     ("huge_horizon", lambda s: edit_json(s, "config.json", lambda d: set_model(d, horizon=10**30)), "config.json", "model.horizon=1e+30", False),

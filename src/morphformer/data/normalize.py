@@ -23,6 +23,9 @@ import numpy as np
 from morphformer.errors import CheckpointError
 
 MIN_RANGE = 1e-4  # q99 - q01 below this is treated as a constant dim (unit scale, centred only)
+# |q01|, |q99| above this are no robot quantity (joint angles, positions in metres) and would
+# overflow float32 when actions are unnormalised.
+MAX_QUANTILE = 1e9
 NORM_STATS_FILE = "norm_stats.json"
 STATS_KEYS = ("state", "action", "env_state")
 
@@ -69,15 +72,18 @@ class QuantileStats:
     @classmethod
     def from_json(cls, data: Any, where: str = "stats") -> QuantileStats:
         """`{"q01": [D], "q99": [D]}` -> QuantileStats; ValueError unless both are lists of D >= 1
-        finite numbers with q01 <= q99."""
+        finite numbers within ±MAX_QUANTILE with q01 <= q99."""
         if not isinstance(data, dict) or set(data) != {"q01", "q99"}:
             raise ValueError(f"{where} must be {{'q01': [...], 'q99': [...]}}")
         for key in ("q01", "q99"):
             values = data[key]
             if not isinstance(values, list) or not values:
                 raise ValueError(f"{where}.{key} must be a non-empty list of numbers")
-            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
-                raise ValueError(f"{where}.{key} holds a value that is not a finite number")
+            if not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= MAX_QUANTILE
+                for v in values
+            ):
+                raise ValueError(f"{where}.{key} holds a value that is not a finite number within ±{MAX_QUANTILE:g}")
         q01, q99 = np.asarray(data["q01"], np.float64), np.asarray(data["q99"], np.float64)
         if len(q01) != len(q99):
             raise ValueError(f"{where}: q01 has {len(q01)} values, q99 {len(q99)}")
