@@ -90,3 +90,15 @@ def test_progress_table_gives_lifted_share_and_closest_approach_per_task():
     assert "3 cm" in title and header == "| Variant | panda/pick |" and rule == "|---|---:|"
     assert base.startswith("| pi0.5 | 0 ± ") and base.endswith("; 15.0 of 25.0 cm |")
     assert ours.startswith("| KT + Mix-Mask + FiLM | 50 ± ") and ours.endswith("; 2.0 of 25.0 cm |")
+
+
+def test_rows_of_different_task_sets_have_marked_unranked_averages():
+    """(was: each row's Avg over a different task set, side by side, with no note)"""
+    mixed = {"baseline": RESULTS["baseline"], "kt_mix_film": {("panda", "pick"): rate(17)}}
+    lines = markdown_table(mixed).strip().splitlines()
+    base, ours, note = lines[2], lines[3], lines[-1]
+    assert base.startswith("| pi0.5 | 19.7 ± 2.6† | 21.0† | **18.3** ± 4.4 |")  # Avg not bold: not comparable
+    assert ours.startswith("| KT + Mix-Mask + FiLM | 5.7 ± 2.7† | – | 5.7 ± 2.7 | – | – |")
+    assert note.startswith("† The rows scored different task sets")
+    assert "tasks per row: pi0.5 3, KT + Mix-Mask + FiLM 1" in note
+    assert "†" not in markdown_table(RESULTS)  # same task sets: no mark

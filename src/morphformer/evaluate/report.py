@@ -4,7 +4,8 @@ learning curves of SR vs training step).
 
 A results table maps variant name -> {(embodiment, task): SuccessRate}; rows keep the mapping's
 order, columns are the conditions in first-seen order. "Avg" pools every condition of the row;
-"Macro" (only with several embodiments) is the mean of the per-embodiment pooled SRs.
+"Macro" (only with several embodiments) is the mean of the per-embodiment pooled SRs. Rows of
+different task sets get their averages marked † (and unranked) with a note under the table.
 """
 
 from __future__ import annotations
@@ -94,10 +95,20 @@ def _table_cells(results: ResultTable) -> tuple[list[str], list[list[tuple[float
     return header, rows
 
 
+def mixed_task_sets(results: ResultTable) -> bool:
+    """True when the rows scored different sets of (embodiment, task): their Avg/Macro then average different tasks."""
+    return len({frozenset(row) for row in results.values()}) > 1
+
+
 def markdown_table(results: ResultTable) -> str:
-    """`| Variant | Avg | [Macro] | emb/task ... |` with `SR ± Δ` in percent; best SR per column bold."""
+    """`| Variant | Avg | [Macro] | emb/task ... |` with `SR ± Δ` in percent; best SR per column bold.
+
+    Rows of different task sets: their Avg and Macro are marked † and not ranked, and a note under
+    the table says over how many tasks each row's Avg is (the per-task columns stay comparable)."""
     header, rows = _table_cells(results)
-    marks = [rank_marks([row[c][0] for row in rows]) for c in range(len(header))]
+    mixed = mixed_task_sets(results)
+    summaries = header.index(condition_label(_conditions(results)[0])) if mixed else 0  # the Avg/Macro columns
+    marks = [rank_marks([row[c][0] for row in rows]) if c >= summaries else [0] * len(rows) for c in range(len(header))]
     lines = [
         "| Variant | " + " | ".join(header) + " |",
         "|---|" + "---:|" * len(header),
@@ -109,8 +120,15 @@ def markdown_table(results: ResultTable) -> str:
                 texts.append("–")
                 continue
             value = f"**{sr:.1f}**" if marks[c][r] == 1 else f"{sr:.1f}"
-            texts.append(value if delta is None else f"{value} ± {delta:.1f}")
+            texts.append((value if delta is None else f"{value} ± {delta:.1f}") + ("†" if c < summaries else ""))
         lines.append(f"| {variant_label(name)} | " + " | ".join(texts) + " |")
+    if mixed:
+        counts = ", ".join(f"{variant_label(name)} {len(row)}" for name, row in results.items())
+        lines += [
+            "",
+            f"† The rows scored different task sets, so their Avg/Macro average different tasks (tasks per row: "
+            f"{counts}; – = not evaluated): compare the per-task columns, not the averages.",
+        ]
     return "\n".join(lines) + "\n"
 
 
