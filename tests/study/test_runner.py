@@ -10,6 +10,7 @@ from morphformer.errors import StudyError
 from morphformer.study import results, runner
 from morphformer.study.definitions import Budget, Claim, Condition, Evaluation, Study
 from morphformer.train import checkpoint
+from morphformer.train.checkpoint_check import validate_checkpoint
 
 SMOKE = Study(
     name="smoke",
@@ -230,9 +231,7 @@ def test_a_study_on_a_base_builds_the_base_once_and_fine_tunes_every_condition_f
     runner.run_study(ON_BASE, options, log=lambda message: None)
     assert [job.condition.name for (job,) in trainings] == ["base", "baseline", "kt"]
     assert (tmp_path / "results" / "tiny_base" / "base" / "seed_0" / results.SUMMARY_FILE).is_file()
-    base_weights = checkpoint.evaluated_weights(
-        checkpoint.resolve_checkpoint(tmp_path / "work" / "tiny_base" / "base" / "seed_0")
-    )
+    base_weights = validate_checkpoint(tmp_path / "work" / "tiny_base" / "base" / "seed_0").weights
     for (job,) in trainings[1:]:
         assert job.config.init_weights == str(tmp_path / "work" / "tiny_base" / "base" / "seed_0")
         assert [d.episode_fraction for d in job.config.datasets] == [0.5]

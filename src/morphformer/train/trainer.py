@@ -29,8 +29,8 @@ from torch import nn
 
 from morphformer.data.dataset import EmbodimentDataset
 from morphformer.data.mixture import MixtureDataset, make_loader, make_sampler
-from morphformer.data.normalize import NORM_STATS_FILE, EmbodimentStats, load_norm_stats
-from morphformer.data.tokenizer import WordTokenizer, load_tokenizer, make_tokenizer, split_words
+from morphformer.data.normalize import NORM_STATS_FILE, EmbodimentStats
+from morphformer.data.tokenizer import WordTokenizer, make_tokenizer, split_words
 from morphformer.data.transforms import PolicyBatch, random_shift
 from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedError
 from morphformer.model import Pi05Policy
@@ -40,6 +40,7 @@ from morphformer.train import bindings
 from morphformer.train import checkpoint as ckpt
 from morphformer.train import fsdp as sharding
 from morphformer.train.check import check_config
+from morphformer.train.checkpoint_check import ValidCheckpoint, non_finite, validate_checkpoint
 from morphformer.train.config import CONFIG_FILE, TrainConfig, write_config_file
 from morphformer.train.state_io import set_rng_state
 
@@ -75,10 +76,10 @@ def load_vision(policy: Pi05Policy, path: str) -> None:
     policy.vision.load_state_dict(tower)
 
 
-def base_checkpoint(config: TrainConfig) -> Path | None:
-    """The morphformer checkpoint `init_weights` names (a step or run folder), else None (pi0.5
-    weights from a file or the hub, or a random init). A run from such a base starts from its
-    evaluated (EMA) weights and takes its tokenizer and statistics (`_tokenizer_and_stats`)."""
+def base_checkpoint(config: TrainConfig) -> ValidCheckpoint | None:
+    """The morphformer checkpoint `init_weights` names (a step or run folder), validated whole; else
+    None (pi0.5 weights from a file or the hub, or a random init). A run from such a base starts from
+    its evaluated (EMA) weights and takes its tokenizer and statistics (`_tokenizer_and_stats`)."""
     path = Path(config.init_weights).expanduser() if config.init_weights else None
     if path is None or not path.is_dir():
         return None
@@ -86,22 +87,22 @@ def base_checkpoint(config: TrainConfig) -> Path | None:
         step = ckpt.resolve_checkpoint(path)
     except CheckpointError:  # a folder of pi0.5 safetensors (LeRobot's pretrained_model/ has no stats)
         return None
-    return step if (step / NORM_STATS_FILE).is_file() else None
+    return validate_checkpoint(step) if (step / NORM_STATS_FILE).is_file() else None
 
 
-def load_initial_weights(policy: Pi05Policy, config: TrainConfig, start_dir: Path | None, report: bool) -> None:
-    """The run's starting weights into `policy`: a checkpoint to resume from (`start_dir`), else
+def load_initial_weights(policy: Pi05Policy, config: TrainConfig, start: ValidCheckpoint | None, report: bool) -> None:
+    """The run's starting weights into `policy`: a checkpoint to resume from (`start`), else
     `init_weights` (pi0.5 weights, or a morphformer base checkpoint's EMA weights; morphology
     modules the base lacks keep their zero init) and `init_vision` (a vision tower) over its random init."""
-    if start_dir is not None:
-        ckpt.load_into(policy, ckpt.load_weights(start_dir), start_dir)
+    if start is not None:
+        ckpt.load_into(policy, start.weights, start.directory)
         return
     base = base_checkpoint(config)
     if base is not None:
-        loaded = load_pretrained(policy, ckpt.evaluated_weights(base))
+        loaded = load_pretrained(policy, {**base.weights, **(base.ema or {})})
         if report:
             print(
-                f"init_weights {base}: {len(loaded.loaded)} tensors loaded (EMA where kept), "
+                f"init_weights {base.directory}: {len(loaded.loaded)} tensors loaded (EMA where kept), "
                 f"{len(loaded.newly_initialised)} newly initialised",
                 file=sys.stderr,
             )
@@ -165,6 +166,17 @@ def open_datasets(config: TrainConfig, embodiments: dict, horizon: int) -> list[
             "set env_state_key: observation.environment_state on each (morphformer collect records it)"
         )
     return [EmbodimentDataset(spec, embodiments[spec.embodiment], horizon) for spec in config.datasets]
+
+
+def check_samples(datasets: list[EmbodimentDataset], transform) -> None:
+    """Each dataset's first sample through the run's transform, then its state with each of the
+    dataset's tasks (images left out: they do not change the prompt): a binding that does not fit
+    or a prompt longer than max_token_len fails here, before the run folder is written."""
+    for d in datasets:
+        sample = d[0]
+        transform(sample, d.embodiment.name)
+        for task in d.tasks:
+            transform({**sample, "images": {}, "task": task}, d.embodiment.name)
 
 
 def compute_norm_stats(datasets: list[EmbodimentDataset], max_samples: int, seed: int) -> dict[str, EmbodimentStats]:
@@ -272,23 +284,25 @@ class _Logger:
             self.wandb.finish()
 
 
-def _tokenizer_and_stats(config: TrainConfig, model_config, datasets: list[EmbodimentDataset], start_dir: Path | None):
+def _tokenizer_and_stats(
+    config: TrainConfig, model_config, datasets: list[EmbodimentDataset], start: ValidCheckpoint | None
+):
     """A resumed run keeps its checkpoint's tokenizer and statistics; a run from a base checkpoint
     takes the base's tokenizer (every task's words must be in it) and the base's statistics of the
     robots it knows (its frozen prefix reads states as the base normalised them), computing the
     others'; a fresh run builds both."""
     tasks = [t for d in datasets for t in d.tasks]
-    base = base_checkpoint(config)
-    if start_dir is not None:
-        tokenizer, norm_stats = load_tokenizer(start_dir), load_norm_stats(start_dir)
+    base = base_checkpoint(config) if start is None else None
+    if start is not None:
+        tokenizer, norm_stats = start.tokenizer, start.norm_stats
     elif base is not None:
-        tokenizer, known = load_tokenizer(base), load_norm_stats(base)
+        tokenizer, known = base.tokenizer, base.norm_stats
         words = {w for t in tasks for w in split_words(t.replace("_", " "))}
         unknown = sorted(words - set(tokenizer.ids)) if isinstance(tokenizer, WordTokenizer) else []
         if unknown:
             raise ConfigError(
-                f"init_weights {base}: its tokenizer lacks the words {', '.join(unknown[:10])} of this run's tasks; "
-                "train the base with them in its `prompts`"
+                f"init_weights {base.directory}: its tokenizer lacks the words {', '.join(unknown[:10])} of this "
+                "run's tasks; train the base with them in its `prompts`"
             )
         new = [d for d in datasets if d.embodiment.name not in known]
         norm_stats = {**known, **(compute_norm_stats(new, config.norm_max_samples, config.seed) if new else {})}
@@ -353,6 +367,8 @@ def train(
             f"{run_dir} already holds checkpoints (latest {existing[-1].name}); pass --resume or a new --output"
         )
     start_dir = existing[-1] if resume and existing else None
+    # the checkpoint to resume from, every file validated (train/checkpoint_check.py) before anything is written
+    start = validate_checkpoint(start_dir, rank) if start_dir is not None else None
     if start_dir is not None:
         ckpt.check_compatible(start_dir, config)
     elif config.init_vision and not Path(config.init_vision).is_file():  # before the datasets are read
@@ -372,8 +388,9 @@ def train(
     if start_dir is not None:
         ckpt.check_same_embodiments(start_dir, embodiments)
     datasets = open_datasets(config, embodiments, model_config.horizon)
-    tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start_dir)
+    tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start)
     transform = bindings.make_transform(config, model_config, tokenizer, norm_stats, embodiments)
+    check_samples(datasets, transform)
     setup = ckpt.RunSetup(config, tokenizer, norm_stats, embodiments)
 
     torch.manual_seed(config.seed)  # the same initial weights in every process that builds them
@@ -383,7 +400,7 @@ def train(
     with contextlib.nullcontext() if builds_weights else torch.device("meta"):
         policy = Pi05Policy(model_config)
     if builds_weights:
-        load_initial_weights(policy, config, start_dir, accelerator.is_main_process)
+        load_initial_weights(policy, config, start, accelerator.is_main_process)
     if config.freeze_vision and not (config.init_weights or config.init_vision) and accelerator.is_main_process:
         print("freeze_vision without init_weights or init_vision: the tower stays at its random init", file=sys.stderr)
     for module in frozen_modules(policy, config.finetune, config.freeze_vision):
@@ -396,24 +413,23 @@ def train(
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: lr_factor(step, config))
     ema = {k: p.detach().clone() for k, p in trainable.items()} if config.ema_decay else None
     step, rng_state = 0, None
-    if start_dir is not None:
+    if start is not None:
         if ema is not None:
-            saved = ckpt.load_weights(start_dir, "ema.safetensors")
-            if saved.keys() != ema.keys():
+            if start.ema is None or start.ema.keys() != ema.keys():
                 raise CheckpointError(
                     f"{start_dir}/ema.safetensors does not hold the EMA of this run's trainable weights"
                 )
             ema = {
-                k: sharding.shard_like(saved[k], p) for k, p in trainable.items()
+                k: sharding.shard_like(start.ema[k], p) for k, p in trainable.items()
             }  # the order the update zips against
-        state, rng_state = ckpt.load_training_state(start_dir, rank)
+        state, rng_state = start.training_state, start.rng_state
         optimizer.load_state_dict(sharding.shard_optimizer_state(state["optimizer"], list(trainable.values())))
         peaks = scheduler.base_lrs  # this config's lr (and vision_lr): a changed one counts from the first step on
         scheduler.load_state_dict(state["scheduler"])
         scheduler.base_lrs = peaks
         for group, peak in zip(optimizer.param_groups, peaks, strict=True):
             group["lr"] = peak * lr_factor(scheduler.last_epoch, config)
-        step = int(ckpt.read_meta(start_dir)["step"])
+        step = start.step
     if not fsdp:  # FSDP is distributed already: accelerate then only places batches and reduces metrics
         loss_model, optimizer = accelerator.prepare(loss_model, optimizer)
     if ema is not None:
@@ -445,6 +461,13 @@ def train(
     last_saved = start_dir
 
     def save(at: int) -> Path:
+        # a checkpoint is never written with non-finite weights: the last good one stays the latest
+        bad = non_finite({**dict(policy.named_parameters()), **{f"ema {k}": v for k, v in (ema or {}).items()}})
+        if world > 1:
+            flag = accelerator.reduce(torch.tensor([float(len(bad))], device=accelerator.device), "sum")
+            bad = bad or (["in another process"] if flag.item() > 0 else [])
+        if bad:
+            raise diverged(f"{len(bad)} weight tensors hold NaN or inf (first {bad[0]}), not saved", at)
         final = ckpt.step_dir(run_dir, at)
         ckpt.write_rank_state(final, rank)
         # Under FSDP every process takes part in gathering the full state; the main process writes it.
@@ -459,9 +482,10 @@ def train(
         accelerator.wait_for_everyone()
         return final
 
-    def diverged(message: str) -> TrainingDivergedError:
+    def diverged(message: str, at: int | None = None) -> TrainingDivergedError:
+        """Step `at` (default: the one being taken) went wrong: the error to stop the run with."""
         kept = f"the last good checkpoint {last_saved} is kept" if last_saved else "no checkpoint was written yet"
-        return TrainingDivergedError(f"step {step + 1}: {message}; training stopped, {kept}")
+        return TrainingDivergedError(f"step {step + 1 if at is None else at}: {message}; training stopped, {kept}")
 
     progress = progress_bar(
         total=config.steps,
