@@ -231,7 +231,8 @@ def test_a_study_on_a_base_builds_the_base_once_and_fine_tunes_every_condition_f
     runner.run_study(ON_BASE, options, log=lambda message: None)
     assert [job.condition.name for (job,) in trainings] == ["base", "baseline", "kt"]
     assert (tmp_path / "results" / "tiny_base" / "base" / "seed_0" / results.SUMMARY_FILE).is_file()
-    base_weights = validate_checkpoint(tmp_path / "work" / "tiny_base" / "base" / "seed_0").weights
+    base = validate_checkpoint(tmp_path / "work" / "tiny_base" / "base" / "seed_0")
+    base_weights = {**base.weights, **(base.ema or {})}  # the weights the base is evaluated with
     for (job,) in trainings[1:]:
         assert job.config.init_weights == str(tmp_path / "work" / "tiny_base" / "base" / "seed_0")
         assert [d.episode_fraction for d in job.config.datasets] == [0.5]
