@@ -1,9 +1,11 @@
-"""`morphformer study list | run NAME | report NAME`: the paper's tables rerun on the CPU benchmark.
+"""`morphformer study list | run NAME | report NAME | lesions (NAME | --checkpoint DIR)`: the paper's tables rerun on the CPU benchmark.
 
 morphformer study list
 morphformer study run droid_variants [--out results/droid_variants] [--work runs/study/droid_variants]
                                      [--seeds K] [--trials N] [--workers W] [--conditions A,B] [--allow-uncalibrated]
 morphformer study report droid_variants [--out results/droid_variants]
+morphformer study lesions droid_variants [--conditions A,B] [--seeds K] [--trials 50] [--batches 16]
+morphformer study lesions --checkpoint runs/lesion_demo [--task T] [--out DIR] [--max-steps N]
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    actions = parser.add_subparsers(dest="action", required=True, metavar="{list,run,report}")
+    actions = parser.add_subparsers(dest="action", required=True, metavar="{list,run,report,lesions}")
     actions.add_parser("list", help="the studies, their conditions and estimated hours on this machine")
     run = actions.add_parser("run", help="train and evaluate every condition of a study (resumes where it stopped)")
     run.add_argument("name", help="a study of `morphformer study list`")
@@ -42,6 +44,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     report = actions.add_parser("report", help="write report.md, table.tex and the curves from a study's results")
     report.add_argument("name", help="a study of `morphformer study list`")
     report.add_argument("--out", type=Path, default=None, help="results folder (default results/NAME)")
+    add_lesion_arguments(
+        actions.add_parser(
+            "lesions",
+            help="take each morphology module out of trained checkpoints: flow loss ratio, paired SR, McNemar p",
+        )
+    )
+
+
+def add_lesion_arguments(lesions: argparse.ArgumentParser) -> None:
+    lesions.add_argument("name", nargs="?", help="a study: its morphology conditions' final checkpoints")
+    lesions.add_argument("--checkpoint", type=Path, default=None, help="or one run or step folder (instead of NAME)")
+    lesions.add_argument(
+        "--task", action="append", default=None, help="with --checkpoint: tasks to run (default: its training tasks)"
+    )
+    lesions.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="results folder (default results/NAME, or CHECKPOINT/lesions with --checkpoint)",
+    )
+    lesions.add_argument("--work", type=Path, default=None, help="the study's checkpoints (default runs/study/NAME)")
+    lesions.add_argument("--conditions", default=None, metavar="A,B", help="only these conditions (default all)")
+    lesions.add_argument("--seeds", type=int, default=None, help="training seeds 0..K-1 (default: the study's)")
+    lesions.add_argument("--trials", type=int, default=50, help="paired trials per task (seeds 0..N-1; default 50)")
+    lesions.add_argument("--batches", type=int, default=16, help="loss batches of training data (default 16)")
+    lesions.add_argument("--batch-size", type=int, default=32, help="samples per loss batch (default 32)")
+    lesions.add_argument("--seed", type=int, default=0, help="draws the loss batches, noise, times, permutations")
+    lesions.add_argument(
+        "--max-steps", type=int, default=None, help="with --checkpoint: env steps per trial (default the task's)"
+    )
+    lesions.add_argument(
+        "--data-root", type=Path, default=None, help="the training datasets' folders, by name, under here"
+    )
+    lesions.add_argument("--device", default="cpu", help="torch device (default cpu)")
 
 
 def list_table() -> str:
@@ -77,7 +113,7 @@ def _check_counts(args: argparse.Namespace) -> None:
     from morphformer.errors import StudyError
 
     for flag in ("seeds", "trials", "workers"):
-        value = getattr(args, flag)
+        value = getattr(args, flag, None)
         if value is not None and value < 1:
             raise StudyError(f"--{flag} must be >= 1, got {value}")
 
@@ -88,6 +124,12 @@ def run(args: argparse.Namespace) -> int:
     if args.action == "list":
         print(list_table())
         return 0
+    if args.action == "lesions" and (args.name is None) == (args.checkpoint is None):
+        from morphformer.errors import StudyError
+
+        raise StudyError("study lesions takes a study NAME or --checkpoint DIR (one of the two)")
+    if args.action == "lesions" and args.checkpoint is not None:
+        return run_lesions(args, None, None)
     study = get_study(args.name)
     out = args.out or Path("results") / study.name
     if args.action == "report":
@@ -98,6 +140,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {path} and {path.with_name('table.tex')}")
         return 0
     _check_counts(args)
+    if args.action == "lesions":
+        return run_lesions(args, study, out)
     from morphformer.study.runner import RunOptions, run_study, timestamped
 
     work = args.work or Path("runs") / "study" / study.name
@@ -111,4 +155,36 @@ def run(args: argparse.Namespace) -> int:
         conditions=tuple(c.strip() for c in (args.conditions or "").split(",") if c.strip()),
     )
     run_study(study, options, log=timestamped(work / "study.log"))
+    return 0
+
+
+def run_lesions(args: argparse.Namespace, study, out: Path | None) -> int:
+    """`study lesions`: a study's morphology conditions, or one --checkpoint."""
+    from morphformer.study import lesions
+    from morphformer.study.definitions import Evaluation
+
+    options = lesions.LesionOptions(
+        trials=args.trials,
+        batches=args.batches,
+        batch_size=args.batch_size,
+        seed=args.seed,
+        evaluation=Evaluation(max_steps=args.max_steps),
+        data_root=args.data_root,
+        device=args.device,
+    )
+    if study is not None:
+        work = args.work or Path("runs") / "study" / study.name
+        conditions = tuple(c.strip() for c in (args.conditions or "").split(",") if c.strip())
+        paths = lesions.run_study_lesions(study, out, work, args.seeds or study.seeds, conditions, options)
+        for path in paths:
+            print(path.with_name(lesions.MARKDOWN_FILE).read_text())
+        print(f"wrote {len(paths)} lesion table(s); `morphformer study report {study.name}` shows them")
+        return 0
+    from morphformer.evaluate.commands import check_checkpoint, task_conditions
+
+    checkpoint = check_checkpoint(args.checkpoint)
+    tasks = task_conditions(args.task, None) if args.task else lesions.checkpoint_tasks(checkpoint)
+    path = lesions.write(args.out or checkpoint / "lesions", lesions.measure(checkpoint, tasks, options))
+    print(path.with_name(lesions.MARKDOWN_FILE).read_text())
+    print(f"wrote {path} and {path.with_name(lesions.MARKDOWN_FILE)}")
     return 0

@@ -331,5 +331,7 @@ def write_report(study: Study, out: Path) -> Path:
     curve_files = write_curves(study, summaries, out) if study.budget.curve_points > 1 else []
     write_atomic(Path(out) / LATEX_FILE, latex_table(study, final_rates(summaries, study)))
     path = Path(out) / REPORT_FILE
-    write_atomic(path, report_markdown(study, summaries, curve_files))
+    from morphformer.study.lesions import report_section  # the lesion tables of the conditions that have them
+
+    write_atomic(path, report_markdown(study, summaries, curve_files) + report_section(study, out))
     return path
