@@ -8,16 +8,20 @@ holding the same weights."""
 
 import dataclasses
 import json
+import shutil
 
 import pytest
 import torch
 
 from morphformer.cli import main
 from morphformer.errors import ConfigError
+from morphformer.evaluate.rollout import TaskResult, TrialResult
 from morphformer.model import Pi05Policy
 from morphformer.model.configuration import MORPHOLOGY_VARIANTS, MorphologyConfig, get_config
 from morphformer.policy import load_policy
-from morphformer.study import lesions
+from morphformer.study import lesions, results
+from morphformer.study.definitions import Budget, Condition, Evaluation, Study
+from morphformer.study.report import write_report
 
 KT_MIX_FILM = MORPHOLOGY_VARIANTS["kt_mix_film"]
 GATED_KT_FILM = dataclasses.replace(MORPHOLOGY_VARIANTS["kt_film"], kt_gate=True)  # no mask: two lesions skip
@@ -165,3 +169,39 @@ def test_study_lesions_of_a_checkpoint_writes_one_row_per_applicable_lesion(chec
 def test_study_lesions_takes_a_study_or_a_checkpoint_not_both(checkpoint, capsys):
     assert main(["study", "lesions", "droid_variants", "--checkpoint", str(checkpoint)]) == 2
     assert "NAME or --checkpoint" in capsys.readouterr().err
+
+
+STUDY = Study(
+    name="lesion_smoke",
+    title="a tiny study",
+    conditions=(
+        Condition("baseline", "sim_panda/baseline", "pi0.5", train_tasks=("cube_in_bowl",)),
+        Condition("kt_film", "sim_panda/kt_film", "KT + FiLM", train_tasks=("cube_in_bowl",)),
+    ),
+    budget=Budget(demos=1, train_steps=2, trials=1, calibrated=True),
+    evaluation=Evaluation(num_envs=1, max_steps=4),
+)
+
+
+def test_study_lesions_lesion_each_morphology_condition_and_the_report_shows_them(checkpoint, tmp_path):
+    out, work = tmp_path / "results", tmp_path / "work"
+    shutil.copytree(checkpoint.parent.parent, work / "kt_film" / "seed_0")  # stands in for its trained run
+    options = lesions.LesionOptions(trials=1, batches=1, batch_size=2)
+    logged = []
+    (path,) = lesions.run_study_lesions(STUDY, out, work, 1, (), options, logged.append)
+    assert path == results.seed_dir(out, "kt_film", 0) / lesions.JSON_FILE
+    assert "baseline seed 0: no morphology modules, nothing to lesion" in logged
+    assert lesions.read(path)["settings"]["evaluation"]["max_steps"] == 4  # the study's evaluation
+    logged.clear()
+    assert lesions.run_study_lesions(STUDY, out, work, 1, (), options, logged.append) == [path]
+    assert logged == [
+        "baseline seed 0: no morphology modules, nothing to lesion",
+        f"kt_film seed 0: {path} is there already",
+    ]
+
+    outcome = TaskResult("panda", "cube_in_bowl", (TrialResult(0, True, 1.0, 3),), 8)
+    header = {"study": STUDY.name, "condition": "kt_film", "seed": 0, "trials": 1, "curve_trials": None}
+    results.write_summary(path.with_name(results.SUMMARY_FILE), header, [(2, {("panda", "cube_in_bowl"): outcome})])
+    text = write_report(STUDY, out).read_text()
+    assert "## Lesions" in text and "### KT + FiLM, seed 0 (step 2)" in text
+    assert "| FiLM zeroed |" in text and "Skipped: mask removed" in text
