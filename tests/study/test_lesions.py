@@ -169,6 +169,8 @@ def test_study_lesions_of_a_checkpoint_writes_one_row_per_applicable_lesion(chec
 def test_study_lesions_takes_a_study_or_a_checkpoint_not_both(checkpoint, capsys):
     assert main(["study", "lesions", "droid_variants", "--checkpoint", str(checkpoint)]) == 2
     assert "NAME or --checkpoint" in capsys.readouterr().err
+    assert main(["study", "lesions", "droid_variants", "--max-steps", "4"]) == 2
+    assert "--max-steps: --checkpoint's options" in capsys.readouterr().err
 
 
 STUDY = Study(

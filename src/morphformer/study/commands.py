@@ -124,10 +124,8 @@ def run(args: argparse.Namespace) -> int:
     if args.action == "list":
         print(list_table())
         return 0
-    if args.action == "lesions" and (args.name is None) == (args.checkpoint is None):
-        from morphformer.errors import StudyError
-
-        raise StudyError("study lesions takes a study NAME or --checkpoint DIR (one of the two)")
+    if args.action == "lesions":
+        _check_lesion_mode(args)
     if args.action == "lesions" and args.checkpoint is not None:
         return run_lesions(args, None, None)
     study = get_study(args.name)
@@ -156,6 +154,20 @@ def run(args: argparse.Namespace) -> int:
     )
     run_study(study, options, log=timestamped(work / "study.log"))
     return 0
+
+
+def _check_lesion_mode(args: argparse.Namespace) -> None:
+    from morphformer.errors import StudyError
+
+    if (args.name is None) == (args.checkpoint is None):
+        raise StudyError("study lesions takes a study NAME or --checkpoint DIR (one of the two)")
+    study_only = [flag for flag in ("conditions", "seeds", "work") if getattr(args, flag) is not None]
+    checkpoint_only = [flag for flag in ("task", "max_steps") if getattr(args, flag) is not None]
+    if args.checkpoint is not None and study_only:
+        raise StudyError(f"--{', --'.join(study_only)}: a study's options; --checkpoint lesions one checkpoint")
+    if args.name is not None and checkpoint_only:
+        names = ", --".join(flag.replace("_", "-") for flag in checkpoint_only)
+        raise StudyError(f"--{names}: --checkpoint's options; a study's tasks and evaluation are its own")
 
 
 def run_lesions(args: argparse.Namespace, study, out: Path | None) -> int:
