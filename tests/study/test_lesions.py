@@ -146,11 +146,18 @@ def test_mcnemar_is_the_exact_binomial_test_of_the_discordant_pairs():
     assert lesions.mcnemar_p(3, 3) == pytest.approx(1.0)
 
 
-def test_study_lesions_of_a_checkpoint_writes_one_row_per_applicable_lesion(checkpoint, tmp_path, capsys):
-    out = tmp_path / "lesions"
+@pytest.fixture(scope="module")
+def measured(checkpoint, tmp_path_factory):
+    """`study lesions --checkpoint` of the tiny checkpoint: its lesions.json."""
+    out = tmp_path_factory.mktemp("measured") / "lesions"
     argv = ["study", "lesions", "--checkpoint", str(checkpoint.parent.parent), "--task", "cube_in_bowl"]
     argv += ["--trials", "1", "--max-steps", "4", "--batches", "1", "--batch-size", "2", "--out", str(out)]
     assert main(argv) == 0
+    return out / lesions.JSON_FILE
+
+
+def test_study_lesions_of_a_checkpoint_writes_one_row_per_applicable_lesion(checkpoint, measured):
+    out = measured.parent
     result = json.loads((out / lesions.JSON_FILE).read_text())
     assert [row["lesion"] for row in result["lesions"]] == ["kt_dropped", "film_zeroed", "descriptors_shuffled"]
     assert {s["lesion"]: s["reason"] for s in result["skipped"]} == {
@@ -162,8 +169,8 @@ def test_study_lesions_of_a_checkpoint_writes_one_row_per_applicable_lesion(chec
         assert row["trials"] == 1 and row["loss_ratio"] > 0 and 0 <= row["p_mcnemar"] <= 1
         assert list(row["tasks"]) == ["panda/cube_in_bowl"]
     table = (out / lesions.MARKDOWN_FILE).read_text()
-    assert "| kinematic tokens dropped |" in table and "Skipped: mask removed (no mask (topology none))" in table
-    assert "| intact | 1.00 |" in capsys.readouterr().out
+    assert "| intact | 1.00 |" in table and "| kinematic tokens dropped |" in table
+    assert "Skipped: mask removed (no mask (topology none))" in table
 
 
 def test_study_lesions_takes_a_study_or_a_checkpoint_not_both(checkpoint, capsys):
@@ -185,15 +192,30 @@ STUDY = Study(
 )
 
 
-def test_study_lesions_lesion_each_morphology_condition_and_the_report_shows_them(checkpoint, tmp_path):
+def test_study_lesions_lesion_each_morphology_condition_and_the_report_shows_them(
+    checkpoint, measured, tmp_path, monkeypatch
+):
     out, work = tmp_path / "results", tmp_path / "work"
     shutil.copytree(checkpoint.parent.parent, work / "kt_film" / "seed_0")  # stands in for its trained run
+    calls = []
+
+    def measure(step_dir, tasks, options, log):  # the measurement is under test above
+        calls.append((step_dir, tasks, options.evaluation))
+        return {**lesions.read(measured), "settings": options.settings()}
+
+    monkeypatch.setattr(lesions, "measure", measure)
     options = lesions.LesionOptions(trials=1, batches=1, batch_size=2)
     logged = []
     (path,) = lesions.run_study_lesions(STUDY, out, work, 1, (), options, logged.append)
     assert path == results.seed_dir(out, "kt_film", 0) / lesions.JSON_FILE
+    assert calls == [
+        (
+            work / "kt_film" / "seed_0" / checkpoint.parent.name / checkpoint.name,
+            (("panda", "cube_in_bowl"),),
+            STUDY.evaluation,
+        )
+    ]
     assert "baseline seed 0: no morphology modules, nothing to lesion" in logged
-    assert lesions.read(path)["settings"]["evaluation"]["max_steps"] == 4  # the study's evaluation
     logged.clear()
     assert lesions.run_study_lesions(STUDY, out, work, 1, (), options, logged.append) == [path]
     assert logged == [
