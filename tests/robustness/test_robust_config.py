@@ -9,9 +9,10 @@ from morphformer.train.presets import load_config
 
 CASES = [
     # (override, text the error line must contain)
-    ("--lr=nan", "lr must be a number > 0, got nan"),
-    ("--lr=inf", "lr must be a number > 0, got inf"),
+    ("--lr=nan", "lr must be a number > 0 and <= 1, got nan"),
+    ("--lr=inf", "lr must be a number > 0 and <= 1, got inf"),
     ("--lr=-1e-4", "lr must be a number > 0"),
+    ("--lr=1e39", "lr must be a number > 0 and <= 1, got 1e+39"),
     ("--min_lr=1", "min_lr (1.0) must be <= lr"),
     ("--num_workers=-1", "num_workers must be >= 0, got -1"),
     ("--grad_clip=-1", "grad_clip must be a number > 0 (inf: no clipping), got -1.0"),

@@ -111,7 +111,8 @@ class TrainConfig:
             _check_type(getattr(self, name), bool, name)
         for name, low in INT_MINIMUM.items():
             _check_int(getattr(self, name), name, low)
-        _check_float(self.lr, "lr", "> 0", lambda x: x > 0 and math.isfinite(x))
+        # AdamW steps each weight by about lr: above 1 a run only diverges (1e39 overflowed its float32 state)
+        _check_float(self.lr, "lr", "> 0 and <= 1", lambda x: 0 < x <= 1)
         _check_float(self.min_lr, "min_lr", ">= 0", lambda x: 0 <= x < math.inf)
         if self.min_lr > self.lr:
             raise ConfigError(
@@ -120,7 +121,7 @@ class TrainConfig:
         _check_float(self.weight_decay, "weight_decay", ">= 0", lambda x: 0 <= x < math.inf)
         _check_float(self.grad_clip, "grad_clip", "> 0 (inf: no clipping)", lambda x: x > 0)
         if self.vision_lr is not None:
-            _check_float(self.vision_lr, "vision_lr", "> 0 or null", lambda x: x > 0 and math.isfinite(x))
+            _check_float(self.vision_lr, "vision_lr", "> 0 and <= 1, or null", lambda x: 0 < x <= 1)
             if self.freeze_vision or self.finetune == "apft":
                 why = "freeze_vision is true" if self.freeze_vision else "apft freezes the VLM"
                 raise ConfigError(
