@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Create or refresh .venv with morphformer (editable), its LeRobot plugin and the test tools.
+# Create or refresh .venv with morphformer (editable, with its `ray` extra), its LeRobot plugin and the test tools.
 # Interpreter: $PYTHON if set, else python3.12 (on pyenv machines: PYENV_VERSION=3.12.1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,7 +19,7 @@ pip_install() {  # pip's own exit status counts; the machine-specific index warn
   return "${PIPESTATUS[0]}"
 }
 pip_install --upgrade pip
-pip_install -e ".[test]" -e ./plugins/lerobot_policy_morphformer
+pip_install -e ".[test,ray]" -e ./plugins/lerobot_policy_morphformer  # the tests run `--ray` on an embedded Ray
 # openpi-client (the policy server's test client) declares numpy<2 but runs on numpy 2: no deps.
 pip_install --no-deps openpi-client==0.1.2
 .venv/bin/python -c "import morphformer, lerobot_policy_morphformer"

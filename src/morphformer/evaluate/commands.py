@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -30,7 +31,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--trials", type=int, default=300, help="seeded trials per task (paper: 300)")
     parser.add_argument("--seed", type=int, default=0, help="trial i uses seed SEED+i (sets the initial conditions)")
-    parser.add_argument("--workers", type=int, default=1, help="processes splitting the trials")
+    parser.add_argument("--workers", type=int, default=1, help="processes (or Ray actors) splitting the trials")
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run the --workers on Ray: embedded on this machine, or the cluster at ADDRESS ('auto': this node's); "
+        "results equal a local run's with the same --workers (pip install morphformer[ray])",
+    )
     parser.add_argument(
         "--num-envs", type=int, default=8, help="envs stepped together per process (one batched inference)"
     )
@@ -118,6 +128,20 @@ def describe(results: dict[Condition, TaskResult]) -> str:
     return "\n".join(lines)
 
 
+def _evaluate_on_ray(
+    address: str, checkpoint: Path, conditions: list[Condition], config: RolloutConfig
+) -> dict[Condition, TaskResult]:
+    from morphformer.cluster import ray_session
+
+    with ray_session(address or None, log=lambda line: print(line, file=sys.stderr)):
+        from morphformer.evaluate.ray_eval import evaluate_on_ray
+
+        config = dataclasses.replace(
+            config, video_dir=config.video_dir.resolve()
+        )  # the actors' working folder is not ours
+        return evaluate_on_ray(checkpoint, conditions, config)
+
+
 def run(args: argparse.Namespace) -> int:
     from morphformer.evaluate.report import report_markdown
     from morphformer.model.configuration import variant_of
@@ -139,7 +163,10 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or checkpoint / "eval"
     image_size = args.image_size or saved.model.vision.image_size
     config = dataclasses.replace(config, image_size=image_size, video_dir=out / "videos")
-    results = evaluate_checkpoint(checkpoint, conditions, config)
+    if args.ray is None:
+        results = evaluate_checkpoint(checkpoint, conditions, config)
+    else:
+        results = _evaluate_on_ray(args.ray, checkpoint, conditions, config)
     for result in results.values():
         result.save(out)
     # the table's row label: the paper's variant the morphology is, else the run's name

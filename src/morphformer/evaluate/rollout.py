@@ -342,15 +342,24 @@ def evaluate_policy(
                 policies[condition[0]] if is_loader else policy, condition, seeds, config
             )
     else:
-        jobs = [
-            (c, shard.tolist()) for c in conditions for shard in np.array_split(seeds, config.workers) if len(shard)
-        ]
         with ProcessPoolExecutor(config.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = [(c, pool.submit(_worker, policy, c, shard, config)) for c, shard in jobs]
+            futures = [(c, pool.submit(_worker, policy, c, shard, config)) for c, shard in shards(conditions, config)]
             trials = {c: [] for c in conditions}
             for c, future in futures:
                 trials[c].extend(future.result())
+    return task_results(trials, config.replan_steps)
+
+
+def shards(conditions: Sequence[Condition], config: RolloutConfig) -> list[tuple[Condition, list[int]]]:
+    """The (condition, seeds) pieces that `config.workers` workers split the trials into. The results
+    depend on them (each piece seeds its sampling from its first seed), not on where each runs."""
+    split = np.array_split(config.seeds(), config.workers)
+    return [(c, shard.tolist()) for c in conditions for shard in split if len(shard)]
+
+
+def task_results(trials: Mapping[Condition, Sequence[TrialResult]], replan_steps: int) -> dict[Condition, TaskResult]:
+    """Each condition's trials, sorted by seed, in the order of `trials`."""
     return {
-        c: TaskResult(c[0], c[1], tuple(sorted(trials[c], key=lambda r: r.seed)), config.replan_steps)
-        for c in conditions
+        c: TaskResult(c[0], c[1], tuple(sorted(results, key=lambda r: r.seed)), replan_steps)
+        for c, results in trials.items()
     }

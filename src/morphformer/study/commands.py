@@ -3,6 +3,7 @@
 morphformer study list
 morphformer study run droid_variants [--out results/droid_variants] [--work runs/study/droid_variants]
                                      [--seeds K] [--trials N] [--workers W] [--conditions A,B] [--allow-uncalibrated]
+                                     [--ray [ADDRESS] [--ray-train-cpus C] [--ray-train-gpus G]]
 morphformer study report droid_variants [--out results/droid_variants]
 """
 
@@ -38,6 +39,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--allow-uncalibrated",
         action="store_true",
         help="run a study whose budget is not calibrated yet (to check the pipeline, not to compare)",
+    )
+    run.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run every training and block of trials as a Ray task: embedded on this machine, or on the cluster at "
+        "ADDRESS ('auto': this node's); --work and --out on a path every node shares (pip install morphformer[ray])",
+    )
+    run.add_argument(
+        "--ray-train-cpus", type=int, default=1, help="CPUs (torch threads) of each training task (default 1)"
+    )
+    run.add_argument(
+        "--ray-train-gpus",
+        type=float,
+        default=None,
+        help="GPUs of each training task (default 1 where the cluster has GPUs, else 0)",
     )
     report = actions.add_parser("report", help="write report.md, table.tex and the curves from a study's results")
     report.add_argument("name", help="a study of `morphformer study list`")
@@ -76,10 +95,12 @@ def list_table() -> str:
 def _check_counts(args: argparse.Namespace) -> None:
     from morphformer.errors import StudyError
 
-    for flag in ("seeds", "trials", "workers"):
+    for flag in ("seeds", "trials", "workers", "ray_train_cpus"):
         value = getattr(args, flag)
         if value is not None and value < 1:
-            raise StudyError(f"--{flag} must be >= 1, got {value}")
+            raise StudyError(f"--{flag.replace('_', '-')} must be >= 1, got {value}")
+    if args.ray_train_gpus is not None and args.ray_train_gpus < 0:
+        raise StudyError(f"--ray-train-gpus must be >= 0, got {args.ray_train_gpus}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -101,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
     from morphformer.study.runner import RunOptions, run_study, timestamped
 
     work = args.work or Path("runs") / "study" / study.name
+    if args.ray is not None:  # Ray's workers start in folders of their own
+        out, work = out.resolve(), work.resolve()
     options = RunOptions(
         out=out,
         work=work,
@@ -110,5 +133,22 @@ def run(args: argparse.Namespace) -> int:
         allow_uncalibrated=args.allow_uncalibrated,
         conditions=tuple(c.strip() for c in (args.conditions or "").split(",") if c.strip()),
     )
-    run_study(study, options, log=timestamped(work / "study.log"))
+    log = timestamped(work / "study.log")
+    if args.ray is None:
+        run_study(study, options, log=log)
+        return 0
+    from morphformer.cluster import ray_session
+    from morphformer.study.runner import check_budget, plan
+
+    check_budget(study, options)  # refusals before Ray starts
+    plan(study, options)
+    with ray_session(args.ray or None, log):
+        from morphformer.study.ray_backend import RayExecutor
+
+        executor = RayExecutor.for_cluster(args.ray_train_cpus, args.ray_train_gpus)
+        log(
+            f"on Ray: trainings of {executor.train_cpus} CPU(s) and {executor.train_gpus:g} GPU(s) each, "
+            f"{executor.jobs} run(s) at a time; blocks of trials on one CPU each"
+        )
+        run_study(study, options, log=log, executor=executor)
     return 0

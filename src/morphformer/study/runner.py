@@ -25,7 +25,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from morphformer.errors import StudyError
 from morphformer.evaluate.rollout import Condition as Task
@@ -338,31 +338,64 @@ def run_block(checkpoint: str, task: Task, seeds: tuple[int, ...], evaluation: E
         return trials_in_process(_policy(checkpoint, task[0]), task, seeds, config)
 
 
+def block_args(job: Job, block: Block) -> tuple[str, Task, tuple[int, ...], Evaluation]:
+    """`run_block`'s arguments for one of the job's blocks."""
+    from morphformer.train.checkpoint import step_dir
+
+    step, task, seeds = block
+    return str(step_dir(job.config.run_dir, step)), task, seeds, job.study.evaluation
+
+
 def evaluate_blocks(
     job: Job, blocks: list[Block], workers: int, on_block: Callable[[Block, list[TrialResult]], None]
 ) -> None:
     """Runs `blocks`, calling `on_block` in this process as each finishes (in any order with workers > 1)."""
-    from morphformer.train.checkpoint import step_dir
-
-    run_dir = job.config.run_dir
-
-    def args(block: Block):
-        step, task, seeds = block
-        return str(step_dir(run_dir, step)), task, seeds, job.study.evaluation
-
     if workers == 1:
         for block in blocks:
-            on_block(block, run_block(*args(block)))
+            on_block(block, run_block(*block_args(job, block)))
         return
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
     try:
-        pending = {pool.submit(run_block, *args(block)): block for block in blocks}
+        pending = {pool.submit(run_block, *block_args(job, block)): block for block in blocks}
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in finished:
                 on_block(pending.pop(future), future.result())
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+# ---- where the work runs ---------------------------------------------------------------------
+
+
+class Executor(Protocol):
+    """Where a study's trainings and blocks of trials run: this machine's processes (`LocalExecutor`)
+    or a Ray cluster (study/ray_backend.py). Results do not depend on which."""
+
+    def run_jobs(self, run: Callable[[int], None], indices: Sequence[int]) -> None:
+        """Calls `run(i)` for every job index (one after another, or several at once)."""
+
+    def train(self, job: Job) -> None: ...
+
+    def evaluate(self, job: Job, blocks: list[Block], on_block: Callable[[Block, list[TrialResult]], None]) -> None:
+        """Runs `blocks`, calling `on_block` in this process as each finishes, in any order."""
+
+
+@dataclass(frozen=True)
+class LocalExecutor:
+    """Jobs one after another; training in this process, trials in `workers` processes."""
+
+    workers: int = 1
+
+    def run_jobs(self, run: Callable[[int], None], indices: Sequence[int]) -> None:
+        for i in indices:
+            run(i)
+
+    def train(self, job: Job) -> None:
+        train_job(job)
+
+    def evaluate(self, job: Job, blocks: list[Block], on_block: Callable[[Block, list[TrialResult]], None]) -> None:
+        evaluate_blocks(job, blocks, self.workers, on_block)
 
 
 # ---- one job, the whole study ---------------------------------------------------------------
@@ -397,7 +430,7 @@ def remaining_units(job: Job) -> dict[str, int]:
     return {"train": max(0, steps), "trial": sum(len(seeds) for _, _, seeds in blocks)}
 
 
-def run_job(job: Job, index: int, workers: int, progress: StudyProgress, log: Callable[[str], None]) -> None:
+def run_job(job: Job, index: int, executor: Executor, progress: StudyProgress, log: Callable[[str], None]) -> None:
     csv_path = job.results_dir / results.TRIALS_FILE
     results.check_condition(job.results_dir / results.CONDITION_FILE, job.made_with())
     done = results.read_trials(csv_path)
@@ -412,7 +445,7 @@ def run_job(job: Job, index: int, workers: int, progress: StudyProgress, log: Ca
                 + f" ({run_dir})"
             )
             with progress.stage(index, "train", lambda: _logged_step(run_dir) - first):
-                train_job(job)
+                executor.train(job)
             log(f"{job.label}: trained in {format_duration(time.perf_counter() - start)}")
         start, count = time.perf_counter(), [0]
 
@@ -425,7 +458,7 @@ def run_job(job: Job, index: int, workers: int, progress: StudyProgress, log: Ca
         total = sum(len(seeds) for _, _, seeds in blocks)
         log(f"{job.label}: {total} trials to run" + (f" ({len(done)} recorded already)" if done else ""))
         with progress.stage(index, "trial", lambda: count[0]):
-            evaluate_blocks(job, blocks, workers, on_block)
+            executor.evaluate(job, blocks, on_block)
         log(f"{job.label}: {total} trials in {format_duration(time.perf_counter() - start)}")
     replan = job.study.evaluation.replan_steps
     points = [
@@ -448,8 +481,16 @@ def check_budget(study: Study, options: RunOptions) -> None:
         )
 
 
-def run_study(study: Study, options: RunOptions, log: Callable[[str], None] = print, progress_stream=None) -> list[Job]:
-    """Runs every job that is not finished; returns the plan."""
+def run_study(
+    study: Study,
+    options: RunOptions,
+    log: Callable[[str], None] = print,
+    progress_stream=None,
+    executor: Executor | None = None,
+) -> list[Job]:
+    """Runs every job that is not finished (on `executor`, default this machine's `options.workers`
+    processes); returns the plan."""
+    executor = executor or LocalExecutor(options.workers)
     check_budget(study, options)
     jobs = plan(study, options)
     for job in jobs:  # refuse mixing in results another configuration made, before any work
@@ -472,8 +513,7 @@ def run_study(study: Study, options: RunOptions, log: Callable[[str], None] = pr
     collect_datasets(needs, options.work, options.workers, log)
     costs = {"train": COSTS.per_train_step, "trial": COSTS.per_trial}
     with StudyProgress(study.name, [job.label for job in jobs], remaining, costs, stream=progress_stream) as progress:
-        for i in todo:
-            run_job(jobs[i], i, options.workers, progress, log)
+        executor.run_jobs(lambda i: run_job(jobs[i], i, executor, progress, log), todo)
     log(
         f"study {study.name}: all {len(jobs)} runs finished; results in {options.out} (commit them), "
         f"report with `morphformer study report {study.name}`"
