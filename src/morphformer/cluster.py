@@ -7,12 +7,26 @@ run work on it (study/ray_backend.py, evaluate/ray_eval.py), so the base install
 
 from __future__ import annotations
 
+import argparse
 import logging
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import ModuleType
 
 from morphformer.errors import ConfigError
+
+
+def add_ray_argument(parser: argparse.ArgumentParser, what: str) -> None:
+    """`--ray [ADDRESS]`: None when absent, "" (embedded) without an address."""
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help=f"run {what} on Ray: embedded on this machine, or on the cluster at ADDRESS ('auto': this node's); "
+        "pip install morphformer[ray]",
+    )
 
 
 def require_ray() -> ModuleType:

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+from morphformer.cluster import add_ray_argument
 from morphformer.errors import CheckpointError, ConfigError
 from morphformer.evaluate.periodic import evaluate_checkpoint
 from morphformer.evaluate.rollout import Condition, RolloutConfig, TaskResult
@@ -32,15 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=300, help="seeded trials per task (paper: 300)")
     parser.add_argument("--seed", type=int, default=0, help="trial i uses seed SEED+i (sets the initial conditions)")
     parser.add_argument("--workers", type=int, default=1, help="processes (or Ray actors) splitting the trials")
-    parser.add_argument(
-        "--ray",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="ADDRESS",
-        help="run the --workers on Ray: embedded on this machine, or the cluster at ADDRESS ('auto': this node's); "
-        "results equal a local run's with the same --workers (pip install morphformer[ray])",
-    )
+    add_ray_argument(parser, "the --workers as actors (results equal a local run's with as many --workers)")
     parser.add_argument(
         "--num-envs", type=int, default=8, help="envs stepped together per process (one batched inference)"
     )

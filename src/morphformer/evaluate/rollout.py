@@ -6,7 +6,8 @@
   of planned actions, ONE `policy.infer_batch` call plans for all of them together.
 - A chunk `[H, J]` is executed open-loop for `replan_steps` steps (<= H), then the policy
   replans from the newest observation (receding horizon, as pi0.5 is deployed).
-- `workers` processes split the seeds; each builds its own policy from a picklable loader.
+- `workers` processes split the seeds; each builds its own policy from a picklable loader
+  (`eval --ray`: as many Ray actors, evaluate/ray_eval.py, on the same `shards`).
 """
 
 from __future__ import annotations

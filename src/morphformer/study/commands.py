@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from morphformer.cluster import add_ray_argument
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     actions = parser.add_subparsers(dest="action", required=True, metavar="{list,run,report}")
@@ -40,22 +42,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="run a study whose budget is not calibrated yet (to check the pipeline, not to compare)",
     )
+    add_ray_argument(run, "every training and block of trials as a task (--work, --out: a path every node shares)")
     run.add_argument(
-        "--ray",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="ADDRESS",
-        help="run every training and block of trials as a Ray task: embedded on this machine, or on the cluster at "
-        "ADDRESS ('auto': this node's); --work and --out on a path every node shares (pip install morphformer[ray])",
-    )
-    run.add_argument(
-        "--ray-train-cpus", type=int, default=1, help="CPUs (torch threads) of each training task (default 1)"
+        "--ray-train-cpus",
+        type=int,
+        default=1,
+        metavar="C",
+        help="CPUs (torch threads) of each training task (default 1)",
     )
     run.add_argument(
         "--ray-train-gpus",
         type=float,
         default=None,
+        metavar="G",
         help="GPUs of each training task (default 1 where the cluster has GPUs, else 0)",
     )
     report = actions.add_parser("report", help="write report.md, table.tex and the curves from a study's results")

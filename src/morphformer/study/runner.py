@@ -11,6 +11,8 @@ first, so a whole first-seed table exists early). A job:
 4. runs the trials that trials.csv does not hold, in fixed blocks of seeds, rewriting trials.csv
    after each block; then writes summary.json from trials.csv.
 Killed at any point, the same command continues where the last complete file left off.
+Where trainings and blocks run is an `Executor`'s choice: this machine's processes (`LocalExecutor`)
+or Ray (study/ray_backend.py); the files, and so the results, are the same.
 """
 
 from __future__ import annotations
