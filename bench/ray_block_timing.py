@@ -58,7 +58,8 @@ def main() -> None:
 
     import ray
 
-    from morphformer.study import results, runner
+    from morphformer.cluster import start_embedded
+    from morphformer.study import runner
     from morphformer.study.ray_backend import RayExecutor
 
     load_start = os.getloadavg()
@@ -66,7 +67,7 @@ def main() -> None:
         job = _job(Path(tmp))
         (block,) = runner.blocks_to_run(job, {})
         start = time.perf_counter()
-        ray.init(num_cpus=args.workers, include_dashboard=False, log_to_driver=False, logging_level="WARNING")
+        start_embedded(num_cpus=args.workers)
         ray_start = time.perf_counter() - start
         local, on_ray = runner.LocalExecutor(args.workers), RayExecutor()
         times = {"local": [], "ray": []}
@@ -80,7 +81,13 @@ def main() -> None:
             times["local"].append(round(seconds_local, 1))
             times["ray"].append(round(seconds_ray, 1))
             print(f"local {seconds_local:.1f} s, ray {seconds_ray:.1f} s", flush=True)
+            _report(args, block, ray_start, times, load_start)  # after every repeat: a busy machine may stop it
         ray.shutdown()
+
+
+def _report(args, block, ray_start: float, times: dict, load_start: tuple) -> None:
+    from morphformer.study import results
+
     report = {
         "block": {"task": "panda/cube_in_bowl", "trials": len(block[2]), "evaluation": "Evaluation() defaults"},
         "checkpoint": "sim_panda/baseline, 2 demonstrations, 4 steps at batch 4 (tiny model)",

@@ -37,6 +37,32 @@ def require_ray() -> ModuleType:
     return ray
 
 
+QUIET = {"logging_level": logging.WARNING, "log_to_driver": False}  # workers' logs stay in Ray's session folder
+STARTS = 3  # tries to start an embedded Ray: its node must come up within 30 s, which a loaded machine can miss
+
+
+def start_embedded(num_cpus: int | None = None):
+    """Ray on this machine with `num_cpus` CPUs (default all), without a dashboard; its context."""
+    ray = require_ray()
+    for attempt in range(STARTS):
+        try:
+            return ray.init(num_cpus=num_cpus, include_dashboard=False, **QUIET)
+        except Exception as err:  # Ray's start-up timeout is a bare Exception
+            ray.shutdown()
+            if "timed out during startup" not in str(err) or attempt == STARTS - 1:
+                raise
+
+
+def _join(ray: ModuleType, address: str):
+    try:
+        return ray.init(address=address, **QUIET)
+    except (ConnectionError, RuntimeError, ValueError) as err:
+        raise ConfigError(
+            f"--ray {address}: cannot join a Ray cluster there ({err}); start one with `ray start --head`, "
+            "or leave the address out to run Ray on this machine"
+        ) from err
+
+
 @contextmanager
 def ray_session(address: str | None, log: Callable[[str], None] = print) -> Iterator[None]:
     """Ray for the block. With `address` (`ray start --head`'s address, or "auto" for the cluster this
@@ -48,14 +74,7 @@ def ray_session(address: str | None, log: Callable[[str], None] = print) -> Iter
     if ray.is_initialized():
         yield
         return
-    quiet = {"logging_level": logging.WARNING, "log_to_driver": False}  # workers' logs stay in Ray's session folder
-    try:
-        context = ray.init(address=address, **quiet) if address else ray.init(include_dashboard=False, **quiet)
-    except (ConnectionError, RuntimeError, ValueError) as err:
-        raise ConfigError(
-            f"--ray {address}: cannot join a Ray cluster there ({err}); start one with `ray start --head`, "
-            "or leave the address out to run Ray on this machine"
-        ) from err
+    context = _join(ray, address) if address else start_embedded()
     try:
         if context.dashboard_url:
             log(f"Ray dashboard: http://{context.dashboard_url}")

@@ -12,7 +12,9 @@ TIMING = ("seconds", "out")  # how long it took and where it was written: all th
 
 @pytest.fixture(scope="module")
 def embedded_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="WARNING")
+    from morphformer.cluster import start_embedded
+
+    start_embedded(num_cpus=2)
     yield
     ray.shutdown()
 

@@ -20,7 +20,9 @@ ray = pytest.importorskip("ray")
 
 @pytest.fixture(scope="module")
 def embedded_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="WARNING")
+    from morphformer.cluster import start_embedded
+
+    start_embedded(num_cpus=2)
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the training hook below runs in Ray's workers
     yield
     ray.shutdown()
