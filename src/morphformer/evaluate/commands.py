@@ -10,9 +10,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 import time
 from pathlib import Path
 
+from morphformer.cluster import add_ray_argument
 from morphformer.errors import CheckpointError, ConfigError
 from morphformer.evaluate.gym_env import EnvAdapter, GymEnvs, checkpoint_condition
 from morphformer.evaluate.periodic import evaluate_checkpoint
@@ -43,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--trials", type=int, default=300, help="seeded trials per task (paper: 300)")
     parser.add_argument("--seed", type=int, default=0, help="trial i uses seed SEED+i (sets the initial conditions)")
-    parser.add_argument("--workers", type=int, default=1, help="processes splitting the trials")
+    parser.add_argument("--workers", type=int, default=1, help="processes (or Ray actors) splitting the trials")
+    add_ray_argument(parser, "the --workers as actors (results equal a local run's with as many --workers)")
     parser.add_argument(
         "--num-envs", type=int, default=8, help="envs stepped together per process (one batched inference)"
     )
@@ -155,6 +158,20 @@ def env_source(args: argparse.Namespace, max_steps: int | None) -> GymEnvs | Non
     return envs
 
 
+def _evaluate_on_ray(
+    address: str, checkpoint: Path, conditions: list[Condition], config: RolloutConfig
+) -> dict[Condition, TaskResult]:
+    from morphformer.cluster import ray_session
+
+    with ray_session(address or None, log=lambda line: print(line, file=sys.stderr)):
+        from morphformer.evaluate.ray_eval import evaluate_on_ray
+
+        config = dataclasses.replace(
+            config, video_dir=config.video_dir.resolve()
+        )  # the actors' working folder is not ours
+        return evaluate_on_ray(checkpoint, conditions, config)
+
+
 def run(args: argparse.Namespace) -> int:
     from morphformer.evaluate.report import report_markdown
     from morphformer.model.configuration import variant_of
@@ -179,7 +196,12 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or checkpoint / "eval"
     image_size = args.image_size or saved.model.vision.image_size
     config = dataclasses.replace(config, image_size=image_size, video_dir=out / "videos")
-    results = evaluate_checkpoint(checkpoint, conditions, config, envs or sim_env_factory)
+    if args.ray is None:
+        results = evaluate_checkpoint(checkpoint, conditions, config, envs or sim_env_factory)
+    elif envs is not None:
+        raise ConfigError("--ray evaluates the built-in tasks; run --env evaluations with --workers")
+    else:
+        results = _evaluate_on_ray(args.ray, checkpoint, conditions, config)
     for result in results.values():
         result.save(out)
     # the table's row label: the paper's variant the morphology is, else the run's name
