@@ -25,7 +25,8 @@ from numpy.typing import ArrayLike
 
 from morphformer.embodiment.core import Embodiment
 from morphformer.errors import SimError
-from morphformer.sim.robots import RobotRig, get_rig
+from morphformer.sim.derive import rig_for
+from morphformer.sim.robots import RobotRig
 from morphformer.sim.scene import TIMESTEP, build_scene, robot_spec, target_region
 from morphformer.sim.success import ProgressTracker, SuccessCriterion, SuccessTracker, body_aabb_centre, inside
 from morphformer.sim.tasks import Layout, Task, get_task, sample_layout
@@ -66,7 +67,7 @@ class PickPlaceEnv(gymnasium.Env):
         """control_hz, action_mode: None takes the rig's (`RobotRig.control_hz`, `.action_mode`)."""
         self.embodiment = resolve_embodiment(embodiment)
         self.task: Task = get_task(self.embodiment.name, task)
-        self.rig: RobotRig = get_rig(self.embodiment.name)
+        self.rig: RobotRig = rig_for(self.embodiment)
         control_hz = self.rig.control_hz if control_hz is None else control_hz
         self.action_mode = self.rig.action_mode if action_mode is None else action_mode
         if self.action_mode not in ACTION_MODES:

@@ -16,12 +16,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-import mujoco
 import numpy as np
 
 from morphformer.errors import SimError
 from morphformer.sim.env import PickPlaceEnv, make_env
-from morphformer.sim.robots import Arm
+from morphformer.sim.ik import DlsIk, cross
 from morphformer.sim.tasks import ObjectKind
 
 
@@ -34,87 +33,6 @@ class ExpertNoise:
     place_xy: float = 0.01
     heights: float = 0.005
     speed: tuple[float, float] = (1.0, 1.0)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """3-vector cross product (np.cross's generality costs more than the IK itself)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def _rotation(approach: np.ndarray, closing: np.ndarray) -> np.ndarray:
-    """[3, 3] columns (approach, closing, approach x closing): a frame fixed by two axes."""
-    return np.stack([approach, closing, _cross(approach, closing)], axis=1)
-
-
-class DlsIk:
-    """Damped least squares on one arm's TCP site: position plus approach (and optionally closing)
-    axis alignment, pulled gently towards a rest posture, clipped to the joint limits."""
-
-    def __init__(self, env: PickPlaceEnv, arm: Arm, site: str, damping: float = 0.02, posture: float = 0.1):
-        self.model = env.model
-        self.data = mujoco.MjData(env.model)
-        self.site = self.model.site(site).id
-        joints = [self.model.joint(name) for name in arm.joints]
-        self.qpos_adr = np.array([self.model.jnt_qposadr[j.id] for j in joints])
-        self.dof_adr = np.array([self.model.jnt_dofadr[j.id] for j in joints])
-        ranges = [
-            env.rig.ik_range.get(name, self.model.jnt_range[j.id]) for name, j in zip(arm.joints, joints, strict=True)
-        ]
-        self.lower, self.upper = np.array(ranges, float).T
-        self.local = _rotation(np.asarray(arm.approach, float), np.asarray(arm.closing, float))
-        moved = {self.model.jnt_bodyid[j.id] for j in joints}
-        self.clearance = [  # (body, lowest z) of this arm's links that must stay above the table
-            (self.model.body(name).id, z)
-            for name, z in env.rig.link_clearance.items()
-            if self.model.body(name).id in moved
-        ]
-        self.damping, self.posture = damping, posture
-        self._jacp, self._jacr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
-        self._damp, self._eye = damping**2 * np.eye(6), np.eye(len(joints))
-
-    def tcp(self, data: mujoco.MjData) -> np.ndarray:
-        return data.site_xpos[self.site].copy()
-
-    def error(self, q: np.ndarray, pos: np.ndarray, approach: np.ndarray, closing: np.ndarray | None) -> float:
-        """Position error (m) plus 0.05 m per unit of axis misalignment at joint positions `q`, plus
-        how far (m) any `RobotRig.link_clearance` link dips below its height (the IK cannot see the table)."""
-        self.data.qpos[self.qpos_adr] = q
-        mujoco.mj_kinematics(self.model, self.data)
-        frame = self.data.site_xmat[self.site].reshape(3, 3) @ self.local
-        err = np.linalg.norm(self.data.site_xpos[self.site] - pos) + 0.05 * np.linalg.norm(frame[:, 0] - approach)
-        err += sum(max(0.0, z - self.data.xpos[body, 2]) for body, z in self.clearance)
-        return float(err + (0.05 * np.linalg.norm(frame[:, 1] - closing) if closing is not None else 0.0))
-
-    def solve(
-        self,
-        q: np.ndarray,
-        pos: np.ndarray,
-        approach: np.ndarray,
-        closing: np.ndarray | None,
-        rest: np.ndarray,
-        iterations: int = 8,
-    ) -> np.ndarray:
-        """Arm joint positions bringing the TCP to `pos` with the approach axis along `approach`
-        (and the closing axis along `closing` unless None), starting from `q`."""
-        target = _rotation(approach, closing if closing is not None else np.zeros(3))
-        q = q.copy()
-        for _ in range(iterations):
-            self.data.qpos[self.qpos_adr] = q
-            mujoco.mj_kinematics(self.model, self.data)
-            mujoco.mj_comPos(self.model, self.data)
-            mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.site)
-            frame = self.data.site_xmat[self.site].reshape(3, 3) @ self.local
-            rot_err = _cross(frame[:, 0], target[:, 0])
-            if closing is not None:
-                rot_err = rot_err + _cross(frame[:, 1], target[:, 1])
-            err = np.concatenate([pos - self.data.site_xpos[self.site], 0.3 * rot_err])
-            jac = np.concatenate([self._jacp[:, self.dof_adr], 0.3 * self._jacr[:, self.dof_adr]])
-            solved = np.linalg.solve(jac @ jac.T + self._damp, np.column_stack([err, jac]))
-            dq = jac.T @ solved[:, 0]
-            nullspace = self._eye - jac.T @ solved[:, 1:]  # posture only where the task leaves freedom
-            dq += nullspace @ (self.posture * (rest - q))
-            q = np.clip(q + np.clip(dq, -0.3, 0.3), self.lower, self.upper)
-        return q
 
 
 def grasp_period(kind: ObjectKind) -> float | None:
@@ -204,7 +122,7 @@ class PickPlaceExpert:
     def _use_arm(self, index: int) -> None:
         env = self.env
         self.arm_index, self.arm = index, env.rig.arms[index]
-        self.ik = DlsIk(env, self.arm, f"tcp{index}")
+        self.ik = DlsIk(env.model, self.arm, f"tcp{index}", env.rig.ik_range, env.rig.link_clearance)
         names = env.embodiment.joint_names
         self.arm_idx = np.array([names.index(j) for j in self.arm.joints])
         self.gripper_idx = names.index(self.arm.gripper)
@@ -293,7 +211,7 @@ class PickPlaceExpert:
         """Down, leaning `self.tilt` away from the robot base: radially when the closing axis is
         free (what a 5-DoF arm can do), else in the vertical plane across the closing axis."""
         radial = np.append(point[:2] - np.asarray(self.env.rig.base_pos[:2]), 0.0)
-        lean = radial if self.closing is None else _cross(np.array([0.0, 0.0, 1.0]), self.closing)
+        lean = radial if self.closing is None else cross(np.array([0.0, 0.0, 1.0]), self.closing)
         lean = lean * np.sign(lean @ radial or 1.0) / max(np.linalg.norm(lean), 1e-6)
         return np.sin(self.tilt) * lean + np.array([0.0, 0.0, -np.cos(self.tilt)])
 

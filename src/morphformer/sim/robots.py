@@ -76,6 +76,8 @@ class RobotRig:
     speed: float = 0.3  # m/s of the expert's TCP setpoint (times a per-seed factor)
     action_noise: float = 0.01  # rad, `morphformer collect`'s default DART noise on the arm joints' targets
     # (0.01 kept every built-in expert's success; 0.02 cost the Panda's can 2 of 30, 0.04 a third)
+    self_collision: bool = True  # False: the robot's links pass through each other (derived rigs: the
+    # expert's IK plans no path around the arm's own links, nor did their descriptions promise clear ones)
     default_kp: float = 300.0
     kp: dict[str, float] = field(default_factory=dict)
     dampratio: float = 1.0

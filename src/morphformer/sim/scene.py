@@ -124,6 +124,8 @@ def _add_robot(spec: mujoco.MjSpec, embodiment: Embodiment, rig: RobotRig) -> st
             geom.friction = [contact.lateral_friction, contact.spinning_friction, contact.rolling_friction]
             geom.condim = 4  # sliding + torsional friction: grasps resist twisting
             geom.rgba = list(rig.rgba)
+            if not rig.self_collision:  # type 2 / affinity 1 meets the scene's 1 / 1, never another robot geom
+                geom.contype, geom.conaffinity = 2, 1
     for joint in spec.joints:
         joint.armature = rig.armature
     for joint in embodiment.joints:

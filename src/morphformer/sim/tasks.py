@@ -8,10 +8,11 @@ scene builder (`scene.py`) turns a layout into MuJoCo bodies. Lengths in metres,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from morphformer.embodiment.generate import GENERATED_PREFIX
 from morphformer.errors import SimError
 
 Rgba = tuple[float, float, float, float]
@@ -324,7 +325,27 @@ TASKS: dict[tuple[str, str], Task] = {
 }
 
 
+# --- the arms whose rig is derived from their description (sim/derive.py; issue 31) --------------------
+# The UR5e and the iiwa do the Panda's tasks in the Panda's scenes (workspace, placement regions,
+# distractors): the same tasks on other bodies. Every generated arm (`morphformer embodiment
+# generate`, robot names "generated_s{seed}_d{dof}") does GENERATED_TASKS: the can is round, so an
+# arm of any DoF can grasp it from above.
+TASKS.update(
+    {
+        (embodiment, name): replace(TASKS[("panda", name)], embodiment=embodiment)
+        for embodiment in ("ur5e", "iiwa")
+        for name in ("cube_in_bowl", "can_in_mug")
+    }
+)
+GENERATED_TASKS: dict[str, Task] = {"can_in_mug": replace(TASKS[("panda", "can_in_mug")], embodiment=GENERATED_PREFIX)}
+
+
 def get_task(embodiment: str, task: str) -> Task:
+    """The task of a built-in robot (`TASKS`), or of a generated arm (`GENERATED_TASKS`, by its name's prefix)."""
+    if embodiment.startswith(GENERATED_PREFIX + "_"):
+        if task not in GENERATED_TASKS:
+            raise SimError(f"generated arms have no task {task!r}; choose from {', '.join(GENERATED_TASKS)}")
+        return GENERATED_TASKS[task]
     if (embodiment, task) not in TASKS:
         pairs = ", ".join(f"{e}/{t}" for e, t in TASKS)
         raise SimError(f"unknown embodiment/task {embodiment}/{task}; choose from {pairs} (`morphformer sim list`)")
