@@ -13,10 +13,13 @@ import numpy as np
 import pytest
 
 from morphformer.sim import make_env
-from morphformer.sim.robots import get_rig
+from morphformer.sim.derive import rig_for
 from morphformer.sim.tasks import TASKS
 
 EPISODES = 150  # per task, split evenly between absolute and the default mode
+# The UR5e's and iiwa's can_in_mug share cube_in_bowl's scenes and arm, and its mug's tall walls catch
+# fewer throws than the low bowl (docs/design/sim.md measures both): CI flails at the bowl only.
+MEASURED_ONLY = {("ur5e", "can_in_mug"), ("iiwa", "can_in_mug")}
 
 
 def wilson_upper(successes: int, n: int, z: float = 1.96) -> float:
@@ -46,10 +49,10 @@ def test_wilson_upper_bound():
     assert wilson_upper(2, 150) < 0.05 < wilson_upper(3, 150)
 
 
-@pytest.mark.parametrize(("embodiment", "task"), sorted(TASKS))
+@pytest.mark.parametrize(("embodiment", "task"), sorted(set(TASKS) - MEASURED_ONLY))
 def test_random_policy_succeeds_on_under_2_percent(embodiment, task):
     half = EPISODES // 2
-    modes = ("absolute", get_rig(embodiment).action_mode)  # absolute rigs run absolute twice, other seeds
+    modes = ("absolute", rig_for(embodiment).action_mode)  # absolute rigs run absolute twice, other seeds
     successes = sum(
         random_successes(embodiment, task, mode, range(i * half, (i + 1) * half)) for i, mode in enumerate(modes)
     )

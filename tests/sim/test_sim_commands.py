@@ -5,13 +5,15 @@ import json
 import numpy as np
 
 from morphformer.cli import main
+from morphformer.sim.tasks import GENERATED_TASKS, TASKS
 
 
 def test_sim_list_names_every_pair_with_its_instruction(capsys):
     assert main(["sim", "list"]) == 0
     out = capsys.readouterr().out
     assert "panda/can_in_mug" in out and "'pick up the red block and place it inside the yellow box'" in out
-    assert len(out.strip().splitlines()) == 5
+    assert "ur5e/cube_in_bowl" in out and "iiwa/can_in_mug" in out and "generated_*/can_in_mug" in out
+    assert len(out.strip().splitlines()) == len(TASKS) + len(GENERATED_TASKS)
 
 
 def test_sim_show_writes_the_cameras_side_by_side(tmp_path, capsys):

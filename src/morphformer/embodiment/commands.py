@@ -1,4 +1,5 @@
-"""`morphformer embodiment show NAME_OR_PATH [--action-joints a,b,c] [--json] [--plot OUT.png]`."""
+"""`morphformer embodiment show NAME_OR_PATH [--action-joints a,b,c] [--json] [--plot OUT.png]` and
+`morphformer embodiment generate --seed S [--dof 4-7] --out DIR` (DIR/robot.urdf, a generated arm)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,11 @@ from morphformer.errors import ConfigError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="subcommand", required=True, metavar="show")
+    sub = parser.add_subparsers(dest="subcommand", required=True, metavar="show | generate")
+    generate = sub.add_parser("generate", help="write DIR/robot.urdf: a generated serial arm with a parallel gripper")
+    generate.add_argument("--seed", type=int, required=True)
+    generate.add_argument("--dof", type=int, help="arm joints, 4-7 (default: drawn from the seed)")
+    generate.add_argument("--out", type=Path, required=True, metavar="DIR")
     show = sub.add_parser("show", help="joint table, adjacency and SPD matrices of one embodiment")
     show.add_argument(
         "embodiment",
@@ -40,6 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.subcommand == "generate":
+        return _generate(args)
     action_joints = None
     if args.action_joints is not None:
         action_joints = [n.strip() for n in args.action_joints.split(",") if n.strip()]
@@ -52,6 +59,21 @@ def run(args: argparse.Namespace) -> int:
         print_embodiment(emb)
         if args.plot is not None:
             print(f"plot: {args.plot}")
+    return 0
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from morphformer.embodiment.generate import generate_arm
+
+    arm = generate_arm(args.seed, args.dof)
+    if args.out.exists() and not args.out.is_dir():
+        raise ConfigError(f"--out {args.out}: exists and is not a directory")
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "robot.urdf"
+    partial = path.with_suffix(".urdf.partial")
+    partial.write_text(arm.urdf)
+    partial.replace(path)  # never a half-written robot.urdf
+    print(f"{path}: {arm.name}, {arm.dof} DoF ({arm.family}), reach {arm.reach:.2f} m")
     return 0
 
 
@@ -136,20 +158,13 @@ def _matrix_text(matrix: np.ndarray) -> str:
     return "\n".join([header, *rows])
 
 
-def plot_embodiment(emb: Embodiment, out: Path) -> None:
-    """Kinematic graph (nodes = action joints) | Full-Mask (0 on edges/self, -inf elsewhere) | SPD."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def draw_graph(emb: Embodiment, ax) -> None:
+    """The kinematic graph (nodes = action joints, numbered) on a matplotlib axis, axes off."""
     import networkx as nx
 
-    if not out.parent.exists():
-        raise ConfigError(f"--plot {out}: folder {out.parent} does not exist; create it or pick another path")
     graph = nx.Graph()
     graph.add_nodes_from(range(emb.num_joints))
     graph.add_edges_from((i, k) for i, k in zip(*np.nonzero(np.triu(emb.adjacency, 1)), strict=True))
-    fig, (ax_graph, ax_mask, ax_spd) = plt.subplots(1, 3, figsize=(16, 5.2))
     reachable = emb.spd != SPD_UNREACHABLE
     far = int(emb.spd.max()) + 2
     dist = {
@@ -161,17 +176,31 @@ def plot_embodiment(emb: Embodiment, out: Path) -> None:
     common = emb.adjacency.astype(int) @ emb.adjacency.astype(int)
     for i, k in zip(*np.nonzero(np.triu((emb.spd == 2) & (common == 0), 1)), strict=True):
         (x0, y0), (x1, y1) = pos[i], pos[k]
-        ax_graph.plot([x0, x1], [y0, y1], ls="--", color="grey", lw=1)
-        ax_graph.plot((x0 + x1) / 2, (y0 + y1) / 2, marker="s", color="grey", ms=5)
+        ax.plot([x0, x1], [y0, y1], ls="--", color="grey", lw=1)
+        ax.plot((x0 + x1) / 2, (y0 + y1) / 2, marker="s", color="grey", ms=5)
     nx.draw_networkx(
         graph,
         pos=pos,
-        ax=ax_graph,
+        ax=ax,
         node_color="#8fb8de",
         node_size=520,
         font_size=9,
         labels={i: str(i) for i in range(emb.num_joints)},
     )
+    ax.axis("off")
+
+
+def plot_embodiment(emb: Embodiment, out: Path) -> None:
+    """Kinematic graph (nodes = action joints) | Full-Mask (0 on edges/self, -inf elsewhere) | SPD."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not out.parent.exists():
+        raise ConfigError(f"--plot {out}: folder {out.parent} does not exist; create it or pick another path")
+    fig, (ax_graph, ax_mask, ax_spd) = plt.subplots(1, 3, figsize=(16, 5.2))
+    draw_graph(emb, ax_graph)
     ax_graph.set_title(f"{emb.name}: kinematic graph (dashed: via virtual root)")
     ax_graph.text(
         0.0,
@@ -182,7 +211,6 @@ def plot_embodiment(emb: Embodiment, out: Path) -> None:
         va="top",
         family="monospace",
     )
-    ax_graph.axis("off")
     ax_mask.imshow(emb.adjacency, cmap="Greys", vmin=0, vmax=1)
     ax_mask.set_title("Full-Mask: attend (black) where i = j or (i, j) is an edge")
     spd = np.where(emb.spd == SPD_UNREACHABLE, np.nan, emb.spd.astype(float))

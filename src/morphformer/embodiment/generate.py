@@ -229,3 +229,38 @@ def _gripper(parent: str, flange: float, rng: np.random.Generator) -> str:
         parts.append(_joint(joint, "prismatic", "gripper_hand", f"gripper_{side}finger", finger_at, extra))
         parts.append(_link(f"gripper_{side}finger", [pad], _inertial(0.05, 0.01, 0.05, 0.025), finger_contact))
     return "".join(parts)
+
+
+# The fixed arm lists (issue 31's transfer study): every seed in 0-47 that `morphformer sim qualify`
+# accepted (workspace over the table, expert on >= 90 % of 20 scenes of can_in_mug; the 9 refused,
+# 0, 12, 15, 16, 18, 19, 23, 25 and 39, all fell short of the table's far corner). Every third
+# accepted seed is held out; results/generated_arms/arms.json records each arm's verdict.
+TRAINING_ARMS: tuple[int, ...] = (
+    1,
+    2,
+    4,
+    5,
+    7,
+    8,
+    10,
+    11,
+    14,
+    17,
+    21,
+    22,
+    26,
+    27,
+    29,
+    30,
+    32,
+    33,
+    35,
+    36,
+    38,
+    40,
+    42,
+    43,
+    45,
+    46,
+)
+HELD_OUT_ARMS: tuple[int, ...] = (3, 6, 9, 13, 20, 24, 28, 31, 34, 37, 41, 44, 47)

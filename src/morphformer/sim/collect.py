@@ -36,10 +36,10 @@ from pathlib import Path
 import numpy as np
 
 from morphformer.data.dataset import SIDECAR  # how the dataset was made (LeRobot's info.json warns on extra keys)
-from morphformer.errors import SimError
+from morphformer.errors import MorphformerError, SimError
 from morphformer.sim import make_env, make_expert
+from morphformer.sim.derive import rig_for
 from morphformer.sim.env import ACTION_MODES, CAMERAS, ENV_STATE_NAMES, OBS_MODES
-from morphformer.sim.robots import get_rig
 
 STAGING_MARKER = ".partial-"  # staging dirs are `.<out name>.partial-<pid>` beside --out
 DEMO_SEED = 1_000_000  # first demonstration seed; evaluation trials use seeds 0, 1, ... (disjoint scenes)
@@ -243,8 +243,8 @@ def _env_spec(config: CollectConfig) -> EnvSpec:
     noise = config.action_noise
     if noise is None:
         try:
-            noise = get_rig(config.embodiment).action_noise
-        except SimError:
+            noise = rig_for(config.embodiment).action_noise
+        except MorphformerError:
             noise = 0.0
     return EnvSpec(config.embodiment, config.task, config.image_size, config.obs_mode, config.action_mode, float(noise))
 

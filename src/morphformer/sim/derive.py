@@ -206,15 +206,25 @@ def _home(ik: DlsIk, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, 
     return best, float(np.arctan2(frame[1, 1], frame[0, 1]))
 
 
+def workspace_gaps(embodiment: Embodiment) -> tuple[str, ...]:
+    """The `REACH_POINTS` the arm, as its rig mounts it, cannot reach with the fingers down ("(x, y, z): n cm")."""
+    rig = rig_for(embodiment)
+    return _mount(robot_spec(embodiment), rig.arms[0], rig.base_pos[0], rig.approach_tilts).gaps
+
+
 def qualify(embodiment: Embodiment, task: str, seeds) -> dict:
     """Whether the arm can do `task`: its workspace covers the placement regions (`REACH_POINTS`) and
     its expert succeeds on at least `MIN_EXPERT_SUCCESS` of `seeds`. Returns {"accepted", "reason",
     "base_x", "workspace_gaps", "expert": measure_expert's result or None}."""
     from morphformer.sim.expert import measure_expert
 
-    rig = rig_for(embodiment)
-    gaps = _mount(robot_spec(embodiment), rig.arms[0], rig.base_pos[0], rig.approach_tilts).gaps
-    verdict = {"accepted": False, "base_x": rig.base_pos[0], "workspace_gaps": list(gaps), "expert": None}
+    gaps = workspace_gaps(embodiment)
+    verdict = {
+        "accepted": False,
+        "base_x": rig_for(embodiment).base_pos[0],
+        "workspace_gaps": list(gaps),
+        "expert": None,
+    }
     if gaps:
         return verdict | {
             "reason": f"its workspace does not cover the table: {len(gaps)} of {len(REACH_POINTS)} points out of reach, e.g. {gaps[0]}"

@@ -185,13 +185,13 @@ def plan(study: Study, options: RunOptions) -> list[Job]:
 def data_needs(jobs: Sequence[Job]) -> dict[Task, DataNeed]:
     """One dataset per task; two jobs that need it recorded differently cannot share the study's folder."""
     from morphformer.data.actions import COMMAND_MODE
-    from morphformer.sim.robots import get_rig
+    from morphformer.sim.derive import rig_for
 
     needs: dict[Task, DataNeed] = {}
     for job in jobs:
         for spec, task in zip(job.config.datasets, job.tasks, strict=True):
             need = DataNeed(
-                job.study.budget.demos, "state", COMMAND_MODE[spec.action_space], get_rig(task[0]).action_noise
+                job.study.budget.demos, "state", COMMAND_MODE[spec.action_space], rig_for(task[0]).action_noise
             )
             if needs.setdefault(task, need) != need:
                 raise StudyError(
