@@ -1,11 +1,11 @@
 """Generated arms: qualify the fixed training and held-out lists, and draw a sheet of pictures.
 
-    python bench/generated_arms.py record --episodes 20 --out results/generated_arms/arms.json
+    python bench/generated_arms.py record --seeds 0-47 --episodes 20 --out results/generated_arms/arms.json
     python bench/generated_arms.py sheet --seeds 0-11 --out results/generated_arms/sheet.png
 
-`record` generates every arm of `TRAINING_ARMS` and `HELD_OUT_ARMS`, runs `sim.derive.qualify` on
-it (workspace over the placement regions, expert success on seeds 0..episodes-1 of `can_in_mug`)
-and writes one JSON row per arm. `sheet` shows, per seed, the kinematic graph beside the scene
+`record` generates the arm of every seed, runs `sim.derive.qualify` on it (workspace over the
+placement regions, expert success on seeds 0..episodes-1 of `can_in_mug`) and writes one JSON row
+per arm, with its split ("training", "held_out": `TRAINING_ARMS`, `HELD_OUT_ARMS`; else null). `sheet` shows, per seed, the kinematic graph beside the scene
 camera's first frame, titled with the arm's family and whether `qualify`'s workspace check passes.
 """
 
@@ -38,34 +38,34 @@ def _load(seed: int, folder: Path):
     return arm, load_embodiment(path)
 
 
-def record(episodes: int, out: Path) -> None:
+def record(seeds: list[int], episodes: int, out: Path) -> None:
     from morphformer.embodiment.generate import HELD_OUT_ARMS, TRAINING_ARMS
     from morphformer.sim.derive import qualify
 
     rows = []
     with tempfile.TemporaryDirectory() as folder:
-        for split, seeds in (("training", TRAINING_ARMS), ("held_out", HELD_OUT_ARMS)):
-            for seed in seeds:
-                arm, embodiment = _load(seed, Path(folder))
-                verdict = qualify(embodiment, TASK, range(episodes))
-                expert = verdict["expert"] or {}
-                rows.append(
-                    {
-                        "split": split,
-                        "seed": seed,
-                        "name": arm.name,
-                        "family": arm.family,
-                        "reach_m": round(arm.reach, 3),
-                        "base_x": verdict["base_x"],
-                        "accepted": verdict["accepted"],
-                        "reason": verdict["reason"],
-                        "task": TASK,
-                        "episodes": expert.get("episodes", 0),
-                        "successes": expert.get("successes", 0),
-                        "failed_seeds": expert.get("failed_seeds", []),
-                    }
-                )
-                print(json.dumps(rows[-1]), flush=True)
+        for seed in seeds:
+            split = "training" if seed in TRAINING_ARMS else "held_out" if seed in HELD_OUT_ARMS else None
+            arm, embodiment = _load(seed, Path(folder))
+            verdict = qualify(embodiment, TASK, range(episodes))
+            expert = verdict["expert"] or {}
+            rows.append(
+                {
+                    "split": split,
+                    "seed": seed,
+                    "name": arm.name,
+                    "family": arm.family,
+                    "reach_m": round(arm.reach, 3),
+                    "base_x": verdict["base_x"],
+                    "accepted": verdict["accepted"],
+                    "reason": verdict["reason"],
+                    "task": TASK,
+                    "episodes": expert.get("episodes", 0),
+                    "successes": expert.get("successes", 0),
+                    "failed_seeds": expert.get("failed_seeds", []),
+                }
+            )
+            print(json.dumps(rows[-1]), flush=True)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(rows, indent=1) + "\n")
 
@@ -107,6 +107,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="action", required=True)
     rec = sub.add_parser("record")
+    rec.add_argument("--seeds", type=_seeds, default=_seeds("0-47"), help="first-last (default 0-47)")
     rec.add_argument("--episodes", type=int, default=20)
     rec.add_argument("--out", type=Path, required=True)
     sh = sub.add_parser("sheet")
@@ -114,7 +115,7 @@ def main() -> None:
     sh.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     if args.action == "record":
-        record(args.episodes, args.out)
+        record(args.seeds, args.episodes, args.out)
     else:
         sheet(args.seeds, args.out)
 

@@ -20,8 +20,14 @@ def _arm_path(tmp_path: Path, seed: int) -> Path:
     return path
 
 
-def test_the_derived_rig_holds_the_fingers_down_above_the_table(tmp_path):
-    embodiment = load_embodiment(_arm_path(tmp_path, TRAINING_ARMS[0]))
+@pytest.fixture(scope="module")
+def training_arm(tmp_path_factory) -> Path:
+    """The first training arm's URDF, one file for the module (its derived rig is cached per file)."""
+    return _arm_path(tmp_path_factory.mktemp("arms"), TRAINING_ARMS[0])
+
+
+def test_the_derived_rig_holds_the_fingers_down_above_the_table(training_arm):
+    embodiment = load_embodiment(training_arm)
     rig = derive.rig_for(embodiment)
     assert rig is derive.rig_for(embodiment)  # cached per description
     assert rig.arms[0].gripper == "gripper_finger_joint" and rig.arms[0].ee_link == "gripper_hand"
@@ -34,9 +40,8 @@ def test_the_derived_rig_holds_the_fingers_down_above_the_table(tmp_path):
     assert not derive.workspace_gaps(embodiment)
 
 
-def test_sim_expert_runs_on_a_generated_arm(tmp_path, capsys):
-    path = _arm_path(tmp_path, TRAINING_ARMS[0])
-    assert main(["sim", "expert", "--embodiment", str(path), "--task", "can_in_mug", "--episodes", "2"]) == 0
+def test_sim_expert_runs_on_a_generated_arm(training_arm, capsys):
+    assert main(["sim", "expert", "--embodiment", str(training_arm), "--task", "can_in_mug", "--episodes", "2"]) == 0
     assert f"generated_s{TRAINING_ARMS[0]}_d" in capsys.readouterr().out
 
 
@@ -48,9 +53,9 @@ def test_an_arm_with_short_links_is_refused_for_its_workspace(tmp_path, monkeypa
     assert "refused: its workspace does not cover the table" in out and "points out of reach" in out
 
 
-def test_an_arm_whose_expert_falls_short_is_refused_with_its_success_count(tmp_path, monkeypatch):
+def test_an_arm_whose_expert_falls_short_is_refused_with_its_success_count(training_arm, monkeypatch):
     monkeypatch.setattr(derive, "MIN_EXPERT_SUCCESS", 1.01)  # no arm can pass: the expert check must refuse
-    verdict = derive.qualify(load_embodiment(_arm_path(tmp_path, TRAINING_ARMS[0])), "can_in_mug", range(1))
+    verdict = derive.qualify(load_embodiment(training_arm), "can_in_mug", range(1))
     assert (
         not verdict["accepted"]
         and "its expert succeeds on" in verdict["reason"]
@@ -63,6 +68,6 @@ def test_a_robot_without_a_parallel_gripper_gets_no_derived_rig():
         derive.derive_rig(load_embodiment("so101"))
 
 
-def test_generated_arms_have_generated_tasks_only(tmp_path):
+def test_generated_arms_have_generated_tasks_only(training_arm):
     with pytest.raises(SimError, match="generated arms have no task"):
-        make_env(_arm_path(tmp_path, TRAINING_ARMS[0]), "cube_in_bowl")
+        make_env(training_arm, "cube_in_bowl")

@@ -1,17 +1,18 @@
 """A `RobotRig` derived from the description alone, for arms without a hand-written rig (the UR5e,
 the iiwa, generated arms): one serial arm whose last action joint is a prismatic finger driving a
-mimic finger (a parallel gripper).
+mimic finger (a parallel gripper). docs/design/sim.md, "Derived rigs", has the numbers.
 
-- mount: the root link at the table's near edge, as the Panda (`RobotRig.base_pos` = 0);
 - tool-centre point: the centre of the fingers' collision geometry, in the gripper joint's parent
-  link; approach: from that link's origin towards the TCP; closing: the finger joint's axis;
+  link (the hand); approach: from the hand's origin towards the TCP; closing: the finger's axis;
+- mount: of `MOUNT_XS`, the root link's x that reaches every `REACH_POINTS` with the most joint-limit
+  margin to spare;
 - home posture: IK for the TCP at `HOME_TCP`, fingers down, from `HOME_STARTS` seeded postures, the
-  best solution that keeps every link above the table;
+  best fit that keeps every link above the table;
 - gains: the joint's effort limit (URDF `effort`) at `FULL_EFFORT_ERROR` rad of error;
-- cameras: the Panda's scene camera (the table is the same), the wrist camera beside the hand.
+- cameras: the Panda's scene camera (the scenes are the Panda's), a wrist camera beside the hand.
 
-`qualify` refuses an arm that cannot do a task: its workspace does not cover the task's placement
-regions, or its expert succeeds on too few sampled scenes.
+`qualify` refuses an arm that cannot do a task: its workspace does not cover the placement regions,
+or its expert succeeds on too few sampled scenes.
 """
 
 from __future__ import annotations
@@ -106,6 +107,7 @@ def _hand_frame(model: mujoco.MjModel, ee: int, fingers: list[int], gripper: str
 
 
 def derive_rig(embodiment: Embodiment) -> RobotRig:
+    """The rig of a serial arm with a parallel gripper (module docstring); raises SimError otherwise."""
     spec = robot_spec(embodiment)
     model = spec.compile()
     gripper, fingers = _gripper(embodiment, model)
@@ -125,7 +127,7 @@ def derive_rig(embodiment: Embodiment) -> RobotRig:
     efforts = {j.name: float(model.jnt_actfrcrange[model.joint(j.name).id, 1]) for j in embodiment.joints}
     kp = {name: float(np.clip(effort / FULL_EFFORT_ERROR, *KP_RANGE)) for name, effort in efforts.items()}
     kp[gripper] = GRIPPER_KP
-    tilts = (0.0,) if len(arm.joints) >= 6 else (0.0, 0.3)  # fewer than 6 joints: leaning helps reach
+    tilts = (0.0,) if len(arm.joints) >= 6 else (0.0, 0.3)  # fewer joints may lean, as the SO-101 does
     mounts = [_mount(spec, arm, x, tilts) for x in MOUNT_XS]
     reached = [m for m in mounts if not m.gaps] or mounts  # an arm that reaches nowhere fully: `qualify` refuses it
     mount = max(reached, key=lambda m: (-len(m.gaps), m.margin))
