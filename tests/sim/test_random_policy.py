@@ -17,8 +17,8 @@ from morphformer.sim.derive import rig_for
 from morphformer.sim.tasks import TASKS
 
 EPISODES = 150  # per task, split evenly between absolute and the default mode
-# The UR5e's and iiwa's can_in_mug share cube_in_bowl's scenes and arm, and its mug's tall walls catch
-# fewer throws than the low bowl (docs/design/sim.md measures both): CI flails at the bowl only.
+# The UR5e's and iiwa's can_in_mug share cube_in_bowl's scenes and arm: measured in docs/design/sim.md
+# (0/150 for the UR5e), not in CI, which flails at their bowl only to stay short.
 MEASURED_ONLY = {("ur5e", "can_in_mug"), ("iiwa", "can_in_mug")}
 
 
