@@ -35,10 +35,10 @@ import numpy as np
 
 from morphformer.data.dataset import SIDECAR  # how the dataset was made (LeRobot's info.json warns on extra keys)
 from morphformer.data.writer import add_episode, create_dataset, image_feature, staged_dataset, vector_feature
-from morphformer.errors import SimError
+from morphformer.errors import MorphformerError, SimError
 from morphformer.sim import make_env, make_expert
+from morphformer.sim.derive import rig_for
 from morphformer.sim.env import ACTION_MODES, CAMERAS, ENV_STATE_NAMES, OBS_MODES
-from morphformer.sim.robots import get_rig
 
 DEMO_SEED = 1_000_000  # first demonstration seed; evaluation trials use seeds 0, 1, ... (disjoint scenes)
 NOISE_STREAM = 0xDA27  # DART noise of episode `seed` comes from default_rng([seed, NOISE_STREAM])
@@ -236,8 +236,8 @@ def _env_spec(config: CollectConfig) -> EnvSpec:
     noise = config.action_noise
     if noise is None:
         try:
-            noise = get_rig(config.embodiment).action_noise
-        except SimError:
+            noise = rig_for(config.embodiment).action_noise
+        except MorphformerError:
             noise = 0.0
     return EnvSpec(config.embodiment, config.task, config.image_size, config.obs_mode, config.action_mode, float(noise))
 
