@@ -123,9 +123,9 @@ def test_a_prompt_longer_than_max_token_len_is_refused_before_the_run_folder(cap
     before = snapshot(workdir)
     assert_bad_input(
         train(capsys, config, workdir / "run"),
-        "the prompt of embodiment 'so101' is",
-        "more than max_token_len=",
-        "raise it (e.g. model.max_token_len=",
+        "the prompt of task 'word0 word1",  # `check` (train/check.py) finds it first, from the datasets' meta/
+        "more than max_token_len=64",
+        "set --model.max_token_len=",
     )
     assert snapshot(workdir) == before  # no runs/<name>/config.yaml nor tensorboard/
 

@@ -186,7 +186,7 @@ def test_collect_with_a_config_writes_what_the_command_writes(tmp_path):
     [
         "unknown embodiment",
         "unknown task",
-        "embodiment without an expert",
+        "a task of another robot",
         "unwritable output",
         "non-empty output",
         "overwrite a non-dataset",
@@ -202,8 +202,9 @@ def test_bad_input_is_a_one_line_error_with_status_2(case, tmp_path, capsys):
         argv[argv.index(TASK)] = "no_such_task"
     elif case == "negative action noise":
         argv += ["--action-noise", "-0.1"]
-    elif case == "embodiment without an expert":
-        argv[argv.index(EMBODIMENT)] = "ur5e"  # a built-in embodiment with no sim rig, task or expert
+    elif case == "a task of another robot":
+        argv[argv.index(EMBODIMENT)] = "ur5e"  # the UR5e runs the Panda's scenes, not the SO-101's
+        argv[argv.index(TASK)] = "orange_on_plate"
     elif case == "unwritable output":
         (tmp_path / "a_file").write_text("")
         out = tmp_path / "a_file" / "ds"
@@ -216,7 +217,7 @@ def test_bad_input_is_a_one_line_error_with_status_2(case, tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "\n" not in err
-    if case in ("unknown embodiment", "unknown task", "embodiment without an expert", "negative action noise"):
+    if case in ("unknown embodiment", "unknown task", "a task of another robot", "negative action noise"):
         assert not out.exists()
     if out.is_dir():
         assert (out / "notes.txt").read_text() == "keep me"

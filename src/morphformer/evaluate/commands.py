@@ -12,6 +12,7 @@ import dataclasses
 import json
 import sys
 import time
+from collections.abc import Collection
 from pathlib import Path
 
 from morphformer.cluster import add_ray_argument
@@ -67,14 +68,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
-def task_conditions(tasks: list[str], embodiment: str | None) -> list[Condition]:
-    """(embodiment, task) pairs for the requested task ids, checked against the sim's registry."""
+def task_conditions(
+    tasks: list[str], embodiment: str | None, trained_on: Collection[str] | None = ()
+) -> list[Condition]:
+    """(embodiment, task) pairs for the requested task ids, checked against the sim's registry. A task
+    id several robots share (the UR5e and iiwa run the Panda's scenes) is the one of the robot the
+    checkpoint was trained on (`trained_on`), unless --embodiment says; `trained_on=None` checks the
+    ids only (before a checkpoint is read), any robot of a shared one standing for it."""
     from morphformer.sim.tasks import TASKS, get_task
 
     conditions = []
     for task in (t.strip() for item in tasks for t in item.split(",") if t.strip()):
         if embodiment is None:
             candidates = [e for e, t in TASKS if t == task]
+            if trained_on is None or (len(candidates) > 1 and set(candidates) & set(trained_on)):
+                candidates = [e for e in candidates if trained_on is None or e in trained_on][:1]
             if len(candidates) != 1:
                 known = ", ".join(f"{e}/{t}" for e, t in TASKS)
                 raise ConfigError(
@@ -179,7 +187,8 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     envs = env_source(args, args.max_steps)
-    conditions = None if envs else task_conditions(args.task, args.embodiment)
+    if envs is None:  # the task ids, before the checkpoint is read
+        task_conditions(args.task, args.embodiment, trained_on=None)
     config = RolloutConfig(
         trials=args.trials,
         base_seed=args.seed,
@@ -190,9 +199,11 @@ def run(args: argparse.Namespace) -> int:
         videos=args.videos,
     )
     checkpoint = check_checkpoint(args.checkpoint)
+    saved = saved_config(checkpoint)
     if envs is not None:
         conditions = [checkpoint_condition(envs, checkpoint, args.embodiment)]
-    saved = saved_config(checkpoint)
+    else:
+        conditions = task_conditions(args.task, args.embodiment, [d.embodiment for d in saved.datasets])
     out = args.out or checkpoint / "eval"
     image_size = args.image_size or saved.model.vision.image_size
     config = dataclasses.replace(config, image_size=image_size, video_dir=out / "videos")

@@ -234,7 +234,8 @@ def run_lesions(args: argparse.Namespace, study, out: Path | None) -> int:
     from morphformer.evaluate.commands import check_checkpoint, task_conditions
 
     checkpoint = check_checkpoint(args.checkpoint)
-    tasks = task_conditions(args.task, None) if args.task else lesions.checkpoint_tasks(checkpoint)
+    trained = lesions.checkpoint_tasks(checkpoint)
+    tasks = task_conditions(args.task, None, [e for e, _ in trained]) if args.task else trained
     path = lesions.write(args.out or checkpoint / "lesions", lesions.measure(checkpoint, tasks, options))
     print(path.with_name(lesions.MARKDOWN_FILE).read_text())
     print(f"wrote {path} and {path.with_name(lesions.MARKDOWN_FILE)}")

@@ -54,6 +54,7 @@ from morphformer.train.config import TrainConfig
 from morphformer.train.state_io import load_state
 
 MAX_JSON_BYTES = 64 * 2**20  # a checkpoint's JSON files: config, statistics, tokenizer, robots
+MAX_WEIGHT = 1e6  # |w| of any weight or EMA value; trained pi0.5 weights stay far below
 MAX_TOKENIZER_MODEL_BYTES = 64 * 2**20  # PaliGemma's SentencePiece model is 4 MiB
 MAX_RNG_BYTES = 16 * 2**20
 HEADER_SLACK_BYTES = 128 * 2**20  # a safetensors header beside its tensor bytes
@@ -249,6 +250,15 @@ def _tensors(directory: Path, name: str, shapes: dict[str, tuple[int, ...]], com
     bad = non_finite(tensors)
     if bad:
         raise _refuse(directory, name, f"{len(bad)} of {len(tensors)} tensors hold NaN or inf (first {bad[0]!r})")
+    # Finite yet far beyond any trained weight: such a value overflows the forward pass into inf actions.
+    huge = [k for k, t in tensors.items() if t.numel() and float(t.abs().max()) > MAX_WEIGHT]
+    if huge:
+        peak = float(tensors[huge[0]].abs().max())
+        raise _refuse(
+            directory,
+            name,
+            f"tensor {huge[0]!r} holds a value of magnitude {peak:.3g}, above {MAX_WEIGHT:g}: not trained weights",
+        )
     return tensors
 
 
