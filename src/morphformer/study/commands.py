@@ -234,8 +234,12 @@ def run_lesions(args: argparse.Namespace, study, out: Path | None) -> int:
     from morphformer.evaluate.commands import check_checkpoint, task_conditions
 
     checkpoint = check_checkpoint(args.checkpoint)
-    trained = lesions.checkpoint_tasks(checkpoint)
-    tasks = task_conditions(args.task, None, [e for e, _ in trained]) if args.task else trained
+    if args.task:  # a task id several robots share: the checkpoint's robot's
+        from morphformer.train.checkpoint import saved_config
+
+        tasks = task_conditions(args.task, None, [d.embodiment for d in saved_config(checkpoint).datasets])
+    else:
+        tasks = lesions.checkpoint_tasks(checkpoint)
     path = lesions.write(args.out or checkpoint / "lesions", lesions.measure(checkpoint, tasks, options))
     print(path.with_name(lesions.MARKDOWN_FILE).read_text())
     print(f"wrote {path} and {path.with_name(lesions.MARKDOWN_FILE)}")
