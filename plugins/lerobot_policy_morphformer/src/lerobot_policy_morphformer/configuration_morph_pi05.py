@@ -44,6 +44,7 @@ class MorphPi05Config(PreTrainedConfig):
     max_joints: int = 32
     film: bool = False
     kt_attend_actions: bool = True
+    kt_gate: bool = False  # the action tokens read the KT tokens through a zero-init gate (fine-tuning a base)
     # descriptor axes: "joint" (as written, the paper's) or "base" (the robot's base frame at q = 0;
     # docs/design/embodiment.md); passed on once MorphologyConfig has the field
     axis_frame: str = "joint"
