@@ -14,12 +14,15 @@ import pytest
 
 from morphformer.sim import make_env
 from morphformer.sim.derive import rig_for
-from morphformer.sim.tasks import TASKS
+from morphformer.sim.tasks import BASE_TASKS, TASKS
 
 EPISODES = 150  # per task, split evenly between absolute and the default mode
 # The UR5e's and iiwa's can_in_mug share cube_in_bowl's scenes and arm: measured in docs/design/sim.md
 # (0/150 for the UR5e), not in CI, which flails at their bowl only to stay short.
 MEASURED_ONLY = {("ur5e", "can_in_mug"), ("iiwa", "can_in_mug")}
+# The base corpus (`sim_base`'s tasks) is training data, not a benchmark score: the bound is for the
+# tasks that studies evaluate on, and 150 flailing episodes of each base task would add 6 min to CI.
+BASE = {(t.embodiment, t.name) for t in BASE_TASKS}
 
 
 def wilson_upper(successes: int, n: int, z: float = 1.96) -> float:
@@ -49,7 +52,7 @@ def test_wilson_upper_bound():
     assert wilson_upper(2, 150) < 0.05 < wilson_upper(3, 150)
 
 
-@pytest.mark.parametrize(("embodiment", "task"), sorted(set(TASKS) - MEASURED_ONLY))
+@pytest.mark.parametrize(("embodiment", "task"), sorted(set(TASKS) - MEASURED_ONLY - BASE))
 def test_random_policy_succeeds_on_under_2_percent(embodiment, task):
     half = EPISODES // 2
     modes = ("absolute", rig_for(embodiment).action_mode)  # absolute rigs run absolute twice, other seeds
