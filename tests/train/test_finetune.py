@@ -175,7 +175,7 @@ def test_a_run_from_a_base_checkpoint_starts_as_the_base_and_keeps_its_tokenizer
     from morphformer.data.normalize import load_norm_stats
     from morphformer.data.tokenizer import load_tokenizer
     from morphformer.policy import load_policy
-    from morphformer.train import bindings
+    from morphformer.train import bindings, trainer
     from morphformer.train.trainer import _tokenizer_and_stats, load_initial_weights, open_datasets
 
     path = write_config(tmp_path / "a.yaml", datasets, steps=2, save_interval=2, warmup_steps=0, lr=1e-2)
@@ -190,10 +190,13 @@ def test_a_run_from_a_base_checkpoint_starts_as_the_base_and_keeps_its_tokenizer
     )
     torch.manual_seed(7)
     policy = Pi05Policy(config.model).eval()
-    load_initial_weights(policy, config, None, report=False)
+    base_checkpoint = trainer.base_checkpoint(config)
+    load_initial_weights(policy, config, None, report=False, base=base_checkpoint)
     reference = load_policy(base)  # the base as `eval` runs it: its EMA weights
     embodiments = bindings.load_embodiments(config)
-    tokenizer, stats = _tokenizer_and_stats(config, config.model, open_datasets(config, embodiments, 16), None)
+    tokenizer, stats = _tokenizer_and_stats(
+        config, config.model, open_datasets(config, embodiments, 16), None, base_checkpoint
+    )
     assert tokenizer.vocab == load_tokenizer(base).vocab and stats.keys() == load_norm_stats(base).keys()
     g = torch.Generator().manual_seed(1)
     size = config.model.vision.image_size

@@ -90,14 +90,20 @@ def base_checkpoint(config: TrainConfig) -> ValidCheckpoint | None:
     return validate_checkpoint(step) if (step / NORM_STATS_FILE).is_file() else None
 
 
-def load_initial_weights(policy: Pi05Policy, config: TrainConfig, start: ValidCheckpoint | None, report: bool) -> None:
+def load_initial_weights(
+    policy: Pi05Policy,
+    config: TrainConfig,
+    start: ValidCheckpoint | None,
+    report: bool,
+    base: ValidCheckpoint | None = None,
+) -> None:
     """The run's starting weights into `policy`: a checkpoint to resume from (`start`), else
     `init_weights` (pi0.5 weights, or a morphformer base checkpoint's EMA weights; morphology
-    modules the base lacks keep their zero init) and `init_vision` (a vision tower) over its random init."""
+    modules the base lacks keep their zero init; `base`: `base_checkpoint(config)`, read once by the
+    caller) and `init_vision` (a vision tower) over its random init."""
     if start is not None:
         ckpt.load_into(policy, start.weights, start.directory)
         return
-    base = base_checkpoint(config)
     if base is not None:
         loaded = load_pretrained(policy, {**base.weights, **(base.ema or {})})
         if report:
@@ -285,14 +291,17 @@ class _Logger:
 
 
 def _tokenizer_and_stats(
-    config: TrainConfig, model_config, datasets: list[EmbodimentDataset], start: ValidCheckpoint | None
+    config: TrainConfig,
+    model_config,
+    datasets: list[EmbodimentDataset],
+    start: ValidCheckpoint | None,
+    base: ValidCheckpoint | None = None,
 ):
     """A resumed run keeps its checkpoint's tokenizer and statistics; a run from a base checkpoint
     takes the base's tokenizer (every task's words must be in it) and the base's statistics of the
     robots it knows (its frozen prefix reads states as the base normalised them), computing the
     others'; a fresh run builds both."""
     tasks = [t for d in datasets for t in d.tasks]
-    base = base_checkpoint(config) if start is None else None
     if start is not None:
         tokenizer, norm_stats = start.tokenizer, start.norm_stats
     elif base is not None:
@@ -388,7 +397,8 @@ def train(
     if start_dir is not None:
         ckpt.check_same_embodiments(start_dir, embodiments)
     datasets = open_datasets(config, embodiments, model_config.horizon)
-    tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start)
+    base = base_checkpoint(config) if start is None else None  # validated and read once, used twice
+    tokenizer, norm_stats = _tokenizer_and_stats(config, model_config, datasets, start, base)
     transform = bindings.make_transform(config, model_config, tokenizer, norm_stats, embodiments)
     check_samples(datasets, transform)
     setup = ckpt.RunSetup(config, tokenizer, norm_stats, embodiments)
@@ -400,7 +410,7 @@ def train(
     with contextlib.nullcontext() if builds_weights else torch.device("meta"):
         policy = Pi05Policy(model_config)
     if builds_weights:
-        load_initial_weights(policy, config, start, accelerator.is_main_process)
+        load_initial_weights(policy, config, start, accelerator.is_main_process, base)
     if config.freeze_vision and not (config.init_weights or config.init_vision) and accelerator.is_main_process:
         print("freeze_vision without init_weights or init_vision: the tower stays at its random init", file=sys.stderr)
     for module in frozen_modules(policy, config.finetune, config.freeze_vision):
