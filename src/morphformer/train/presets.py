@@ -15,7 +15,7 @@ baseline. The protocols are data, one row each:
 | sim_panda_so101     | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks (8) + so101 (2) |
 | sim_panda_g1_so101  | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks, g1_dex1's and so101's, one share each |
 | sim_g1              | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: g1_dex1's task       |
-| sim_base            | tiny  | Full-FT   | 32 | 16 | 20k   | our sim's base corpus: 4 tasks per robot that no study uses (panda, so101, g1_dex1: 4 each) |
+| sim_base            | tiny  | Full-FT   | 32 | 16 | 40k   | our sim's base corpus: 4 tasks per robot that no study uses (panda, so101, g1_dex1: 4 each) |
 | sim_*_rgb           | small | Full-FT   | 16 | 16 | 6k    | the same tasks, rgb track (cameras at 64 px) |
 | sim_tiny            | tiny  | Full-FT   | 4  | 16 | 20    | panda cube_in_bowl + so101, smoke size     |
 
@@ -176,9 +176,7 @@ PROTOCOLS: dict[str, TrainConfig] = {
     **_sim_protocols("sim_panda_so101", SIM_PANDA_SO101),
     **_sim_protocols("sim_g1", SIM_G1),
     **_sim_protocols("sim_panda_g1_so101", SIM_PANDA_G1_SO101),
-    "sim_base": TrainConfig(
-        **{**_SIM_STATE, "steps": 20_000}, datasets=sim_datasets(SIM_BASE, "state"), prompts=SIM_PROMPTS
-    ),
+    "sim_base": TrainConfig(**_SIM_STATE, datasets=sim_datasets(SIM_BASE, "state"), prompts=SIM_PROMPTS),
     "sim_tiny": TrainConfig(
         model=model_config("tiny"),
         batch_size=4,
