@@ -1,10 +1,11 @@
-"""`morphformer study list | run NAME | report NAME | lesions (NAME | --checkpoint DIR)`: the paper's tables rerun on the CPU benchmark.
+"""`morphformer study list | run NAME | report NAME | calibrate NAME | lesions (NAME | --checkpoint DIR)`: the paper's tables rerun on the CPU benchmark.
 
 morphformer study list
 morphformer study run droid_variants [--out results/droid_variants] [--work runs/study/droid_variants]
                                      [--seeds K] [--trials N] [--workers W] [--conditions A,B] [--allow-uncalibrated]
                                      [--ray [ADDRESS] [--ray-train-cpus C] [--ray-train-gpus G]]
 morphformer study report droid_variants [--out results/droid_variants]
+morphformer study calibrate droid_variants [--out results/droid_variants]
 morphformer study lesions droid_variants [--conditions A,B] [--seeds K] [--trials 50] [--batches 16]
 morphformer study lesions --checkpoint runs/lesion_demo [--task T] [--out DIR] [--max-steps N]
 """
@@ -18,7 +19,7 @@ from morphformer.cluster import add_ray_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    actions = parser.add_subparsers(dest="action", required=True, metavar="{list,run,report,lesions}")
+    actions = parser.add_subparsers(dest="action", required=True, metavar="{list,run,report,calibrate,lesions}")
     actions.add_parser("list", help="the studies, their conditions and estimated hours on this machine")
     run = actions.add_parser("run", help="train and evaluate every condition of a study (resumes where it stopped)")
     run.add_argument("name", help="a study of `morphformer study list`")
@@ -62,6 +63,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     report = actions.add_parser("report", help="write report.md, table.tex and the curves from a study's results")
     report.add_argument("name", help="a study of `morphformer study list`")
     report.add_argument("--out", type=Path, default=None, help="results folder (default results/NAME)")
+    calibrate = actions.add_parser(
+        "calibrate",
+        help="the reference condition alone: plateau of its curve, ceiling, and the seeds an MDE of 7 points needs",
+    )
+    calibrate.add_argument("name", help="a study of `morphformer study list`")
+    calibrate.add_argument("--out", type=Path, default=None, help="results folder (default results/NAME)")
     add_lesion_arguments(
         actions.add_parser(
             "lesions",
@@ -156,6 +163,13 @@ def run(args: argparse.Namespace) -> int:
         path = write_report(study, out)
         print(path.read_text())
         print(f"wrote {path} and {path.with_name('table.tex')}")
+        return 0
+    if args.action == "calibrate":
+        from morphformer.study import calibration
+
+        result = calibration.calibrate(study, out)
+        print(calibration.describe(result, study))
+        print(f"wrote {calibration.write(result, out)}")
         return 0
     _check_counts(args)
     if args.action == "lesions":

@@ -81,6 +81,20 @@ def _macro(rates: Mapping[Condition, SuccessRate]) -> float | None:
     return macro_sr({e: metric_rate(rates, e) for e in embodiments}) if len(embodiments) > 1 else None
 
 
+def metric_value(rates: Mapping[Condition, SuccessRate], metric: str) -> float:
+    """A study's `paper_metric` of one step's rates: "Macro" (the mean of the embodiments' pooled SRs;
+    Avg with one embodiment) or "Avg" / an embodiment (`metric_rate`)."""
+    if metric == "Macro":
+        macro = _macro(rates)
+        if macro is not None:
+            return macro
+        metric = AVG
+    rate = metric_rate(rates, metric)
+    if rate is None:
+        raise StudyError(f"no task of {metric} in these results")
+    return rate.sr
+
+
 def table_cells(rows: Mapping[str, SeedRates]) -> tuple[list[str], dict[str, list[Cell | None]]]:
     """Header (Avg, Macro with several embodiments, then each task) and each row's cells; a row
     without results, or a task it was not evaluated on, gets None."""

@@ -1,0 +1,141 @@
+"""`morphformer study calibrate NAME`: what the reference condition's runs (alone) say about the
+study's budget, before any variant runs (docs/design/study.md, "Budget and calibration").
+
+- Plateau: the metric's last two curve points, each task's successes pooled over the seeds, are
+  within noise of each other: no task's two-sided Fisher exact p is below 0.05. Uncorrected for the
+  number of tasks, so it errs towards "train longer".
+- Ceiling: a plateau above `CEILING` leaves variants no room; the fix is a smaller data subset
+  (`Budget.subset`), not less training.
+- Seeds: the between-seed SD s of the metric at the final step. A claim's paired difference then
+  has SD at most sqrt(2) s (the two conditions' seed effects independent; pairing the data and the
+  scenes can only lower it), and `seeds_for` turns that into the seeds an MDE of 7 points needs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from morphformer.errors import StudyError
+from morphformer.evaluate.stats import SuccessRate, pooled
+from morphformer.files import write_atomic
+from morphformer.study.definitions import Study
+from morphformer.study.report import load_summaries, metric_value
+from morphformer.study.results import read_curve
+from morphformer.study.verdicts import TARGET_MDE, minimum_detectable_effect, seeds_for
+
+CALIBRATION_FILE = "calibration.json"
+PLATEAU_P = 0.05
+CEILING = 0.85  # a plateau above this is "near 100 %": shrink the subset
+
+
+def _pooled_step(curves: list, step: int) -> dict[tuple[str, str], SuccessRate]:
+    rows = [rates for curve in curves for s, rates in curve if s == step]
+    tasks = dict.fromkeys(task for rates in rows for task in rates)
+    return {task: pooled(r[task] for r in rows if task in r) for task in tasks}
+
+
+def plateau(last: Mapping[tuple[str, str], SuccessRate], before: Mapping[tuple[str, str], SuccessRate]) -> dict:
+    """Fisher's exact test per task between the last two curve points (pooled over seeds)."""
+    tasks = {}
+    for task in last.keys() & before.keys():
+        a, b = last[task], before[task]
+        table = [[a.successes, a.trials - a.successes], [b.successes, b.trials - b.successes]]
+        tasks["/".join(task)] = {
+            "last": a.sr,
+            "before": b.sr,
+            "p": float(stats.fisher_exact(table).pvalue),
+        }
+    return {"tasks": tasks, "at_plateau": bool(tasks) and all(t["p"] >= PLATEAU_P for t in tasks.values())}
+
+
+def calibrate(study: Study, out: Path) -> dict[str, Any]:
+    """The reference condition's curve, plateau test, ceiling and seed arithmetic, from its summaries."""
+    reference = study.reference
+    seeds = load_summaries(study, out).get(reference.name, {})
+    if not seeds:
+        raise StudyError(
+            f"study {study.name}: {reference.name} has no results under {out}; run `morphformer study run "
+            f"{study.name} --conditions {reference.name} --seeds 2 --allow-uncalibrated` first"
+        )
+    curves = [read_curve(summary) for _, summary in sorted(seeds.items())]
+    steps = sorted({step for curve in curves for step, _ in curve})
+    metric = study.paper_metric
+    curve = [{"step": step, metric: metric_value(_pooled_step(curves, step), metric)} for step in steps]
+    result: dict[str, Any] = {
+        "study": study.name,
+        "condition": reference.name,
+        "metric": metric,
+        "seeds": sorted(seeds),
+        "curve": curve,
+    }
+    if len(steps) < 2:
+        result["plateau"] = None
+    else:
+        result["plateau"] = plateau(_pooled_step(curves, steps[-1]), _pooled_step(curves, steps[-2]))
+    final = [metric_value(seed_curve[-1][1], metric) for seed_curve in curves]
+    result["final"] = float(np.mean(final))
+    result["near_ceiling"] = result["final"] > CEILING
+    if len(final) >= 2:
+        sd = float(np.std(final, ddof=1))
+        difference_sd = math.sqrt(2) * sd
+        result["between_seed_sd"] = sd
+        result["difference_sd_bound"] = difference_sd
+        result["mde_at_study_seeds"] = (
+            minimum_detectable_effect(difference_sd, study.seeds) if study.seeds >= 2 else None
+        )
+        result["seeds_for_target"] = seeds_for(difference_sd) if difference_sd > 0 else 2
+    return result
+
+
+def describe(result: Mapping[str, Any], study: Study) -> str:
+    """The calibration in sentences: the curve, the plateau verdict, the ceiling and the seeds."""
+    metric = result["metric"]
+    points = ", ".join(f"{100 * p[metric]:.1f} % at {p['step']}" for p in result["curve"])
+    lines = [
+        f"{study.name}: {result['condition']} alone, {len(result['seeds'])} seed(s); {metric} {points} "
+        f"(each task pooled over the seeds)."
+    ]
+    found = result["plateau"]
+    if found is None:
+        lines.append("One curve point only: give the budget curve_points >= 2 to test for a plateau.")
+    else:
+        rising = {task: t for task, t in found["tasks"].items() if t["p"] < PLATEAU_P}
+        if found["at_plateau"]:
+            lines.append(
+                f"At its plateau: no task's last two points differ (Fisher exact p >= {PLATEAU_P} for every task)."
+            )
+        else:
+            moved = ", ".join(
+                f"{task} {100 * t['before']:.1f} -> {100 * t['last']:.1f} % (p = {t['p']:.3g})"
+                for task, t in rising.items()
+            )
+            lines.append(f"Not at its plateau: {moved}. Train longer (more train_steps), then calibrate again.")
+    if result["near_ceiling"]:
+        lines.append(
+            f"Final {metric} {100 * result['final']:.1f} % is near the ceiling (> {100 * CEILING:g} %): "
+            "shrink the data subset (Budget.subset), not the training."
+        )
+    if "between_seed_sd" in result:
+        mde = result["mde_at_study_seeds"]
+        lines.append(
+            f"Between-seed SD of the final {metric}: {100 * result['between_seed_sd']:.1f} points; a paired "
+            f"difference's SD is at most {100 * result['difference_sd_bound']:.1f}, so "
+            + (f"the study's {study.seeds} seeds detect {100 * mde:.1f} points (80 % power) and " if mde else "")
+            + f"an MDE of {100 * TARGET_MDE:g} points needs {result['seeds_for_target']} seeds."
+        )
+    else:
+        lines.append("One seed: the between-seed SD is not measured; run --seeds 2 or more to size the study.")
+    return "\n".join(lines)
+
+
+def write(result: Mapping[str, Any], out: Path) -> Path:
+    path = Path(out) / CALIBRATION_FILE
+    write_atomic(path, json.dumps(result, indent=1) + "\n")
+    return path

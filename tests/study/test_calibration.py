@@ -1,0 +1,75 @@
+"""`study calibrate`: the reference's plateau (Fisher per task between the last two curve points),
+the ceiling, and the seeds the between-seed SD asks for."""
+
+import json
+import math
+
+import pytest
+
+from morphformer.cli import main
+from morphformer.errors import StudyError
+from morphformer.evaluate.rollout import TaskResult, TrialResult
+from morphformer.study import results
+from morphformer.study.calibration import CALIBRATION_FILE, calibrate, describe
+from morphformer.study.definitions import Budget, Condition, Study
+from morphformer.study.verdicts import seeds_for
+
+CUBE, CAN = ("panda", "cube_in_bowl"), ("panda", "can_in_mug")
+STUDY = Study(
+    name="tiny",
+    title="a table",
+    conditions=(Condition("baseline", "sim_panda/baseline", "pi0.5"), Condition("kt", "sim_panda/kt", "KT")),
+    budget=Budget(demos=1, train_steps=20, trials=100, curve_points=2, curve_trials=100),
+    seeds=6,
+)
+
+
+def _result(task, successes, trials=100):
+    return TaskResult(*task, tuple(TrialResult(s, s < successes, None, 5) for s in range(trials)), 8)
+
+
+def _write(out, seed, points, condition="baseline"):
+    """points: [(step, {task: successes of 100})]."""
+    header = {"study": STUDY.name, "condition": condition, "seed": seed, "trials": 100, "curve_trials": 100}
+    rows = [(step, {task: _result(task, n) for task, n in counts.items()}) for step, counts in points]
+    results.write_summary(results.seed_dir(out, condition, seed) / results.SUMMARY_FILE, header, rows)
+
+
+def test_a_flat_curve_is_at_its_plateau_and_the_seed_sd_sizes_the_study(tmp_path):
+    _write(tmp_path, 0, [(10, {CUBE: 50, CAN: 40}), (20, {CUBE: 52, CAN: 42})])
+    _write(tmp_path, 1, [(10, {CUBE: 58, CAN: 50}), (20, {CUBE: 60, CAN: 46})])
+    _write(tmp_path, 0, [(10, {CUBE: 99, CAN: 99}), (20, {CUBE: 100, CAN: 100})], condition="kt")  # never read
+    result = calibrate(STUDY, tmp_path)
+    assert result["plateau"]["at_plateau"] and result["seeds"] == [0, 1]
+    assert result["curve"][-1] == {"step": 20, "Avg": pytest.approx(200 / 400)}
+    assert result["between_seed_sd"] == pytest.approx(0.06 / math.sqrt(2))  # final Avg 47 and 53 %
+    assert result["difference_sd_bound"] == pytest.approx(0.06)  # x sqrt(2)
+    assert result["seeds_for_target"] == seeds_for(0.06)
+    assert not result["near_ceiling"]
+    text = describe(result, STUDY)
+    assert "At its plateau" in text and f"needs {seeds_for(0.06)} seeds" in text
+
+
+def test_a_rising_task_is_not_a_plateau_and_a_high_one_asks_for_less_data(tmp_path):
+    _write(tmp_path, 0, [(10, {CUBE: 60, CAN: 88}), (20, {CUBE: 85, CAN: 92})])
+    result = calibrate(STUDY, tmp_path)
+    cube = result["plateau"]["tasks"]["panda/cube_in_bowl"]
+    assert not result["plateau"]["at_plateau"] and cube["p"] < 0.05
+    assert result["plateau"]["tasks"]["panda/can_in_mug"]["p"] >= 0.05
+    assert result["near_ceiling"] and "between_seed_sd" not in result  # one seed: no SD
+    text = describe(result, STUDY)
+    assert "Not at its plateau: panda/cube_in_bowl 60.0 -> 85.0 %" in text
+    assert "shrink the data subset" in text and "One seed" in text
+
+
+def test_the_command_writes_the_file_and_refuses_a_study_without_results(tmp_path, capsys, monkeypatch):
+    from morphformer.study import definitions
+
+    monkeypatch.setitem(definitions.STUDIES, STUDY.name, STUDY)
+    with pytest.raises(StudyError, match=r"baseline has no results.*--conditions baseline"):
+        calibrate(STUDY, tmp_path)
+    assert main(["study", "calibrate", "tiny", "--out", str(tmp_path)]) == 2
+    assert "--allow-uncalibrated" in capsys.readouterr().err
+    _write(tmp_path, 0, [(10, {CUBE: 50}), (20, {CUBE: 50})])
+    assert main(["study", "calibrate", "tiny", "--out", str(tmp_path)]) == 0
+    assert json.loads((tmp_path / CALIBRATION_FILE).read_text())["plateau"]["at_plateau"]
