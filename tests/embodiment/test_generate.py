@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from morphformer.cli import main
@@ -53,3 +54,50 @@ def test_bad_seeds_and_dofs_are_one_line_errors(tmp_path, argv, capsys):
 def test_the_training_and_held_out_arms_are_disjoint_and_large_enough():
     assert len(set(TRAINING_ARMS)) == len(TRAINING_ARMS) >= 16 and len(set(HELD_OUT_ARMS)) == len(HELD_OUT_ARMS) >= 8
     assert not set(TRAINING_ARMS) & set(HELD_OUT_ARMS)
+
+
+def test_a_generated_arm_loads_by_name_from_a_cache_file_written_once(tmp_path, monkeypatch):
+    from morphformer.embodiment.loader import cache_dir
+
+    monkeypatch.setenv("MORPHFORMER_CACHE", str(tmp_path / "cache"))
+    arm = generate_arm(TRAINING_ARMS[0])
+    embodiment = load_embodiment(arm.name)
+    assert embodiment.name == arm.name and embodiment.source == cache_dir() / "arms" / arm.name / "robot.urdf"
+    assert embodiment.source.read_text() == arm.urdf
+    assert _same_robot(embodiment, load_embodiment(_write(arm)))  # the robot of its written URDF
+    written = embodiment.source.stat().st_mtime_ns
+    embodiment.source.write_text(arm.urdf)  # a file holding the arm is kept
+    kept = embodiment.source.stat().st_mtime_ns
+    assert load_embodiment(arm.name).source.stat().st_mtime_ns == kept >= written
+    embodiment.source.write_text("<robot/>")  # a damaged one is rewritten
+    assert _same_robot(load_embodiment(arm.name), embodiment) and embodiment.source.read_text() == arm.urdf
+    monkeypatch.delenv("MORPHFORMER_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_dir() == tmp_path / "xdg" / "morphformer"
+
+
+def _same_robot(a, b) -> bool:
+    return (
+        a.name == b.name
+        and a.joints == b.joints
+        and np.array_equal(a.descriptors, b.descriptors)
+        and np.array_equal(a.spd, b.spd)
+    )
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("generated_s1_d7", "seed 1 draws a 5-DoF arm, named generated_s1_d5"),
+        ("generated_s1", "a generated arm is named generated_s<seed>_d<dof>"),
+        ("generated_sx_d5", "a generated arm is named generated_s<seed>_d<dof>"),
+        ("generated_s1_d5_x", "a generated arm is named generated_s<seed>_d<dof>"),
+    ],
+)
+def test_a_malformed_generated_name_or_one_whose_dof_is_not_the_seeds_is_one_clear_error(
+    tmp_path, monkeypatch, name, message, capsys
+):
+    monkeypatch.setenv("MORPHFORMER_CACHE", str(tmp_path))
+    assert main(["embodiment", "show", name]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "arms").exists()

@@ -38,6 +38,7 @@ def test_the_derived_rig_holds_the_fingers_down_above_the_table(training_arm):
     np.testing.assert_allclose(tcp, derive.HOME_TCP, atol=0.04)  # home +- the per-seed posture jitter
     assert env.data.xmat[env.model.body("gripper_hand").id].reshape(3, 3)[2, 2] < -0.95  # pointing down
     assert not derive.workspace_gaps(embodiment)
+    assert derive.action_noise(embodiment.name) == rig.action_noise  # planning's value, without a derivation
 
 
 def test_sim_expert_runs_on_a_generated_arm(training_arm, capsys):

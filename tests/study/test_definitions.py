@@ -22,6 +22,7 @@ HEADLINE_TABLES_FIRST = [
     "env_state_input",
 ]
 PAPER_PROTOCOL = ["sim_base", "droid_variants_apft", "multi_embodiment_apft", "g1_variants_base", "so101_low_data"]
+UNSEEN = ["unseen_base", "unseen_robot"]
 BASES = {study.base for study in STUDIES.values() if study.base}
 
 
@@ -30,21 +31,25 @@ def _jobs(study):
 
 
 def test_the_from_scratch_studies_come_first_then_the_paper_protocol():
-    assert list(STUDIES) == HEADLINE_TABLES_FIRST + PAPER_PROTOCOL
+    assert list(STUDIES) == HEADLINE_TABLES_FIRST + PAPER_PROTOCOL + UNSEEN
 
 
-@pytest.mark.parametrize("name", HEADLINE_TABLES_FIRST + PAPER_PROTOCOL)
+@pytest.mark.parametrize("name", HEADLINE_TABLES_FIRST + PAPER_PROTOCOL + UNSEEN)
 def test_every_condition_is_a_valid_config_and_no_two_train_the_same_model(name):
     jobs = _jobs(STUDIES[name])
     configs = [
-        (job.config.model, [(d.embodiment, d.root, d.episode_fraction) for d in job.config.datasets]) for job in jobs
+        (
+            job.config.model,
+            job.config.init_weights,
+            job.config.steps,
+            [(d.embodiment, d.root, d.episode_fraction) for d in job.config.datasets],
+        )
+        for job in jobs
     ]
     assert len({repr(c) for c in configs}) == len(jobs)
-    for job in jobs:  # one budget for every row
-        assert job.config.steps == STUDIES[name].budget.train_steps and job.points[-1] == (
-            job.config.steps,
-            STUDIES[name].budget.trials,
-        )
+    for job in jobs:  # one budget for every row (a zero-shot row trains none of it)
+        steps = 0 if job.condition.evaluate_only else STUDIES[name].budget.train_steps
+        assert job.config.steps == steps and job.points[-1] == (steps, STUDIES[name].budget.trials)
 
 
 def test_the_headline_studies_train_two_seeds_and_a_calibrated_budget_says_how_it_was_chosen():
@@ -166,7 +171,8 @@ def test_the_paper_protocol_fine_tunes_every_row_from_the_base_on_the_seeds_own_
     jobs = plan(study, RunOptions(out=Path("results"), work=Path("runs/x"), seeds=2, trials=10))
     for job in jobs:
         c = job.config
-        assert c.init_weights == str(base_run_dir("sim_base", Path("runs/x"))) == "runs/sim_base/base/seed_0"
+        assert c.init_weights == str(base_run_dir(study, job.condition, job.seed, Path("runs/x")))
+        assert c.init_weights == "runs/sim_base/base/seed_0"
         assert {(d.episode_fraction, d.episode_seed) for d in c.datasets} == {(0.125, job.seed)}
         assert c.finetune == ("full" if name == "g1_variants_base" else "apft")
         m = c.model.morphology

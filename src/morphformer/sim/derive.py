@@ -67,6 +67,12 @@ def rig_for(embodiment: str | Embodiment) -> RobotRig:
     return _RIG_CACHE[key]
 
 
+def action_noise(embodiment: str) -> float:
+    """The rig's DART noise (rad), without deriving a rig: a derived rig keeps `RobotRig`'s default.
+    Planning a study of many generated arms needs it per arm, and a derivation takes seconds."""
+    return RIGS[embodiment].action_noise if embodiment in RIGS else RobotRig.action_noise
+
+
 def _gripper(embodiment: Embodiment, model: mujoco.MjModel) -> tuple[str, list[int]]:
     """(driving joint, finger body ids) of the parallel gripper: the last action joint, prismatic,
     with at least one mimic follower."""

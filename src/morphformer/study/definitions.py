@@ -16,6 +16,8 @@ seeds and evaluation settings, so rows differ only in what the condition names.
 | encoders          | 4    | 1     | linear vs lin_swiglu_lin KT encoder, KT and KT + Mix        |
 | film_axis_frame   | 2    | 1     | FiLM axes in joint vs base frame, on the mixture (not in the paper) |
 | env_state_input   | 2    | 2     | the state track's object poses as a token vs prompt bins, baseline (not in the paper) |
+| unseen_base       | 2    | 3     | a base on sim_base's corpus + 16 generated arms, pi0.5 and KT + Mix + FiLM (issue 31) |
+| unseen_robot      | 16   | 3     | ur5e, iiwa, 8 generated arms: zero-shot and 10/25/50 demos, from the base or scratch |
 """
 
 from __future__ import annotations
@@ -81,7 +83,14 @@ class Comparison:
 class Condition:
     """One row: `preset` (train/presets.py `<protocol>/<variant>`) with `overrides` (as
     `morphformer train` takes them, e.g. `--model.morphology.chunks=4`), trained on the preset's
-    datasets of `train_tasks` (task ids; () = all of them) and evaluated on those tasks."""
+    datasets of `train_tasks` (task ids; () = all of them) and evaluated on those tasks.
+
+    In a study with a `base`, the row fine-tunes from the base study's condition `base_condition`
+    (None: the base's reference) at base seed `seed % base.seeds`, or trains from scratch
+    (`from_scratch`). `demos` is how many of the budget's demonstrations per task it trains on, drawn
+    by the training seed (None: the budget's `subset`); 0 trains nothing and evaluates the base's
+    checkpoint as it is (zero-shot; the robots it never saw are normalised by their demonstrations'
+    statistics, docs/design/study.md "The unseen-robot study")."""
 
     name: str  # results folder and claim key
     preset: str
@@ -89,6 +98,20 @@ class Condition:
     overrides: tuple[str, ...] = ()
     train_tasks: tuple[str, ...] = ()
     paper_sr: float | None = None  # the paper's number for this row (the study's `paper_metric`), %
+    base_condition: str | None = None
+    from_scratch: bool = False
+    demos: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.demos is not None and self.demos < 0:
+            raise StudyError(f"condition {self.name}: demos must be >= 0, got {self.demos}")
+        if self.from_scratch and (self.demos == 0 or self.base_condition is not None):
+            raise StudyError(f"condition {self.name}: from_scratch names no base condition and trains (demos >= 1)")
+
+    @property
+    def evaluate_only(self) -> bool:
+        """Zero demonstrations: the base's checkpoint evaluated untrained."""
+        return self.demos == 0
 
 
 @dataclass(frozen=True)
@@ -155,8 +178,9 @@ class Study:
     overrides: tuple[str, ...] = ()  # for every condition, before its own
     evaluation: Evaluation = Evaluation()
     paper_metric: str = AVG  # what the conditions' paper_sr are: "Avg" or "Macro"
-    # The paper's protocol: every condition fine-tunes from this study's final checkpoint (a base
-    # study of one condition and seed, e.g. `sim_base`), which `study run` builds first if missing.
+    # The paper's protocol: every condition fine-tunes from a final checkpoint of this study (its
+    # condition `Condition.base_condition`, seed k % its seeds; e.g. `sim_base`), which `study run`
+    # builds first where missing; a `from_scratch` condition does not.
     base: str | None = None
     equivalence_margin: float = 5.0  # δ of the verdicts (study/verdicts.py), points of SR
 
@@ -177,6 +201,15 @@ class Study:
             raise StudyError(f"study {self.name}: seeds must be >= 1, got {self.seeds}")
         if self.base == self.name:
             raise StudyError(f"study {self.name}: a study cannot fine-tune from itself")
+        for c in self.conditions:
+            if self.base is None and (c.from_scratch or c.base_condition is not None or c.evaluate_only):
+                raise StudyError(
+                    f"study {self.name}, condition {c.name}: base_condition, from_scratch and demos=0 need a study `base`"
+                )
+            if c.demos is not None and c.demos > self.budget.demos:
+                raise StudyError(
+                    f"study {self.name}, condition {c.name}: demos {c.demos} > the budget's {self.budget.demos} per task"
+                )
         if not 0 < self.equivalence_margin < 100:
             raise StudyError(
                 f"study {self.name}: equivalence_margin must be in (0, 100) points, got {self.equivalence_margin}"
@@ -625,6 +658,108 @@ SO101_LOW_DATA = Study(
     ),
 )
 
+# ---- a robot the policy has never seen (issue 31) ------------------------------------------------
+# The base: sim_base's corpus plus 16 generated training arms on can_in_mug, two variants trained from
+# scratch (Full-FT), three seeds, so that the zero-shot rows get seed-level intervals. Held out of it:
+# the UR5e, the iiwa and 8 generated arms (train/presets.py UNSEEN_*), each on can_in_mug.
+_UNSEEN_VARIANTS = (
+    ("baseline", "pi0.5", ()),
+    ("kt_mix_film", "KT + Mix + FiLM (lin_swiglu_lin)", ("--model.morphology.encoder=lin_swiglu_lin",)),
+)
+UNSEEN_BASE = Study(
+    name="unseen_base",
+    title="A base for unseen robots: sim_base's corpus + 16 generated arms, pi0.5 and KT + Mix + FiLM, Full-FT from scratch",
+    conditions=tuple(
+        Condition(variant, f"sim_unseen_base/{variant}", label, overrides=extra)
+        for variant, label, extra in _UNSEEN_VARIANTS
+    ),
+    budget=Budget(
+        demos=150,
+        train_steps=40_000,
+        trials=50,
+        curve_points=4,
+        curve_trials=20,
+        note="placeholder (uncalibrated): sim_base's 150 demos per task and 40k steps; to be chosen on the baseline "
+        "alone from its learning curve (its plateau), not into the 30-70 % band.",
+    ),
+    seeds=3,
+)
+
+
+UNSEEN_DEMOS = (0, 10, 25, 50)  # demonstrations per held-out task; 0: the base evaluated untrained
+
+
+def _unseen_rows(variant: str, label: str, extra: tuple[str, ...]) -> tuple[Condition, ...]:
+    """One variant's rows: zero-shot and Full-FT from its own base, from scratch, and the base zero-shot on
+    training arms (the in-distribution reference)."""
+    held_out, train_arms = f"sim_unseen_held_out/{variant}", f"sim_unseen_train_arms/{variant}"
+    return (
+        *(
+            Condition(
+                f"{variant}_base_{n}",
+                held_out,
+                f"{label}, from the base, {n} demos" + (" (zero-shot)" if n == 0 else ""),
+                overrides=extra,
+                base_condition=variant,
+                demos=n,
+            )
+            for n in UNSEEN_DEMOS
+        ),
+        *(
+            Condition(
+                f"{variant}_scratch_{n}",
+                held_out,
+                f"{label}, from scratch, {n} demos",
+                overrides=extra,
+                from_scratch=True,
+                demos=n,
+            )
+            for n in UNSEEN_DEMOS[1:]
+        ),
+        Condition(
+            f"{variant}_train_arms_0",
+            train_arms,
+            f"{label}, the base zero-shot on 8 training arms (in-distribution)",
+            overrides=extra,
+            base_condition=variant,
+            demos=0,
+        ),
+    )
+
+
+UNSEEN_INITS = {"base": UNSEEN_DEMOS, "scratch": UNSEEN_DEMOS[1:], "train_arms": (0,)}
+UNSEEN_ROBOT = Study(
+    name="unseen_robot",
+    title="A robot the policy has never seen: the UR5e, the iiwa and 8 generated arms, zero-shot and with "
+    "10 / 25 / 50 demonstrations, from the base or from scratch (Full-FT)",
+    conditions=tuple(row for variant in _UNSEEN_VARIANTS for row in _unseen_rows(*variant)),
+    budget=Budget(
+        demos=50,
+        train_steps=4000,
+        trials=50,
+        curve_points=2,
+        curve_trials=20,
+        note="placeholder (uncalibrated): 50 demos collected per held-out task (each row's 10 / 25 / 50 drawn by "
+        "the seed), 4000 steps; to be chosen on the baseline alone.",
+    ),
+    seeds=3,
+    base="unseen_base",
+    comparisons=(
+        *(
+            Comparison(
+                f"kt_mix_film_{init}_{n}", f"baseline_{init}_{n}", "knowing the body helps on unseen robots if higher"
+            )
+            for init, demos in UNSEEN_INITS.items()
+            for n in demos
+        ),
+        *(
+            Comparison(f"{v}_base_{n}", f"{v}_scratch_{n}", "the base helps if higher")
+            for v, _, _ in _UNSEEN_VARIANTS
+            for n in UNSEEN_DEMOS[1:]
+        ),
+    ),
+)
+
 # The headline tables first: `study list` shows them in this order.
 STUDIES: dict[str, Study] = {
     s.name: s
@@ -643,6 +778,8 @@ STUDIES: dict[str, Study] = {
         MULTI_EMBODIMENT_APFT,
         G1_VARIANTS_BASE,
         SO101_LOW_DATA,
+        UNSEEN_BASE,
+        UNSEEN_ROBOT,
     )
 }
 

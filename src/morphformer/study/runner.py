@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
-from morphformer.errors import StudyError
+from morphformer.errors import SimError, StudyError
 from morphformer.evaluate.rollout import Condition as Task
 from morphformer.evaluate.rollout import RolloutConfig, TrialResult
 from morphformer.study import results
@@ -88,8 +88,9 @@ class Job:
         train.pop("output_dir")
         for spec in train["datasets"]:
             spec.pop("root")
-        if self.study.base is not None:  # the base by name, not where this machine keeps it
-            train["init_weights"] = f"study {self.study.base}"
+        if self.study.base is not None and not self.condition.from_scratch:
+            train["init_weights"] = base_label(self.study, self.condition, self.seed)  # not where this machine keeps it
+        evaluate_only = {"evaluate_only": "the base checkpoint, untrained (0 demonstrations, 0 steps)"}
         return {
             "study": self.study.name,
             "condition": self.condition.name,
@@ -98,6 +99,7 @@ class Job:
             "data": {f"{e}/{t}": dataclasses.asdict(need) for (e, t), need in data_needs([self]).items()},
             "evaluation": dataclasses.asdict(self.study.evaluation),
             "steps": [step for step, _ in self.points],
+            **(evaluate_only if self.condition.evaluate_only else {}),
         }
 
 
@@ -116,14 +118,29 @@ class DataNeed:
 
 def _task_of(spec) -> Task:
     """(embodiment, task) of a sim preset's dataset (`local/<embodiment>_<task>`, train/presets.py)."""
-    from morphformer.sim.tasks import TASKS
+    from morphformer.sim.tasks import get_task
 
     task = spec.repo_id.removeprefix(f"local/{spec.embodiment}_")
-    if (spec.embodiment, task) not in TASKS:
+    try:
+        get_task(spec.embodiment, task)
+    except SimError:
         raise StudyError(
             f"dataset {spec.repo_id}: studies train on the sim presets' datasets (local/<embodiment>_<task>); {task!r} is no sim task"
-        )
+        ) from None
     return spec.embodiment, task
+
+
+def demo_share(study: Study, condition: Condition) -> float:
+    """The share of each task's `budget.demos` the condition trains on: its `demos` (all of them for a
+    zero-shot row, which reads them for its statistics only), else the budget's `subset`."""
+    if condition.demos is None:
+        return study.budget.subset
+    return condition.demos / study.budget.demos if condition.demos else 1.0
+
+
+def evaluated_steps(study: Study, condition: Condition) -> tuple[int, ...]:
+    """The checkpoint steps a condition is evaluated at: the budget's curve, or step 0 alone for a zero-shot row."""
+    return (0,) if condition.evaluate_only else study.budget.curve_steps()
 
 
 def train_config(study: Study, condition: Condition, seed: int, work: Path) -> TrainConfig:
@@ -149,8 +166,9 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
             raise StudyError(
                 f"condition {condition.name}: {condition.preset} reads cameras; studies run the state track (sim_* presets)"
             )
-    budget, steps = study.budget, study.budget.train_steps
-    subset = dict(episode_fraction=budget.subset) if budget.subset < 1 else {}
+    budget, steps = study.budget, evaluated_steps(study, condition)[-1]
+    share = demo_share(study, condition)
+    subset = dict(episode_fraction=share) if share < 1 else {}
     datasets = tuple(
         dataclasses.replace(spec, root=str(Path(work) / "data" / f"{e}_{t}"), **subset) for spec, (e, t) in chosen
     )
@@ -162,9 +180,9 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
             dataclasses.replace(d, episode_seed=seed) if d.episode_fraction < 1 else d for d in config.datasets
         )
     )
-    if study.base is not None:
-        config = config.replace(init_weights=str(base_run_dir(study.base, work)))
-    curves = budget.curve_points > 1
+    if study.base is not None and not condition.from_scratch:
+        config = config.replace(init_weights=str(base_run_dir(study, condition, seed, work)))
+    curves = len(evaluated_steps(study, condition)) > 1
     return config.replace(
         name=f"study/{study.name}/{condition.name}",
         seed=seed,
@@ -178,23 +196,49 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
     )
 
 
-def base_options(study: Study, options: RunOptions) -> tuple[Study, RunOptions]:
-    """The base study a `base=` study fine-tunes from, with its folders beside the study's own
-    (`<out>/../<base>`, `<work>/../<base>`): one base shared by every study, condition and seed."""
+def base_run(study: Study, condition: Condition, seed: int) -> tuple[Study, str, int]:
+    """(base study, its condition, its seed) that `condition` at training `seed` fine-tunes from: the
+    condition's `base_condition` (default the base's reference), base seed `seed % base.seeds`."""
     from morphformer.study.definitions import get_study
 
     base = get_study(study.base)
-    if base.base is not None or len(base.conditions) != 1:
-        raise StudyError(f"study {study.name}: its base {base.name} must be one condition trained from scratch")
+    if base.base is not None:
+        raise StudyError(f"study {study.name}: its base {base.name} must be trained from scratch (it has a base)")
+    name = condition.base_condition or base.reference.name
+    if name not in {c.name for c in base.conditions}:
+        known = ", ".join(c.name for c in base.conditions)
+        raise StudyError(
+            f"study {study.name}, condition {condition.name}: base_condition {name!r} is no condition of {base.name} ({known})"
+        )
+    return base, name, seed % base.seeds
+
+
+def base_label(study: Study, condition: Condition, seed: int) -> str:
+    """The base run by name, as condition.json records it: "study B" where B is one run (the first
+    bases), else "study B <condition> seed <k>"."""
+    base, name, base_seed = base_run(study, condition, seed)
+    if len(base.conditions) == 1 and base.seeds == 1:
+        return f"study {base.name}"
+    return f"study {base.name} {name} seed {base_seed}"
+
+
+def base_run_dir(study: Study, condition: Condition, seed: int, work: Path) -> Path:
+    """The run folder `condition` at `seed` fine-tunes from, in the base's work folder beside `work`."""
+    base, name, base_seed = base_run(study, condition, seed)
+    return Path(work).parent / base.name / name / f"seed_{base_seed}"
+
+
+def base_options(study: Study, options: RunOptions) -> tuple[Study, RunOptions]:
+    """The base study a `base=` study fine-tunes from and the runs of it that `options` need (the
+    base conditions of the chosen conditions that do not start from scratch, its seeds up to
+    `options.seeds`), with its folders beside the study's own (`<out>/../<base>`, `<work>/../<base>`):
+    one base shared by every study, condition and seed. No condition: nothing of the base is needed."""
+    chosen = [c for c in study.conditions if not options.conditions or c.name in options.conditions]
+    needed = tuple(dict.fromkeys(base_run(study, c, 0)[1] for c in chosen if not c.from_scratch))
+    base = base_run(study, study.reference, 0)[0]
     out, work = Path(options.out).parent / base.name, Path(options.work).parent / base.name
-    return base, RunOptions(out, work, 1, base.budget.trials, options.workers)
-
-
-def base_run_dir(base: str, work: Path) -> Path:
-    """The run folder of base study `base`'s one condition, seed 0, next to the study's `work`."""
-    from morphformer.study.definitions import get_study
-
-    return Path(work).parent / base / get_study(base).reference.name / "seed_0"
+    seeds = min(base.seeds, options.seeds)
+    return base, RunOptions(out, work, seeds, base.budget.trials, options.workers, options.allow_uncalibrated, needed)
 
 
 def plan(study: Study, options: RunOptions) -> list[Job]:
@@ -203,12 +247,12 @@ def plan(study: Study, options: RunOptions) -> list[Job]:
     if unknown:
         known = ", ".join(c.name for c in study.conditions)
         raise StudyError(f"study {study.name} has no condition {', '.join(sorted(unknown))}; its conditions: {known}")
-    budget = study.budget
-    curve_trials = min(budget.curve_trials, options.trials)
-    points = tuple((step, curve_trials) for step in budget.curve_steps()[:-1]) + ((budget.train_steps, options.trials),)
+    curve_trials = min(study.budget.curve_trials, options.trials)
     jobs = []
     for seed in range(options.seeds):
         for condition in (c for c in study.conditions if not options.conditions or c.name in options.conditions):
+            steps = evaluated_steps(study, condition)
+            points = tuple((step, curve_trials) for step in steps[:-1]) + ((steps[-1], options.trials),)
             config = train_config(study, condition, seed, options.work)
             tasks = tuple(_task_of(spec) for spec in config.datasets)
             jobs.append(
@@ -220,14 +264,12 @@ def plan(study: Study, options: RunOptions) -> list[Job]:
 def data_needs(jobs: Sequence[Job]) -> dict[Task, DataNeed]:
     """One dataset per task; two jobs that need it recorded differently cannot share the study's folder."""
     from morphformer.data.actions import COMMAND_MODE
-    from morphformer.sim.derive import rig_for
+    from morphformer.sim.derive import action_noise
 
     needs: dict[Task, DataNeed] = {}
     for job in jobs:
         for spec, task in zip(job.config.datasets, job.tasks, strict=True):
-            need = DataNeed(
-                job.study.budget.demos, "state", COMMAND_MODE[spec.action_space], rig_for(task[0]).action_noise
-            )
+            need = DataNeed(job.study.budget.demos, "state", COMMAND_MODE[spec.action_space], action_noise(task[0]))
             if needs.setdefault(task, need) != need:
                 raise StudyError(
                     f"study {job.study.name}: {task[0]}/{task[1]} is needed as {needs[task]} and as {need}; split the study"
@@ -240,7 +282,7 @@ def estimate(study: Study, seeds: int, trials: int, costs: Costs = COSTS) -> dic
     jobs = plan(study, RunOptions(Path("results"), Path("runs"), seeds, trials))
     return {
         "collect": costs.per_episode * study.budget.demos * len(data_needs(jobs)),
-        "train": costs.per_train_step * study.budget.train_steps * len(jobs),
+        "train": costs.per_train_step * sum(job.config.steps for job in jobs),
         "evaluate": costs.per_trial * sum(n * len(job.tasks) for job in jobs for _, n in job.points),
     }
 
@@ -298,11 +340,18 @@ def collect_datasets(needs: dict[Task, DataNeed], work: Path, workers: int, log:
 # ---- training --------------------------------------------------------------------------------
 
 
-def _trained_steps(run_dir: Path) -> int:
+def _trained_steps(run_dir: Path) -> int | None:
+    """The step of the run's last checkpoint; None before the first (a zero-shot run's is step 0)."""
     from morphformer.train.checkpoint import list_checkpoints
 
     found = list_checkpoints(run_dir)
-    return int(found[-1].name.removeprefix("step_")) if found else 0
+    return int(found[-1].name.removeprefix("step_")) if found else None
+
+
+def needs_training(job: Job) -> bool:
+    """No checkpoint at the job's last step yet (for a zero-shot job: its step 0, written untrained)."""
+    trained = _trained_steps(job.config.run_dir)
+    return trained is None or trained < job.config.steps
 
 
 def _logged_step(run_dir: Path) -> int:
@@ -461,7 +510,7 @@ def is_finished(job: Job) -> bool:
 def remaining_units(job: Job) -> dict[str, int]:
     """Training steps and trials an unfinished job has left, from its files."""
     blocks = blocks_to_run(job, results.read_trials(job.results_dir / results.TRIALS_FILE))
-    steps = job.config.steps - _trained_steps(job.config.run_dir) if blocks else 0
+    steps = job.config.steps - (_trained_steps(job.config.run_dir) or 0) if blocks else 0
     return {"train": max(0, steps), "trial": sum(len(seeds) for _, _, seeds in blocks)}
 
 
@@ -472,8 +521,8 @@ def run_job(job: Job, index: int, executor: Executor, progress: StudyProgress, l
     blocks = blocks_to_run(job, done)
     if blocks:
         run_dir = job.config.run_dir
-        if _trained_steps(run_dir) < job.config.steps:
-            start, first = time.perf_counter(), _trained_steps(run_dir)
+        if needs_training(job):
+            start, first = time.perf_counter(), _trained_steps(run_dir) or 0
             log(
                 f"{job.label}: training {job.config.steps} steps"
                 + (f", resuming at step {first}" if first else "")
@@ -533,10 +582,10 @@ def run_study(
         if path.is_file():
             results.check_condition(path, job.made_with())
     if study.base is not None:
-        base, base_run = base_options(study, options)
-        if not all(is_finished(job) for job in plan(base, base_run)):
+        base, base_runs = base_options(study, options)
+        if base_runs.conditions and not all(is_finished(job) for job in plan(base, base_runs)):
             log(f"study {study.name} fine-tunes from {base.name}, which is not finished: running it first")
-            run_study(base, base_run, log, progress_stream)
+            run_study(base, base_runs, log, progress_stream)
     whole = estimate(study, options.seeds, options.trials)
     todo = [i for i, job in enumerate(jobs) if not is_finished(job)]
     remaining = [remaining_units(job) if i in todo else {"train": 0, "trial": 0} for i, job in enumerate(jobs)]
@@ -549,7 +598,7 @@ def run_study(
         f"for the whole study (collect {format_duration(whole['collect'])}, train {format_duration(whole['train'])}, evaluate "
         f"{format_duration(whole['evaluate'])}); {len(jobs) - len(todo)} of {len(jobs)} runs finished, about {format_duration(left)} left"
     )
-    needs = data_needs([jobs[i] for i in todo if remaining[i]["train"]])
+    needs = data_needs([jobs[i] for i in todo if remaining[i]["trial"] and needs_training(jobs[i])])
     collect_datasets(needs, options.work, options.workers, log)
     costs = {"train": COSTS.per_train_step, "trial": COSTS.per_trial}
     with StudyProgress(study.name, [job.label for job in jobs], remaining, costs, stream=progress_stream) as progress:

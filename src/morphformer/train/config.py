@@ -65,7 +65,7 @@ class TrainConfig:
     # fine-tuned gently while the rest trains at `lr`. null = the tower trains at `lr`.
     vision_lr: float | None = None
     batch_size: int = 8  # global, split over processes
-    steps: int = 1000
+    steps: int = 1000  # 0 with init_weights: those weights re-saved with this run's robots, untrained (zero-shot)
     lr: float = 2.5e-5  # peak
     min_lr: float = 2.5e-6  # end of the cosine
     warmup_steps: int = 100
@@ -111,6 +111,11 @@ class TrainConfig:
             _check_type(getattr(self, name), bool, name)
         for name, low in INT_MINIMUM.items():
             _check_int(getattr(self, name), name, low)
+        if self.steps == 0 and not self.init_weights:
+            raise ConfigError(
+                "steps must be >= 1, got 0 (0 only with init_weights: those weights saved as step 0 with this "
+                "run's statistics, to evaluate them untrained)"
+            )
         # AdamW steps each weight by about lr: above 1 a run only diverges (1e39 overflowed its float32 state)
         _check_float(self.lr, "lr", "> 0 and <= 1", lambda x: 0 < x <= 1)
         _check_float(self.min_lr, "min_lr", ">= 0", lambda x: 0 <= x < math.inf)
@@ -183,7 +188,7 @@ STRING_FIELDS = ("name", "init_weights", "init_vision", "tokenizer", "output_dir
 BOOL_FIELDS = ("freeze_vision", "gradient_checkpointing", "fsdp", "wandb")
 INT_MINIMUM = {
     "batch_size": 1,
-    "steps": 1,
+    "steps": 0,  # 0 only with init_weights (__post_init__)
     "save_interval": 1,
     "log_interval": 1,
     "norm_max_samples": 1,

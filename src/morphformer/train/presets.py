@@ -16,6 +16,9 @@ baseline. The protocols are data, one row each:
 | sim_panda_g1_so101  | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks, g1_dex1's and so101's, one share each |
 | sim_g1              | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: g1_dex1's task       |
 | sim_base            | tiny  | Full-FT   | 32 | 16 | 40k   | our sim's base corpus: 4 tasks per robot that no study uses (panda, so101, g1_dex1: 4 each) |
+| sim_unseen_base     | tiny  | Full-FT   | 32 | 16 | 40k   | sim_base's 12 tasks + 16 training arms' can_in_mug, one share each |
+| sim_unseen_held_out | tiny  | Full-FT   | 32 | 16 | 40k   | can_in_mug on ur5e, iiwa and 8 held-out generated arms, one share each |
+| sim_unseen_train_arms | tiny | Full-FT  | 32 | 16 | 40k   | can_in_mug on 8 of the base's training arms (the in-distribution reference) |
 | sim_*_rgb           | small | Full-FT   | 16 | 16 | 6k    | the same tasks, rgb track (cameras at 64 px) |
 | sim_tiny            | tiny  | Full-FT   | 4  | 16 | 20    | panda cube_in_bowl + so101, smoke size     |
 
@@ -38,6 +41,7 @@ from pathlib import Path
 
 from morphformer.data.dataset import DatasetSpec
 from morphformer.data.presets import PI05_SLOTS, droid_so101_mixture, paper_dataset
+from morphformer.embodiment.generate import GENERATED_PREFIX, HELD_OUT_ARMS, TRAINING_ARMS, generate_arm
 from morphformer.errors import ConfigError
 from morphformer.model.configuration import MORPHOLOGY_VARIANTS
 from morphformer.model.configuration import get_config as model_config
@@ -57,7 +61,16 @@ G1_DEX1 = paper_dataset("g1_dex1")
 # velocities imitated worse on this benchmark (docs/design/learning.md); the `droid` preset keeps them.
 # The SO-101 and G1: absolute joint positions, as their datasets. The sim rigs' default action modes
 # (`morphformer sim list`) record the columns these read.
-SIM_ACTION_SPACE = {"panda": "delta", "so101": "absolute", "g1_dex1": "absolute"}
+# The UR5e, the iiwa and the generated arms do the Panda's tasks in its scenes and predict as it does.
+SIM_ACTION_SPACE = {"panda": "delta", "so101": "absolute", "g1_dex1": "absolute", "ur5e": "delta", "iiwa": "delta"}
+GENERATED_ACTION_SPACE = "delta"
+
+
+def sim_action_space(embodiment: str) -> str:
+    """What a simulated robot's policy predicts: `SIM_ACTION_SPACE`, or the Panda's for a generated arm."""
+    return GENERATED_ACTION_SPACE if embodiment.startswith(GENERATED_PREFIX + "_") else SIM_ACTION_SPACE[embodiment]
+
+
 ENV_STATE_KEY = "observation.environment_state"  # the object's and the target's poses [14]
 
 
@@ -73,7 +86,7 @@ def sim_dataset(embodiment: str, task: str, weight: float = 1.0, track: str = "s
         embodiment,
         root=f"data/{name}",
         weight=weight,
-        action_space=SIM_ACTION_SPACE[embodiment],
+        action_space=sim_action_space(embodiment),
         env_state_key=ENV_STATE_KEY,
     )
 
@@ -96,6 +109,18 @@ SIM_PANDA_G1_SO101 = SIM_PANDA + SIM_G1 + SIM_SO101
 # word tokenizer also covers every other sim task's prompt, which fine-tuning from it then meets.
 SIM_BASE = tuple((t.embodiment, t.name, 1.0) for t in BASE_TASKS)
 SIM_PROMPTS = tuple(t.instruction for t in TASKS.values())
+# The unseen-robot study (study/definitions.py `unseen_robot`): a base on sim_base's corpus plus the
+# first 16 training arms, each task one share; the robots held out of it, fine-tuned on jointly; and 8
+# of the base's arms, the in-distribution reference. Generated arms go by name (`generated_s{seed}_d{dof}`).
+UNSEEN_BASE_ARMS = tuple(generate_arm(seed).name for seed in TRAINING_ARMS[:16])
+UNSEEN_HELD_OUT_ROBOTS = ("ur5e", "iiwa", *(generate_arm(seed).name for seed in HELD_OUT_ARMS[:8]))
+UNSEEN_TRAIN_ARMS = UNSEEN_BASE_ARMS[:8]
+UNSEEN_TASK = "can_in_mug"  # the one task every generated arm does (sim/tasks.py GENERATED_TASKS)
+
+
+def _on_unseen_task(robots: tuple[str, ...]) -> tuple[tuple[str, str, float], ...]:
+    return tuple((robot, UNSEEN_TASK, 1.0) for robot in robots)
+
 
 _PAPER = dict(
     init_weights=PI05_BASE,
@@ -177,6 +202,14 @@ PROTOCOLS: dict[str, TrainConfig] = {
     **_sim_protocols("sim_g1", SIM_G1),
     **_sim_protocols("sim_panda_g1_so101", SIM_PANDA_G1_SO101),
     "sim_base": TrainConfig(**_SIM_STATE, datasets=sim_datasets(SIM_BASE, "state"), prompts=SIM_PROMPTS),
+    **{
+        name: TrainConfig(**_SIM_STATE, datasets=sim_datasets(tasks, "state"), prompts=SIM_PROMPTS)
+        for name, tasks in (
+            ("sim_unseen_base", SIM_BASE + _on_unseen_task(UNSEEN_BASE_ARMS)),
+            ("sim_unseen_held_out", _on_unseen_task(UNSEEN_HELD_OUT_ROBOTS)),
+            ("sim_unseen_train_arms", _on_unseen_task(UNSEEN_TRAIN_ARMS)),
+        )
+    },
     "sim_tiny": TrainConfig(
         model=model_config("tiny"),
         batch_size=4,
