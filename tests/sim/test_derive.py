@@ -72,3 +72,14 @@ def test_a_robot_without_a_parallel_gripper_gets_no_derived_rig():
 def test_generated_arms_have_generated_tasks_only(training_arm):
     with pytest.raises(SimError, match="generated arms have no task"):
         make_env(training_arm, "cube_in_bowl")
+
+
+def test_a_generated_arm_is_simulated_by_its_name_alone(tmp_path, monkeypatch):
+    from morphformer.sim.env import resolve_embodiment
+
+    monkeypatch.setenv("MORPHFORMER_CACHE", str(tmp_path))
+    name = generate_arm(TRAINING_ARMS[1]).name
+    assert resolve_embodiment(name).source == tmp_path / "arms" / name / "robot.urdf"
+    env = make_env(name, "can_in_mug", obs_mode="state")
+    obs, _ = env.reset(seed=0)
+    assert env.embodiment.name == name and obs["state"].shape == (env.embodiment.num_joints,)

@@ -40,7 +40,7 @@ def _dies_once_after_the_first_checkpoint(marks, job):
     process (os._exit, no clean-up) right after its first checkpoint is complete."""
     run_dir = job.config.run_dir
     with (marks / f"{job.condition.name}.starts").open("a") as f:
-        f.write(f"{runner._trained_steps(run_dir)}\n")
+        f.write(f"{runner._trained_steps(run_dir) or 0}\n")
     if job.condition.name == "baseline" and not (marks / "killed").exists():
 
         def exit_after_saving(*args):
