@@ -204,3 +204,82 @@ def test_a_tiny_run_builds_both_bases_evaluates_the_zero_shot_row_untrained_and_
     assert not scratch["train"]["init_weights"]
     runner.run_study(ON_TWO_BASES, options, log=lambda message: None)  # finished: nothing runs again
     assert len(trainings) == 5
+
+
+# ---- the report: SR against demonstrations, zero-shot, data efficiency --------------------------
+
+
+def test_the_demonstrations_to_reach_a_target_interpolate_linearly_between_the_measured_points():
+    from morphformer.study.report_transfer import demos_to_reach
+
+    points = [(0, 0.1), (10, 0.3), (25, 0.5), (50, 0.7)]
+    assert demos_to_reach(points, 0.4) == pytest.approx(17.5)
+    assert demos_to_reach(points, 0.5) == pytest.approx(25.0)
+    assert demos_to_reach(points, 0.05) == 0.0  # the first point is there already
+    assert demos_to_reach(points, 0.8) is None  # never: "> 50"
+    assert demos_to_reach([(10, 0.6), (25, 0.4), (50, 0.7)], 0.5) == 10.0  # where it is first reached
+    assert demos_to_reach([(10, 0.6), (25, 0.4), (50, 0.7)], 0.65) == pytest.approx(25 + 0.25 / 0.3 * 25)
+
+
+# the pooled SR per family at each number of demos; seed 0 scores +10 points, seed 1 -10
+_SR = {
+    "baseline_base": {0: 0.1, 10: 0.3, 25: 0.5, 50: 0.7},
+    "kt_mix_film_base": {0: 0.2, 10: 0.6, 25: 0.7, 50: 0.8},
+    "baseline_scratch": {10: 0.2, 25: 0.4, 50: 0.6},
+    "kt_mix_film_scratch": {10: 0.2, 25: 0.4, 50: 0.6},
+    "baseline_train_arms": {0: 0.5},
+    "kt_mix_film_train_arms": {0: 0.6},
+}
+_HELD_OUT = ("ur5e", "iiwa", "generated_s3_d7", "generated_s6_d5")
+
+
+def _write_results(out):
+    from morphformer.evaluate.rollout import TaskResult, TrialResult
+
+    for family, by_demos in _SR.items():
+        robots = UNSEEN_TRAIN_ARMS[:2] if "train_arms" in family else _HELD_OUT
+        for demos, sr in by_demos.items():
+            condition = UNSEEN.condition(f"{family}_{demos}")
+            step = runner.evaluated_steps(UNSEEN, condition)[-1]
+            for seed, shift in ((0, 0.1), (1, -0.1)):
+                wins = round(10 * (sr + shift))
+                trials = {
+                    (step, robot, "can_in_mug", s): TrialResult(s, s < wins, None, 5)
+                    for robot in robots
+                    for s in range(10)
+                }
+                folder = results.seed_dir(out, condition.name, seed)
+                results.write_trials(folder / results.TRIALS_FILE, trials)
+                rows = {
+                    (robot, "can_in_mug"): TaskResult(
+                        robot, "can_in_mug", tuple(trials[(step, robot, "can_in_mug", s)] for s in range(10)), 8
+                    )
+                    for robot in robots
+                }
+                header = {"trials": 10, "curve_trials": None, "budget_calibrated": False}
+                results.write_summary(folder / results.SUMMARY_FILE, header, [(step, rows)])
+
+
+def test_the_report_plots_sr_against_demos_tables_zero_shot_and_states_the_data_efficiency(tmp_path):
+    from morphformer.study.report import write_report
+    from morphformer.study.report_transfer import GENERATED, curve, families, panels, read_outcomes
+
+    _write_results(tmp_path)
+    outcomes = read_outcomes(UNSEEN, tmp_path)
+    assert panels(outcomes) == [GENERATED, "iiwa", "ur5e"]  # the training arms are generated arms too
+    (point,) = [p for p in curve(outcomes, families(UNSEEN)["kt_mix_film_base"], GENERATED) if p.demos == 10]
+    assert point.mean == pytest.approx(0.6) and set(point.per_seed) == {0, 1}
+    # two seeds at 0.7 and 0.5: half-width t_{0.975, 1} * SD / sqrt(2) = 12.71 * 0.1414 / 1.414
+    assert point.half_width == pytest.approx(12.706 * 0.1, rel=1e-3)
+    text = write_report(UNSEEN, tmp_path).read_text()
+    assert (tmp_path / "sr_vs_demos.png").stat().st_size > 0 and "![sr_vs_demos](sr_vs_demos.png)" in text
+    assert "| Zero-shot | generated arms | iiwa | ur5e |" in text
+    assert "| pi0.5, from the base, 0 demos (zero-shot) | 10.0 ± " in text
+    # KT + Mix + FiLM - pi0.5 at 0 demos: +10 points on every seed, so an interval of width 0
+    assert "+10.0 [+10.0, +10.0]" in text
+    assert "reach the SR of pi0.5, from scratch with 50 demonstrations on the held-out generated arms (60.0 %" in text
+    assert (
+        "| pi0.5, from the base | 37.5 |" in text
+        and "| KT + Mix + FiLM (lin_swiglu_lin), from the base | 10.0 |" in text
+    )
+    assert "| pi0.5, from scratch | 50.0 |" in text

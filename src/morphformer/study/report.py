@@ -380,7 +380,8 @@ def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], c
 
 
 def write_report(study: Study, out: Path) -> Path:
-    """report.md, table.tex and (for studies with learning curves) curves_*.png into `out`."""
+    """report.md, table.tex, (for studies with learning curves) curves_*.png and (with rows trained on a
+    number of demonstrations) sr_vs_demos.png into `out`."""
     summaries = load_summaries(study, out)
     if not summaries:
         raise StudyError(
@@ -390,6 +391,8 @@ def write_report(study: Study, out: Path) -> Path:
     write_atomic(Path(out) / LATEX_FILE, latex_table(study, final_rates(summaries, study)))
     path = Path(out) / REPORT_FILE
     from morphformer.study.lesions import report_section  # the lesion tables of the conditions that have them
+    from morphformer.study.report_transfer import transfer_section  # rows trained on a number of demos
 
-    write_atomic(path, report_markdown(study, summaries, curve_files) + report_section(study, out))
+    text = report_markdown(study, summaries, curve_files) + transfer_section(study, out) + report_section(study, out)
+    write_atomic(path, text)
     return path
