@@ -128,6 +128,12 @@ def test_invalid_values_are_config_errors():
         TrainConfig(warmup_steps=-1)
 
 
+def test_zero_steps_are_for_a_run_from_init_weights_only():
+    with pytest.raises(ConfigError, match=r"steps must be >= 1, got 0 \(0 only with init_weights"):
+        TrainConfig(steps=0)
+    assert TrainConfig(steps=0, init_weights="runs/base").steps == 0  # the base saved untrained (zero-shot)
+
+
 def test_schedule_warms_up_then_decays_to_min_lr():
     cfg = TrainConfig(steps=100, warmup_steps=10, lr=1e-3, min_lr=1e-4)
     factors = [lr_factor(s, cfg) for s in range(101)]
