@@ -740,7 +740,8 @@ UNSEEN_ROBOT = Study(
         curve_points=2,
         curve_trials=20,
         note="placeholder (uncalibrated): 50 demos collected per held-out task (each row's 10 / 25 / 50 drawn by "
-        "the seed), 4000 steps; to be chosen on the baseline alone.",
+        "the seed), 4000 steps; to be chosen on the baseline alone (`--conditions baseline_base_50,baseline_scratch_50`: "
+        "the steps where both plateau).",
     ),
     seeds=3,
     base="unseen_base",

@@ -7,7 +7,8 @@ first, so a whole first-seed table exists early). A job:
 2. collects the datasets it trains on, shared by the study under `<work>/data/`, unless they are
    there already (made the same way, with exactly the budget's demonstrations);
 3. trains into `<work>/<condition>/seed_<k>/` (the trainer resumes from the last checkpoint there),
-   unless its trials are all recorded already;
+   unless its trials are all recorded already; a zero-shot job (`Condition.demos == 0`) trains 0
+   steps: its base saved untrained as step 0, with the statistics of the robots the base never saw;
 4. runs the trials that trials.csv does not hold, in fixed blocks of seeds, rewriting trials.csv
    after each block; then writes summary.json from trials.csv.
 Killed at any point, the same command continues where the last complete file left off.
@@ -214,8 +215,8 @@ def base_run(study: Study, condition: Condition, seed: int) -> tuple[Study, str,
 
 
 def base_label(study: Study, condition: Condition, seed: int) -> str:
-    """The base run by name, as condition.json records it: "study B" where B is one run (the first
-    bases), else "study B <condition> seed <k>"."""
+    """The base run by name, as condition.json records it: "study B" where B is one run (as before
+    bases had several, so sim_base's studies keep their files), else "study B <condition> seed <k>"."""
     base, name, base_seed = base_run(study, condition, seed)
     if len(base.conditions) == 1 and base.seeds == 1:
         return f"study {base.name}"
@@ -523,11 +524,8 @@ def run_job(job: Job, index: int, executor: Executor, progress: StudyProgress, l
         run_dir = job.config.run_dir
         if needs_training(job):
             start, first = time.perf_counter(), _trained_steps(run_dir) or 0
-            log(
-                f"{job.label}: training {job.config.steps} steps"
-                + (f", resuming at step {first}" if first else "")
-                + f" ({run_dir})"
-            )
+            what = f"training {job.config.steps} steps" if job.config.steps else "the base saved untrained (zero-shot)"
+            log(f"{job.label}: {what}" + (f", resuming at step {first}" if first else "") + f" ({run_dir})")
             with progress.stage(index, "train", lambda: _logged_step(run_dir) - first):
                 executor.train(job)
             log(f"{job.label}: trained in {format_duration(time.perf_counter() - start)}")
