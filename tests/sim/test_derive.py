@@ -38,6 +38,7 @@ def test_the_derived_rig_holds_the_fingers_down_above_the_table(training_arm):
     np.testing.assert_allclose(tcp, derive.HOME_TCP, atol=0.04)  # home +- the per-seed posture jitter
     assert env.data.xmat[env.model.body("gripper_hand").id].reshape(3, 3)[2, 2] < -0.95  # pointing down
     assert not derive.workspace_gaps(embodiment)
+    assert derive.action_noise(embodiment.name) == rig.action_noise  # planning's value, without a derivation
 
 
 def test_sim_expert_runs_on_a_generated_arm(training_arm, capsys):
@@ -71,3 +72,14 @@ def test_a_robot_without_a_parallel_gripper_gets_no_derived_rig():
 def test_generated_arms_have_generated_tasks_only(training_arm):
     with pytest.raises(SimError, match="generated arms have no task"):
         make_env(training_arm, "cube_in_bowl")
+
+
+def test_a_generated_arm_is_simulated_by_its_name_alone(tmp_path, monkeypatch):
+    from morphformer.sim.env import resolve_embodiment
+
+    monkeypatch.setenv("MORPHFORMER_CACHE", str(tmp_path))
+    name = generate_arm(TRAINING_ARMS[1]).name
+    assert resolve_embodiment(name).source == tmp_path / "arms" / name / "robot.urdf"
+    env = make_env(name, "can_in_mug", obs_mode="state")
+    obs, _ = env.reset(seed=0)
+    assert env.embodiment.name == name and obs["state"].shape == (env.embodiment.num_joints,)
