@@ -240,9 +240,9 @@ def flow_loss(model: Pi05Policy, batches: Sequence[LossBatch], device: str = "cp
 def closed_loop(policy: RobotPolicy, tasks: Sequence[Task], config: RolloutConfig) -> dict[Task, list[TrialResult]]:
     """Trials of seeds `config.seeds()` per task, on one torch thread (as `study run` runs them)."""
     from morphformer.evaluate.rollout import trials_in_process
-    from morphformer.study.runner import _one_thread
+    from morphformer.study.runner import one_thread
 
-    with _one_thread():
+    with one_thread():
         return {
             task: trials_in_process(
                 dataclasses.replace(policy, default_embodiment=task[0]), task, config.seeds(), config
@@ -399,10 +399,10 @@ def read(path: Path) -> dict:
 
 def checkpoint_tasks(checkpoint: Path) -> tuple[Task, ...]:
     """The sim tasks a checkpoint trained on (its datasets `local/<embodiment>_<task>`)."""
-    from morphformer.study.runner import _task_of
+    from morphformer.study.runner import task_of
     from morphformer.train.checkpoint import saved_config
 
-    return tuple(_task_of(spec) for spec in saved_config(checkpoint).datasets)
+    return tuple(task_of(spec) for spec in saved_config(checkpoint).datasets)
 
 
 def run_study_lesions(

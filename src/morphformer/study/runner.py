@@ -117,7 +117,7 @@ class DataNeed:
 # ---- planning ------------------------------------------------------------------------------
 
 
-def _task_of(spec) -> Task:
+def task_of(spec) -> Task:
     """(embodiment, task) of a sim preset's dataset (`local/<embodiment>_<task>`, train/presets.py)."""
     from morphformer.sim.tasks import get_task
 
@@ -155,7 +155,7 @@ def train_config(study: Study, condition: Condition, seed: int, work: Path) -> T
             f"study {study.name}, condition {condition.name}: unknown preset {condition.preset!r} (`morphformer train --list`)"
         )
     preset = PRESETS[condition.preset]
-    chosen = [(spec, _task_of(spec)) for spec in preset.datasets]
+    chosen = [(spec, task_of(spec)) for spec in preset.datasets]
     if condition.train_tasks:
         chosen = [(spec, task) for spec, task in chosen if task[1] in condition.train_tasks]
         if {t for _, (_, t) in chosen} != set(condition.train_tasks):
@@ -255,7 +255,7 @@ def plan(study: Study, options: RunOptions) -> list[Job]:
             steps = evaluated_steps(study, condition)
             points = tuple((step, curve_trials) for step in steps[:-1]) + ((steps[-1], options.trials),)
             config = train_config(study, condition, seed, options.work)
-            tasks = tuple(_task_of(spec) for spec in config.datasets)
+            tasks = tuple(task_of(spec) for spec in config.datasets)
             jobs.append(
                 Job(study, condition, seed, config, tasks, points, results.seed_dir(options.out, condition.name, seed))
             )
@@ -395,7 +395,7 @@ def _policy(checkpoint: str, embodiment: str):
 
 
 @contextlib.contextmanager
-def _one_thread() -> Iterator[None]:
+def one_thread() -> Iterator[None]:
     """One torch thread while trials run, in every process alike: results then do not depend on
     --workers (and training after it gets its threads back)."""
     import torch
@@ -419,7 +419,7 @@ def run_block(checkpoint: str, task: Task, seeds: tuple[int, ...], evaluation: E
         num_envs=evaluation.num_envs,
         max_steps=evaluation.max_steps,
     )
-    with _one_thread():
+    with one_thread():
         return trials_in_process(_policy(checkpoint, task[0]), task, seeds, config)
 
 
