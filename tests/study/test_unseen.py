@@ -50,6 +50,18 @@ def test_the_bases_tokenizer_covers_every_prompt_and_its_model_fits_every_robot(
     assert len(load_embodiments(get_config("sim_unseen_held_out"))) == 10
 
 
+def test_the_base_is_a_second_stage_of_sim_base_and_a_cycle_of_bases_is_refused(monkeypatch):
+    for job in _plan(STUDIES["unseen_base"], 3):  # both variants, every seed, from sim_base's one run
+        assert job.config.init_weights == "runs/study/sim_base/base/seed_0" and job.config.finetune == "full"
+        assert job.made_with()["train"]["init_weights"] == "study sim_base"
+        assert job.config.model.morphology.kt_gate == (job.condition.name == "kt_mix_film")
+    cyclic = Study("a", "t", (Condition("c", "sim_panda/baseline", "c"),), Budget(1, 10, 1), base="b")
+    monkeypatch.setitem(STUDIES, "a", cyclic)
+    monkeypatch.setitem(STUDIES, "b", Study("b", "t", cyclic.conditions, cyclic.budget, base="a"))
+    with pytest.raises(StudyError, match="its bases form a cycle"):
+        _plan(cyclic, 1)
+
+
 def test_every_row_fine_tunes_from_its_variants_base_seed_or_from_scratch_on_the_seeds_demos():
     from morphformer.data.dataset import select_episodes
 

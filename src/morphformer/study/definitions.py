@@ -16,7 +16,7 @@ seeds and evaluation settings, so rows differ only in what the condition names.
 | encoders          | 4    | 1     | linear vs lin_swiglu_lin KT encoder, KT and KT + Mix        |
 | film_axis_frame   | 2    | 1     | FiLM axes in joint vs base frame, on the mixture (not in the paper) |
 | env_state_input   | 2    | 2     | the state track's object poses as a token vs prompt bins, baseline (not in the paper) |
-| unseen_base       | 2    | 3     | a base on sim_base's corpus + 16 generated arms, pi0.5 and KT + Mix + FiLM (issue 31) |
+| unseen_base       | 2    | 3     | sim_base trained on with 16 generated arms added, pi0.5 and KT + Mix + FiLM (issue 31) |
 | unseen_robot      | 16   | 3     | ur5e, iiwa, 8 generated arms: zero-shot and 10/25/50 demos, from the base or scratch |
 """
 
@@ -660,30 +660,34 @@ SO101_LOW_DATA = Study(
 )
 
 # ---- a robot the policy has never seen (issue 31) ------------------------------------------------
-# The base: sim_base's corpus plus 16 generated training arms on can_in_mug, two variants trained from
-# scratch (Full-FT), three seeds, so that the zero-shot rows get seed-level intervals. Held out of it:
-# the UR5e, the iiwa and 8 generated arms (train/presets.py UNSEEN_*), each on can_in_mug.
+# The base: sim_base's weights trained on, Full-FT, on sim_base's corpus plus 16 generated training
+# arms on can_in_mug (a second pretraining stage: both variants start from the same sim_base, so they
+# differ only in the morphology modules, and each costs a fraction of a base from scratch); three
+# seeds, so that the zero-shot rows get seed-level intervals. The KT variant reads its tokens
+# through the zero-init gate (`kt_gate`), as every KT row started from a baseline base. Held out of
+# it: the UR5e, the iiwa and 8 generated arms (train/presets.py UNSEEN_*), each on can_in_mug.
 _UNSEEN_VARIANTS = (
     ("baseline", "pi0.5", ()),
-    ("kt_mix_film", "KT + Mix + FiLM (lin_swiglu_lin)", ("--model.morphology.encoder=lin_swiglu_lin",)),
+    ("kt_mix_film", "KT + Mix + FiLM (lin_swiglu_lin)", _PAPER_KT),
 )
 UNSEEN_BASE = Study(
     name="unseen_base",
-    title="A base for unseen robots: sim_base's corpus + 16 generated arms, pi0.5 and KT + Mix + FiLM, Full-FT from scratch",
+    title="A base for unseen robots: sim_base trained on with 16 generated arms added, pi0.5 and KT + Mix + FiLM, Full-FT",
     conditions=tuple(
         Condition(variant, f"sim_unseen_base/{variant}", label, overrides=extra)
         for variant, label, extra in _UNSEEN_VARIANTS
     ),
     budget=Budget(
         demos=150,
-        train_steps=40_000,
+        train_steps=20_000,
         trials=50,
         curve_points=4,
         curve_trials=20,
-        note="placeholder (uncalibrated): sim_base's 150 demos per task and 40k steps; to be chosen on the baseline "
-        "alone from its learning curve (its plateau), not into the 30-70 % band.",
+        note="placeholder (uncalibrated): sim_base's 150 demos per task, 20k steps from sim_base; to be chosen on "
+        "the baseline alone from its learning curve (its plateau), not into the 30-70 % band.",
     ),
     seeds=3,
+    base="sim_base",
 )
 
 

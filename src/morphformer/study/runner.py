@@ -203,8 +203,11 @@ def base_run(study: Study, condition: Condition, seed: int) -> tuple[Study, str,
     from morphformer.study.definitions import get_study
 
     base = get_study(study.base)
-    if base.base is not None:
-        raise StudyError(f"study {study.name}: its base {base.name} must be trained from scratch (it has a base)")
+    chain = [study.name, base.name]
+    while (above := get_study(chain[-1]).base) is not None:  # a base may have its own base, but no cycle
+        if above in chain:
+            raise StudyError(f"study {study.name}: its bases form a cycle ({' -> '.join([*chain, above])})")
+        chain.append(above)
     name = condition.base_condition or base.reference.name
     if name not in {c.name for c in base.conditions}:
         known = ", ".join(c.name for c in base.conditions)
