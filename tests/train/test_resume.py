@@ -5,12 +5,14 @@ import os
 import signal
 import time
 
+import pytest
 import torch
 from safetensors.torch import load_file
 from train_helpers import cli, write_config
 
+from morphformer.errors import ConfigError
 from morphformer.train.presets import load_config
-from morphformer.train.trainer import lr_factor, train
+from morphformer.train.trainer import lock_run_dir, lr_factor, train
 
 STEPS, SAVE = 16, 4
 
@@ -60,3 +62,17 @@ def test_a_resumed_run_takes_its_new_peak_lr(tmp_path, datasets):
     logged = {row["step"]: row["lr"] for row in map(json.loads, (tmp_path / "run" / "metrics.jsonl").open())}
     assert logged[4] == 1e-3 * lr_factor(4, config)
     assert all(abs(logged[s] - 5e-3 * lr_factor(s, longer)) < 1e-12 for s in (5, 6))
+
+
+def test_a_second_process_training_into_the_same_folder_stops_before_writing(tmp_path, datasets):
+    path = write_config(tmp_path / "c.yaml", datasets, steps=2, save_interval=2, warmup_steps=1)
+    run = tmp_path / "run"
+    config = load_config(str(path), [f"--output_dir={run}"])
+    holder = lock_run_dir(run)  # as another `train` into the same folder would hold it
+    with pytest.raises(ConfigError, match=rf"{run} is being trained by another process \(pid {os.getpid()}\)"):
+        train(config, show_progress=False)
+    assert sorted(p.name for p in run.iterdir()) == [".lock"]  # no config, no metrics, no checkpoint
+    holder.close()
+    train(config, show_progress=False)
+    lock_run_dir(run).close()  # released when train() returned
+    assert (run / "checkpoints" / "step_00000002").is_dir()

@@ -355,6 +355,32 @@ def _describe(
     print("\n".join(lines), file=sys.stderr)
 
 
+RUN_LOCK = ".lock"
+
+
+def lock_run_dir(run_dir: Path):
+    """An exclusive lock on the run folder, held while the returned file is open: a second process
+    training into the same folder (two studies that share a base, say) stops before it writes."""
+    import fcntl
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    handle = (run_dir / RUN_LOCK).open("a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "a process"
+        handle.close()
+        raise ConfigError(
+            f"{run_dir} is being trained by another process ({holder}); wait for it to finish or pass another --output"
+        ) from None
+    handle.seek(0)
+    handle.truncate()
+    handle.write(f"pid {os.getpid()}\n")
+    handle.flush()
+    return handle
+
+
 def train(
     config: TrainConfig, resume: bool = False, on_eval: EvalHook | None = None, show_progress: bool = True
 ) -> Path:
@@ -464,8 +490,8 @@ def train(
             else ("no checkpoint to resume: starting at step 0" if resume else "fresh run")
         )
         _describe(config, datasets, policy, trainable, f"{world} process(es){sharded}, {accelerator.device}", start)
+    run_lock = lock_run_dir(run_dir) if main else None  # before the first write; held until train() returns
     if main:  # the run's config in one readable file: `morphformer train --config <run>/config.yaml` reruns it
-        run_dir.mkdir(parents=True, exist_ok=True)
         write_config_file(config, run_dir / CONFIG_FILE)
     logger = _Logger(config, run_dir, step if start_dir is not None else None) if main else None
     last_saved = start_dir
@@ -574,4 +600,6 @@ def train(
     if last_saved is None or last_saved.name != ckpt.step_dir(run_dir, step).name:
         last_saved = save(step)
     accelerator.end_training()
+    if run_lock is not None:
+        run_lock.close()
     return last_saved
