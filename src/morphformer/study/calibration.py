@@ -23,10 +23,10 @@ import numpy as np
 from scipy import stats
 
 from morphformer.errors import StudyError
-from morphformer.evaluate.stats import SuccessRate, pooled
+from morphformer.evaluate.stats import SuccessRate
 from morphformer.files import write_atomic
 from morphformer.study.definitions import Study
-from morphformer.study.report import load_summaries, metric_value
+from morphformer.study.report import load_summaries, metric_value, pooled_curve
 from morphformer.study.results import read_curve
 from morphformer.study.verdicts import TARGET_MDE, minimum_detectable_effect, seeds_for
 
@@ -35,16 +35,10 @@ PLATEAU_P = 0.05
 CEILING = 0.85  # a plateau above this is "near 100 %": shrink the subset
 
 
-def _pooled_step(curves: list, step: int) -> dict[tuple[str, str], SuccessRate]:
-    rows = [rates for curve in curves for s, rates in curve if s == step]
-    tasks = dict.fromkeys(task for rates in rows for task in rates)
-    return {task: pooled(r[task] for r in rows if task in r) for task in tasks}
-
-
 def plateau(last: Mapping[tuple[str, str], SuccessRate], before: Mapping[tuple[str, str], SuccessRate]) -> dict:
     """Fisher's exact test per task between the last two curve points (pooled over seeds)."""
     tasks = {}
-    for task in last.keys() & before.keys():
+    for task in (t for t in last if t in before):  # in the curve's task order, the same on every run
         a, b = last[task], before[task]
         table = [[a.successes, a.trials - a.successes], [b.successes, b.trials - b.successes]]
         tasks["/".join(task)] = {
@@ -65,9 +59,9 @@ def calibrate(study: Study, out: Path) -> dict[str, Any]:
             f"{study.name} --conditions {reference.name} --seeds 2 --allow-uncalibrated` first"
         )
     curves = [read_curve(summary) for _, summary in sorted(seeds.items())]
-    steps = sorted({step for curve in curves for step, _ in curve})
+    points = pooled_curve(curves)  # [(step, each task pooled over the seeds)], by step
     metric = study.paper_metric
-    curve = [{"step": step, metric: metric_value(_pooled_step(curves, step), metric)} for step in steps]
+    curve = [{"step": step, metric: metric_value(rates, metric)} for step, rates in points]
     result: dict[str, Any] = {
         "study": study.name,
         "condition": reference.name,
@@ -75,10 +69,7 @@ def calibrate(study: Study, out: Path) -> dict[str, Any]:
         "seeds": sorted(seeds),
         "curve": curve,
     }
-    if len(steps) < 2:
-        result["plateau"] = None
-    else:
-        result["plateau"] = plateau(_pooled_step(curves, steps[-1]), _pooled_step(curves, steps[-2]))
+    result["plateau"] = plateau(points[-1][1], points[-2][1]) if len(points) >= 2 else None
     final = [metric_value(seed_curve[-1][1], metric) for seed_curve in curves]
     result["final"] = float(np.mean(final))
     result["near_ceiling"] = result["final"] > CEILING

@@ -243,7 +243,7 @@ def seed_variation(study: Study, rows: Mapping[str, SeedRates], judged: Sequence
     return lines
 
 
-def _pooled_curve(curves: Sequence[Curve]) -> Curve:
+def pooled_curve(curves: Sequence[Curve]) -> Curve:
     """One curve from the seeds' curves: at each step, each task pooled over the seeds that have it."""
     steps = sorted({step for curve in curves for step, _ in curve})
     points = []
@@ -258,7 +258,7 @@ def write_curves(study: Study, summaries: Mapping[str, Mapping[int, dict]], out:
     """Per embodiment, SR vs step of every condition evaluated on it (so a mixture's curve and the
     single-robot run's share a panel); and Macro for the conditions with several embodiments."""
     curves = {
-        c.label: _pooled_curve([read_curve(s) for s in summaries[c.name].values()])
+        c.label: pooled_curve([read_curve(s) for s in summaries[c.name].values()])
         for c in study.conditions
         if c.name in summaries
     }
