@@ -232,8 +232,8 @@ class EmbodimentDataset:
                     episodes=self.episodes,
                     video_backend=spec.video_backend or default_video_backend(),
                 )
-                columns = self.lerobot.hf_dataset.with_format("numpy").select_columns(keys)
-                arrays = {k: np.asarray(np.stack(columns[k]) if len(columns) else []) for k in keys}
+                # one slice formats whole columns at once; np.stack over a column iterates rows (65x slower)
+                arrays = self.lerobot.hf_dataset.select_columns(keys).with_format("numpy")[:]
         except Exception as err:
             fix = (
                 "a parquet file under data/ is truncated or corrupt: record or download the dataset again"
