@@ -1,4 +1,4 @@
-"""`study calibrate`: the reference's plateau (Fisher per task between the last two curve points),
+"""`study calibrate`: the reference's plateau (Fisher per task and per robot between the last two curve points),
 the ceiling, and the seeds the between-seed SD asks for."""
 
 import json
@@ -60,6 +60,17 @@ def test_a_rising_task_is_not_a_plateau_and_a_high_one_asks_for_less_data(tmp_pa
     text = describe(result, STUDY)
     assert "Not at its plateau: panda/cube_in_bowl 60.0 -> 85.0 %" in text
     assert "shrink the data subset" in text and "One seed" in text
+
+
+def test_a_rise_spread_over_a_robots_tasks_is_not_a_plateau(tmp_path):
+    """Each of four tasks rises 10 points, too little to show in 100 trials alone (p ~ 0.2); the
+    robot's 400 pooled trials show it (60 -> 70 %, p < 0.01): the 80k sim_base's Panda case."""
+    tasks = [("panda", name) for name in ("cube_in_bowl", "can_in_mug", "ball_in_bin", "lime_in_bowl")]
+    _write(tmp_path, 0, [(10, dict.fromkeys(tasks, 60)), (20, dict.fromkeys(tasks, 70))])
+    found = calibrate(STUDY, tmp_path)["plateau"]
+    assert all(t["p"] >= 0.05 for t in found["tasks"].values())
+    assert found["robots"]["panda"]["p"] < 0.01 and not found["at_plateau"]
+    assert "Not at its plateau: panda 60.0 -> 70.0 %" in describe(calibrate(STUDY, tmp_path), STUDY)
 
 
 def test_the_command_writes_the_file_and_refuses_a_study_without_results(tmp_path, capsys, monkeypatch):

@@ -2,8 +2,9 @@
 study's budget, before any variant runs (docs/design/study.md, "Budget and calibration").
 
 - Plateau: the metric's last two curve points, each task's successes pooled over the seeds, are
-  within noise of each other: no task's two-sided Fisher exact p is below 0.05. Uncorrected for the
-  number of tasks, so it errs towards "train longer".
+  within noise of each other: no task's, and no robot's (its tasks pooled), two-sided Fisher exact p
+  is below 0.05. Uncorrected for the number of tests, so it errs towards "train longer"; the robot
+  test catches a rise spread over tasks that each have too few curve trials to show it.
 - Ceiling: a plateau above `CEILING` leaves variants no room; the fix is a smaller data subset
   (`Budget.subset`), not less training.
 - Seeds: the between-seed SD s of the metric at the final step. A claim's paired difference then
@@ -23,7 +24,7 @@ import numpy as np
 from scipy import stats
 
 from morphformer.errors import StudyError
-from morphformer.evaluate.stats import SuccessRate
+from morphformer.evaluate.stats import SuccessRate, pooled
 from morphformer.files import write_atomic
 from morphformer.study.definitions import Study
 from morphformer.study.report import load_summaries, metric_value, pooled_curve
@@ -35,18 +36,22 @@ PLATEAU_P = 0.05
 CEILING = 0.85  # a plateau above this is "near 100 %": shrink the subset
 
 
+def _fisher(last: SuccessRate, before: SuccessRate) -> dict:
+    table = [[last.successes, last.trials - last.successes], [before.successes, before.trials - before.successes]]
+    return {"last": last.sr, "before": before.sr, "p": float(stats.fisher_exact(table).pvalue)}
+
+
 def plateau(last: Mapping[tuple[str, str], SuccessRate], before: Mapping[tuple[str, str], SuccessRate]) -> dict:
-    """Fisher's exact test per task between the last two curve points (pooled over seeds)."""
-    tasks = {}
-    for task in (t for t in last if t in before):  # in the curve's task order, the same on every run
-        a, b = last[task], before[task]
-        table = [[a.successes, a.trials - a.successes], [b.successes, b.trials - b.successes]]
-        tasks["/".join(task)] = {
-            "last": a.sr,
-            "before": b.sr,
-            "p": float(stats.fisher_exact(table).pvalue),
-        }
-    return {"tasks": tasks, "at_plateau": bool(tasks) and all(t["p"] >= PLATEAU_P for t in tasks.values())}
+    """Fisher's exact test between the last two curve points (pooled over seeds), per task and per
+    robot (its tasks' trials pooled)."""
+    shared = [t for t in last if t in before]  # in the curve's task order, the same on every run
+    tasks = {"/".join(task): _fisher(last[task], before[task]) for task in shared}
+    robots = {
+        robot: _fisher(*(pooled(r[t] for t in shared if t[0] == robot) for r in (last, before)))
+        for robot in dict.fromkeys(robot for robot, _ in shared)
+    }
+    tests = [*tasks.values(), *robots.values()]
+    return {"tasks": tasks, "robots": robots, "at_plateau": bool(tasks) and all(t["p"] >= PLATEAU_P for t in tests)}
 
 
 def calibrate(study: Study, out: Path) -> dict[str, Any]:
@@ -97,15 +102,17 @@ def describe(result: Mapping[str, Any], study: Study) -> str:
     if found is None:
         lines.append("One curve point only: give the budget curve_points >= 2 to test for a plateau.")
     else:
-        rising = {task: t for task, t in found["tasks"].items() if t["p"] < PLATEAU_P}
+        tests = {**found["tasks"], **found.get("robots", {})}
+        rising = {name: t for name, t in tests.items() if t["p"] < PLATEAU_P}
         if found["at_plateau"]:
             lines.append(
-                f"At its plateau: no task's last two points differ (Fisher exact p >= {PLATEAU_P} for every task)."
+                f"At its plateau: no task's or robot's last two points differ (Fisher exact p >= {PLATEAU_P} "
+                "for every task and every robot's pooled tasks)."
             )
         else:
             moved = ", ".join(
-                f"{task} {100 * t['before']:.1f} -> {100 * t['last']:.1f} % (p = {t['p']:.3g})"
-                for task, t in rising.items()
+                f"{name} {100 * t['before']:.1f} -> {100 * t['last']:.1f} % (p = {t['p']:.3g})"
+                for name, t in rising.items()
             )
             lines.append(f"Not at its plateau: {moved}. Train longer (more train_steps), then calibrate again.")
     if result["near_ceiling"]:
