@@ -45,6 +45,8 @@ def test_a_flat_curve_is_at_its_plateau_and_the_seed_sd_sizes_the_study(tmp_path
     assert result["between_seed_sd"] == pytest.approx(0.06 / math.sqrt(2))  # final Avg 47 and 53 %
     assert result["difference_sd_bound"] == pytest.approx(0.06)  # x sqrt(2)
     assert result["seeds_for_target"] == seeds_for(0.06)
+    # one degree of freedom: the upper bound is s / sqrt(chi2_0.05(1)) ~ 16 s
+    assert result["between_seed_sd_upper_95"] == pytest.approx(result["between_seed_sd"] / math.sqrt(0.00393), rel=1e-3)
     assert not result["near_ceiling"]
     text = describe(result, STUDY)
     assert "At its plateau" in text and f"needs {seeds_for(0.06)} seeds" in text

@@ -10,6 +10,8 @@ study's budget, before any variant runs (docs/design/study.md, "Budget and calib
 - Seeds: the between-seed SD s of the metric at the final step. A claim's paired difference then
   has SD at most sqrt(2) s (the two conditions' seed effects independent; pairing the data and the
   scenes can only lower it), and `seeds_for` turns that into the seeds an MDE of 7 points needs.
+  From a few seeds s is rough, so its one-sided 95 % upper bound (chi-square, n - 1 degrees of
+  freedom) is printed beside it; the study's report measures the SD again on all its seeds.
 """
 
 from __future__ import annotations
@@ -82,6 +84,8 @@ def calibrate(study: Study, out: Path) -> dict[str, Any]:
         sd = float(np.std(final, ddof=1))
         difference_sd = math.sqrt(2) * sd
         result["between_seed_sd"] = sd
+        dof = len(final) - 1
+        result["between_seed_sd_upper_95"] = sd * math.sqrt(dof / stats.chi2.ppf(0.05, dof))
         result["difference_sd_bound"] = difference_sd
         result["mde_at_study_seeds"] = (
             minimum_detectable_effect(difference_sd, study.seeds) if study.seeds >= 2 else None
@@ -126,7 +130,9 @@ def describe(result: Mapping[str, Any], study: Study) -> str:
             f"Between-seed SD of the final {metric}: {100 * result['between_seed_sd']:.1f} points; a paired "
             f"difference's SD is at most {100 * result['difference_sd_bound']:.1f}, so "
             + (f"the study's {study.seeds} seeds detect {100 * mde:.1f} points (80 % power) and " if mde else "")
-            + f"an MDE of {100 * TARGET_MDE:g} points needs {result['seeds_for_target']} seeds."
+            + f"an MDE of {100 * TARGET_MDE:g} points needs {result['seeds_for_target']} seeds. From "
+            f"{len(result['seeds'])} seeds that SD is rough (its one-sided 95 % upper bound: "
+            f"{100 * result['between_seed_sd_upper_95']:.1f} points); the study's report measures it again."
         )
     else:
         lines.append("One seed: the between-seed SD is not measured; run --seeds 2 or more to size the study.")

@@ -15,7 +15,7 @@ baseline. The protocols are data, one row each:
 | sim_panda_so101     | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks (8) + so101 (2) |
 | sim_panda_g1_so101  | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: panda's 3 tasks, g1_dex1's and so101's, one share each |
 | sim_g1              | tiny  | Full-FT   | 32 | 16 | 40k   | our sim, state track: g1_dex1's task       |
-| sim_base            | tiny  | Full-FT   | 32 | 16 | 80k   | our sim's base corpus: 4 tasks per robot that no study uses (panda, so101, g1_dex1: 4 each) |
+| sim_base            | tiny  | Full-FT   | 32 | 16 | 160k  | our sim's base corpus: 4 tasks per robot that no study uses (panda, so101, g1_dex1: 4 each) |
 | sim_unseen_base     | tiny  | Full-FT   | 32 | 16 | 40k   | sim_base's 12 tasks + 16 training arms' can_in_mug, one share each |
 | sim_unseen_held_out | tiny  | Full-FT   | 32 | 16 | 40k   | can_in_mug on ur5e, iiwa and 8 held-out generated arms, one share each |
 | sim_unseen_train_arms | tiny | Full-FT  | 32 | 16 | 40k   | can_in_mug on 8 of the base's training arms (the in-distribution reference) |
@@ -202,7 +202,7 @@ PROTOCOLS: dict[str, TrainConfig] = {
     **_sim_protocols("sim_g1", SIM_G1),
     **_sim_protocols("sim_panda_g1_so101", SIM_PANDA_G1_SO101),
     "sim_base": TrainConfig(
-        **{**_SIM_STATE, "steps": 80_000}, datasets=sim_datasets(SIM_BASE, "state"), prompts=SIM_PROMPTS
+        **{**_SIM_STATE, "steps": 160_000}, datasets=sim_datasets(SIM_BASE, "state"), prompts=SIM_PROMPTS
     ),
     **{
         name: TrainConfig(**_SIM_STATE, datasets=sim_datasets(tasks, "state"), prompts=SIM_PROMPTS)
