@@ -241,3 +241,15 @@ def test_a_study_on_a_base_builds_the_base_once_and_fine_tunes_every_condition_f
         assert torch.equal(trained[key], base_weights[key])
     runner.run_study(ON_BASE, options, log=lambda message: None)  # finished: nothing is trained again
     assert len(trainings) == 3
+
+
+def test_the_estimate_prices_an_ap_ft_step_below_a_full_ft_step():
+    from morphformer.study.definitions import DROID_VARIANTS, DROID_VARIANTS_APFT
+
+    for study, per_step in (
+        (DROID_VARIANTS_APFT, runner.COSTS.per_apft_train_step),
+        (DROID_VARIANTS, runner.COSTS.per_train_step),
+    ):
+        jobs = runner.plan(study, runner.RunOptions(results.Path("results"), results.Path("runs"), 2, 10))
+        assert runner.estimate(study, 2, 10)["train"] == pytest.approx(per_step * sum(j.config.steps for j in jobs))
+    assert runner.COSTS.per_apft_train_step < runner.COSTS.per_train_step

@@ -554,12 +554,12 @@ _BLIND_COMPARISONS = tuple(
 _PROTOCOL_PLACEHOLDER = Budget(
     demos=200,
     subset=0.125,
-    train_steps=8000,
+    train_steps=16_000,
     trials=300,
     curve_points=4,
     curve_trials=100,
-    note="placeholder: 200 demos per task, each seed's 1/8 (25), 8000 steps (curve at 2k-8k, where a plateau can "
-    "show); not chosen on the baseline yet",
+    note="placeholder: 200 demos per task, each seed's 1/8 (25), 16000 steps (curve at 4k-16k, where a plateau can "
+    "show: the AP-FT baseline still rose at 8000 on the 80k base); not chosen on the baseline yet",
 )
 DROID_VARIANTS_APFT = Study(
     name="droid_variants_apft",
@@ -634,7 +634,7 @@ SO101_LOW_DATA = Study(
     budget=replace(
         _PROTOCOL_PLACEHOLDER,
         subset=1.0,
-        note="placeholder: 200 demos per task (the SO-101's 10 or 25 drawn per seed), 8000 steps; not chosen on the baseline yet",
+        note="placeholder: 200 demos per task (the SO-101's 10 or 25 drawn per seed), 16000 steps; not chosen on the baseline yet",
     ),
     seeds=6,
     overrides=("--finetune=apft",),

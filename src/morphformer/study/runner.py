@@ -45,12 +45,15 @@ Block = tuple[int, Task, tuple[int, ...]]  # (checkpoint step, task, trial seeds
 
 @dataclass(frozen=True)
 class Costs:
-    """Seconds per unit on the reference 2-core machine: the quickstart's measured state-track costs
-    (docs/design/evaluation.md, tiny model, batch 32). Estimates only; the running study measures its own."""
+    """Seconds of the whole 2-core machine per unit, measured on the AMD EPYC VM (2026-12-22, tiny
+    model, batch 32, state track): the 80k sim_base (Full-FT, 2 threads), two AP-FT calibration
+    runs side by side (1 thread each) and their trials on 2 workers. Estimates only; the running
+    study measures its own."""
 
     per_episode: float = 0.7  # one expert demonstration collected, 2 worker processes
-    per_train_step: float = 0.16
-    per_trial: float = 0.35  # one evaluation trial, its share of batched inference included
+    per_train_step: float = 0.085  # Full-FT
+    per_apft_train_step: float = 0.04  # AP-FT: no backward pass through the frozen prefix
+    per_trial: float = 0.18  # one evaluation trial, its share of batched inference included
 
 
 COSTS = Costs()
@@ -286,7 +289,10 @@ def estimate(study: Study, seeds: int, trials: int, costs: Costs = COSTS) -> dic
     jobs = plan(study, RunOptions(Path("results"), Path("runs"), seeds, trials))
     return {
         "collect": costs.per_episode * study.budget.demos * len(data_needs(jobs)),
-        "train": costs.per_train_step * sum(job.config.steps for job in jobs),
+        "train": sum(
+            job.config.steps * (costs.per_apft_train_step if job.config.finetune == "apft" else costs.per_train_step)
+            for job in jobs
+        ),
         "evaluate": costs.per_trial * sum(n * len(job.tasks) for job in jobs for _, n in job.points),
     }
 
