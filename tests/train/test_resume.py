@@ -4,6 +4,7 @@ import json
 import os
 import signal
 import time
+from dataclasses import replace
 
 import pytest
 import torch
@@ -76,3 +77,11 @@ def test_a_second_process_training_into_the_same_folder_stops_before_writing(tmp
     train(config, show_progress=False)
     lock_run_dir(run).close()  # released when train() returned
     assert (run / "checkpoints" / "step_00000002").is_dir()
+
+    def fail(step, checkpoint):
+        raise RuntimeError("an evaluation hook failed")
+
+    with pytest.raises(RuntimeError, match="hook failed") as failed:  # the error kept, as a caller's handler would
+        train(replace(config, output_dir=str(tmp_path / "failed"), eval_interval=1), on_eval=fail, show_progress=False)
+    lock_run_dir(tmp_path / "failed").close()  # released when train() raised, not when its frames are freed
+    assert failed.traceback

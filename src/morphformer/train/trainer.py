@@ -490,7 +490,7 @@ def train(
             else ("no checkpoint to resume: starting at step 0" if resume else "fresh run")
         )
         _describe(config, datasets, policy, trainable, f"{world} process(es){sharded}, {accelerator.device}", start)
-    run_lock = lock_run_dir(run_dir) if main else None  # before the first write; held until train() returns
+    run_lock = lock_run_dir(run_dir) if main else None  # before the first write; released when train() ends
     if main:  # the run's config in one readable file: `morphformer train --config <run>/config.yaml` reruns it
         write_config_file(config, run_dir / CONFIG_FILE)
     logger = _Logger(config, run_dir, step if start_dir is not None else None) if main else None
@@ -593,13 +593,13 @@ def train(
                 if evaluate and main:
                     on_eval(step, last_saved)
             waited_from = time.perf_counter()
-    finally:
+        if last_saved is None or last_saved.name != ckpt.step_dir(run_dir, step).name:
+            last_saved = save(step)
+        accelerator.end_training()
+    finally:  # a run that fails also lets the folder go: a retry in this process must not find it locked
         progress.close()
         if logger:
             logger.close()
-    if last_saved is None or last_saved.name != ckpt.step_dir(run_dir, step).name:
-        last_saved = save(step)
-    accelerator.end_training()
-    if run_lock is not None:
-        run_lock.close()
+        if run_lock is not None:
+            run_lock.close()
     return last_saved
