@@ -106,7 +106,7 @@ def describe(result: Mapping[str, Any], study: Study) -> str:
     if found is None:
         lines.append("One curve point only: give the budget curve_points >= 2 to test for a plateau.")
     else:
-        tests = {**found["tasks"], **found.get("robots", {})}
+        tests = {**found["tasks"], **found["robots"]}
         rising = {name: t for name, t in tests.items() if t["p"] < PLATEAU_P}
         if found["at_plateau"]:
             lines.append(
