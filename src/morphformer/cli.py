@@ -4,7 +4,9 @@ Each command module defines `add_arguments(parser)` and `run(args) -> int` (and 
 argv)` where it reads more than its flags: `train`'s config overrides). Only the module of
 the command being run is imported, so `morphformer embodiment show` never pays for torch's import.
 User errors (`MorphformerError`) become one line on stderr and exit status 2; so do argparse's
-own errors (a missing or malformed flag) and a negative `--seed` of any command.
+own errors (a missing or malformed flag) and a negative `--seed` of any command. A training run
+stopped by SIGINT/SIGTERM (it saved a checkpoint first) exits 128 + the signal's number, as a
+shell reports a killed command.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import argparse
 import importlib
 import sys
 
-from morphformer.errors import MorphformerError
+from morphformer.errors import MorphformerError, TrainingStopped
 
 # command -> (module, one-line help). Sub-commands (`embodiment show`) are the module's business.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -95,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_common(args)
         return int(module.run(args) or 0)
+    except TrainingStopped as stopped:
+        print(f"stopped: {stopped}", file=sys.stderr)
+        return 128 + stopped.signal_number
     except MorphformerError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -29,6 +29,14 @@ class TrainingDivergedError(MorphformerError):
     """A non-finite loss or batch during training."""
 
 
+class TrainingStopped(MorphformerError):
+    """SIGINT or SIGTERM during training: the run saved a checkpoint at the step it had reached."""
+
+    def __init__(self, message: str, signal_number: int):
+        super().__init__(message)
+        self.signal_number = signal_number
+
+
 class RequestError(MorphformerError):
     """A policy-server request that is not a valid observation (keys, shapes, dtypes, size)."""
 

@@ -1,4 +1,4 @@
-"""Kill -9 during `morphformer train`, then `--resume`: the run ends exactly where an uninterrupted one does."""
+"""Kill -9 or SIGTERM during `morphformer train`, then `--resume`: the run ends exactly where an uninterrupted one does."""
 
 import json
 import os
@@ -22,7 +22,12 @@ def _losses(run):
     return [json.loads(line)["loss"] for line in (run / "metrics.jsonl").read_text().splitlines()]
 
 
-def test_kill_minus_nine_then_resume_gives_the_uninterrupted_weights(tmp_path, datasets):
+def _trained_steps(run):
+    return sorted(int(p.name.removeprefix("step_")) for p in (run / "checkpoints").iterdir() if "." not in p.name)
+
+
+@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM], ids=["kill -9", "SIGTERM"])
+def test_a_killed_or_stopped_run_resumes_to_the_uninterrupted_weights(tmp_path, datasets, how):
     config = write_config(
         tmp_path / "config.yaml", datasets, steps=STEPS, save_interval=SAVE, warmup_steps=3, ema_decay=0.9
     )
@@ -35,11 +40,17 @@ def test_kill_minus_nine_then_resume_gives_the_uninterrupted_weights(tmp_path, d
     while not first.is_dir() and killed.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
     assert killed.poll() is None, "the run ended before it could be killed: " + killed.stderr.read()[-500:]
-    os.kill(killed.pid, signal.SIGKILL)
+    os.kill(killed.pid, how)
     killed.wait()
-    assert killed.returncode == -signal.SIGKILL
-    saved = sorted(p.name for p in (interrupted / "checkpoints").iterdir() if not p.name.endswith(".tmp"))
-    assert saved and f"step_{STEPS:08d}" not in saved  # it really stopped part-way
+    saved = _trained_steps(interrupted)
+    assert saved and saved[-1] < STEPS  # it really stopped part-way
+    if how == signal.SIGKILL:
+        assert killed.returncode == -signal.SIGKILL
+    else:  # it finished the step it was taking and saved it: nothing trained is lost
+        assert killed.returncode == 128 + signal.SIGTERM
+        stopped_at = saved[-1]
+        assert f"stopped: SIGTERM at step {stopped_at} of {STEPS}" in killed.stderr.read()
+        assert len(_losses(interrupted)) == stopped_at  # every step it logged is in its last checkpoint
 
     resumed = cli("train", "--config", str(config), "--output", str(interrupted), "--resume", "--no-progress")
     assert resumed.wait() == 0, resumed.stderr.read()[-2000:]

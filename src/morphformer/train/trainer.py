@@ -5,7 +5,8 @@ Per step: one mini-batch of ONE embodiment (`data.mixture`), flow-matching loss 
 action dims, AdamW with warmup + cosine, gradient clipping, optional EMA of the trainable
 weights. On a GPU: bf16 autocast and gradient checkpointing; on CPU: float32, no checkpointing.
 A non-finite batch or loss stops the run naming the step and the sample; the last complete
-checkpoint is never touched. Resuming restores weights, optimizer, scheduler, EMA and every
+checkpoint is never touched. SIGINT or SIGTERM (Ctrl-C, a scheduler's preemption) stops the run
+after the step it is taking, with a checkpoint at that step (a second signal acts at once). Resuming restores weights, optimizer, scheduler, EMA and every
 process's RNG state; batches are a pure function of (seed, step), so the resumed run continues
 bit for bit on CPU.
 """
@@ -18,7 +19,9 @@ import json
 import math
 import os
 import random
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -32,7 +35,7 @@ from morphformer.data.mixture import MixtureDataset, make_loader, make_sampler
 from morphformer.data.normalize import NORM_STATS_FILE, EmbodimentStats
 from morphformer.data.tokenizer import WordTokenizer, make_tokenizer, split_words
 from morphformer.data.transforms import PolicyBatch, random_shift
-from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedError
+from morphformer.errors import CheckpointError, ConfigError, TrainingDivergedError, TrainingStopped
 from morphformer.model import Pi05Policy
 from morphformer.model.configuration import size_of, variant_of
 from morphformer.model.convert import load_pretrained, read_safetensors
@@ -46,6 +49,49 @@ from morphformer.train.state_io import set_rng_state
 
 METRICS_FILE = "metrics.jsonl"
 EvalHook = Callable[[int, Path], None]  # (step, checkpoint folder), on the main process
+
+
+class StopRequest:
+    """Once installed, the first SIGINT or SIGTERM only records itself (`signal_number`), so the loop
+    can finish its step and save; the handlers before it are back at once, so a second signal acts
+    as it would have. Handlers can only be set from the main thread; elsewhere nothing changes."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self, announce: bool):
+        self.signal_number = 0
+        self._announce = announce
+        self._previous: dict[int, object] = {}
+
+    def install(self) -> None:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {number: signal.signal(number, self._record) for number in self.SIGNALS}
+
+    def restore(self) -> None:
+        for number, handler in self._previous.items():
+            signal.signal(number, signal.SIG_DFL if handler is None else handler)
+
+    def _record(self, number: int, frame) -> None:
+        self.signal_number = number
+        self.restore()
+        if self._announce:
+            name = signal.Signals(number).name
+            sys.stderr.write(f"\n{name}: stopping after this step with a checkpoint (send it again to stop at once)\n")
+
+
+def _batches(loader, stop: StopRequest):
+    """`loader`'s batches; an error while a stop is pending ends them (Ctrl-C reaches the loader's
+    worker processes too, and they exit), so the run still saves the last whole step."""
+    batches = iter(loader)
+    while True:
+        try:
+            yield next(batches)
+        except StopIteration:
+            return
+        except Exception:
+            if stop.signal_number:
+                return
+            raise
 
 
 class LossModel(nn.Module):
@@ -533,9 +579,11 @@ def train(
     )
     window_start, window_steps, window_wait = time.perf_counter(), 0, 0.0
     loss_model.train()
+    stop, stopped_by = StopRequest(announce=main), 0
     try:
+        stop.install()
         waited_from = time.perf_counter()
-        for batch in loader:
+        for batch in _batches(loader, stop):
             window_wait += time.perf_counter() - waited_from  # time the step sat waiting for data
             batch = batch.to(accelerator.device)
             if config.image_shift:
@@ -543,10 +591,12 @@ def train(
             with torch.autocast(accelerator.device.type, dtype=torch.bfloat16, enabled=bf16):
                 losses = loss_model(batch)
             per_sample = losses["loss"]
-            problem = batch_problem(batch, per_sample)
+            problem, stopping = batch_problem(batch, per_sample), stop.signal_number
             if world > 1:  # every process stops at the same step, or the others hang in all-reduce
-                flag = accelerator.reduce(torch.tensor([float(problem is not None)], device=accelerator.device), "sum")
-                problem = problem or ("non-finite values in another process's batch" if flag.item() > 0 else None)
+                flags = [float(problem is not None), float(stopping > 0)]
+                flags = accelerator.reduce(torch.tensor(flags, device=accelerator.device), "sum").tolist()
+                problem = problem or ("non-finite values in another process's batch" if flags[0] > 0 else None)
+                stopping = stopping or (signal.SIGTERM if flags[1] > 0 else 0)
             if problem is not None:
                 raise diverged(problem)
             loss = per_sample.mean()
@@ -592,11 +642,23 @@ def train(
                 last_saved = save(step)
                 if evaluate and main:
                     on_eval(step, last_saved)
+            if stopping:
+                stopped_by = stopping
+                break
             waited_from = time.perf_counter()
         if last_saved is None or last_saved.name != ckpt.step_dir(run_dir, step).name:
             last_saved = save(step)
         accelerator.end_training()
+        stopped_by = stopped_by or stop.signal_number  # or it came while the loader was waiting
+        if stopped_by and step < config.steps:
+            name = signal.Signals(stopped_by).name
+            raise TrainingStopped(
+                f"{name} at step {step} of {config.steps}: saved {last_saved}; train on with --resume "
+                "(`morphformer study run` resumes by itself)",
+                stopped_by,
+            )
     finally:  # a run that fails also lets the folder go: a retry in this process must not find it locked
+        stop.restore()
         progress.close()
         if logger:
             logger.close()
