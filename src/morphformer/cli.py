@@ -19,9 +19,15 @@ from morphformer.errors import MorphformerError, TrainingStopped
 
 # command -> (module, one-line help). Sub-commands (`embodiment show`) are the module's business.
 COMMANDS: dict[str, tuple[str, str]] = {
-    "embodiment": ("morphformer.embodiment.commands", "inspect a robot's kinematic graph and joint descriptors"),
+    "embodiment": (
+        "morphformer.embodiment.commands",
+        "inspect a robot's kinematic graph and joint descriptors, or generate an arm",
+    ),
     "model": ("morphformer.model.commands", "parameter counts and attention-mask pictures"),
-    "sim": ("morphformer.sim.commands", "list simulated tasks and render their cameras"),
+    "sim": (
+        "morphformer.sim.commands",
+        "list simulated tasks, render their cameras, score the scripted expert, qualify an arm",
+    ),
     "collect": ("morphformer.sim.collect", "record scripted-expert demonstrations as a LeRobotDataset"),
     "import": (
         "morphformer.data.importer",
@@ -42,7 +48,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "one paper-style table (SR ± Δ, progress) from several eval folders",
     ),
     "quickstart": ("morphformer.quickstart", "collect, train, evaluate baseline vs morphology on CPU"),
-    "study": ("morphformer.study.commands", "rerun a paper table (list, run, report): resumable, with verdicts"),
+    "study": (
+        "morphformer.study.commands",
+        "rerun a paper table (list, run, report, calibrate, lesions): resumable, with verdicts",
+    ),
     "serve": ("morphformer.serve.commands", "serve a checkpoint over the openpi websocket protocol"),
 }
 
