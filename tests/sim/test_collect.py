@@ -20,8 +20,8 @@ import pytest
 from morphformer.cli import main
 from morphformer.data.writer import STAGING_MARKER
 from morphformer.sim import collect, make_env
+from morphformer.sim.derive import rig_for
 from morphformer.sim.env import ENV_STATE_NAMES
-from morphformer.sim.robots import get_rig
 
 EMBODIMENT, TASK = "panda", "cube_in_bowl"
 IMAGE_SIZE = 32
@@ -94,7 +94,7 @@ def test_dataset_holds_the_expert_rollouts_of_the_recorded_seeds(collected):
     out, _ = collected
     sidecar = json.loads((out / collect.SIDECAR).read_text())
     assert sidecar["embodiment"] == EMBODIMENT and sidecar["task"] == TASK
-    rig = get_rig(EMBODIMENT)
+    rig = rig_for(EMBODIMENT)
     assert (sidecar["action_mode"], sidecar["control_hz"], sidecar["fps"]) == ("absolute", 15.0, 15)
     assert (sidecar["obs_mode"], sidecar["image_size"], sidecar["action_noise"]) == (
         "rgb",

@@ -21,9 +21,9 @@ MAX_PRINTED_MATRIX = 64  # joints up to which `show` prints the adjacency and SP
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="subcommand", required=True, metavar="show | generate")
     generate = sub.add_parser("generate", help="write DIR/robot.urdf: a generated serial arm with a parallel gripper")
-    generate.add_argument("--seed", type=int, required=True)
+    generate.add_argument("--seed", type=int, required=True, help="the arm's seed: one seed, one arm")
     generate.add_argument("--dof", type=int, help="arm joints, 4-7 (default: drawn from the seed)")
-    generate.add_argument("--out", type=Path, required=True, metavar="DIR")
+    generate.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for robot.urdf")
     show = sub.add_parser("show", help="joint table, adjacency and SPD matrices of one embodiment")
     show.add_argument(
         "embodiment",

@@ -11,8 +11,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from morphformer.errors import SimError
-
 Vec3 = tuple[float, float, float]
 
 
@@ -191,9 +189,3 @@ RIGS: dict[str, RobotRig] = {
         kp={"left_gripper_joint": 1000.0, "right_gripper_joint": 1000.0},
     ),
 }
-
-
-def get_rig(embodiment: str) -> RobotRig:
-    if embodiment not in RIGS:
-        raise SimError(f"embodiment {embodiment!r} has no simulation rig; choose from {', '.join(RIGS) or 'none'}")
-    return RIGS[embodiment]

@@ -224,11 +224,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tasks", default="", help="embodiment:task,... (default: the config's datasets' tasks)")
     parser.add_argument("--scenes", type=int, default=1000, help="rendered training layouts per task")
     parser.add_argument("--heldout", type=int, default=100, help="held-out layouts per task (seeds 0..)")
-    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--steps", type=int, default=2000, help="optimizer steps (default 2000)")
     parser.add_argument("--frames", default="", help="recorded image datasets (roots, comma-separated) to train on too")
     parser.add_argument("--frame-stride", type=int, default=4, help="every k-th frame of --frames")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--seed", type=int, default=0, help="scenes and initialisation (default 0)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--json", action="store_true", help="print the report as one JSON line")
 
 
