@@ -43,6 +43,7 @@ def test_a_flat_curve_is_at_its_plateau_and_the_seed_sd_sizes_the_study(tmp_path
     assert result["plateau"]["at_plateau"] and result["seeds"] == [0, 1]
     assert result["curve"][-1] == {"step": 20, "Avg": pytest.approx(200 / 400)}
     assert result["between_seed_sd"] == pytest.approx(0.06 / math.sqrt(2))  # final Avg 47 and 53 %
+    assert result["trial_sd"] < result["between_seed_sd"]  # 200 trials a seed: about 3.5 points
     assert result["difference_sd_bound"] == pytest.approx(0.06)  # x sqrt(2)
     assert result["seeds_for_target"] == seeds_for(0.06)
     # one degree of freedom: the upper bound is s / sqrt(chi2_0.05(1)) ~ 16 s
@@ -50,6 +51,19 @@ def test_a_flat_curve_is_at_its_plateau_and_the_seed_sd_sizes_the_study(tmp_path
     assert not result["near_ceiling"]
     text = describe(result, STUDY)
     assert "At its plateau" in text and f"needs {seeds_for(0.06)} seeds" in text
+
+
+def test_seeds_that_tie_do_not_size_the_study_below_the_trials_own_noise(tmp_path):
+    """Two seeds with the same final SR measure a between-seed SD of 0; one run's 200 trials alone
+    spread its Avg by about 3.5 points, so the seeds are sized from that floor, not from 0."""
+    for seed in (0, 1):
+        _write(tmp_path, seed, [(10, {CUBE: 50, CAN: 40}), (20, {CUBE: 52, CAN: 42})])
+    result = calibrate(STUDY, tmp_path)
+    floor = math.sqrt(100 * (0.52 * 0.48 + 0.42 * 0.58)) / 200  # Avg = (successes of both tasks) / 200
+    assert result["between_seed_sd"] == 0 and result["trial_sd"] == pytest.approx(floor)
+    assert result["difference_sd_bound"] == pytest.approx(math.sqrt(2) * floor)
+    assert result["seeds_for_target"] == seeds_for(math.sqrt(2) * floor) > 2
+    assert f"below the {100 * floor:.1f} that one run's evaluation trials alone give" in describe(result, STUDY)
 
 
 def test_a_rising_task_is_not_a_plateau_and_a_high_one_asks_for_less_data(tmp_path):

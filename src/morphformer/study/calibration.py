@@ -7,8 +7,10 @@ study's budget, before any variant runs (docs/design/study.md, "Budget and calib
   test catches a rise spread over tasks that each have too few curve trials to show it.
 - Ceiling: a plateau above `CEILING` leaves variants no room; the fix is a smaller data subset
   (`Budget.subset`), not less training.
-- Seeds: the between-seed SD s of the metric at the final step. A claim's paired difference then
-  has SD at most sqrt(2) s (the two conditions' seed effects independent; pairing the data and the
+- Seeds: the between-seed SD s of the metric at the final step, never taken below the SD the
+  evaluation trials alone give (binomial at each task's SR; the seeds' own spread adds to it, so a
+  smaller s, or two seeds that tie, is luck). A claim's paired difference then has SD at most
+  sqrt(2) s (the two conditions' seed effects independent; pairing the data and the
   scenes can only lower it), and `seeds_for` turns that into the seeds an MDE of 7 points needs.
   From a few seeds s is rough, so its one-sided 95 % upper bound (chi-square, n - 1 degrees of
   freedom) is printed beside it; the study's report measures the SD again on all its seeds.
@@ -26,7 +28,7 @@ import numpy as np
 from scipy import stats
 
 from morphformer.errors import StudyError
-from morphformer.evaluate.stats import SuccessRate, pooled
+from morphformer.evaluate.stats import SuccessRate, pooled, wilson_interval
 from morphformer.files import write_atomic
 from morphformer.study.definitions import Study
 from morphformer.study.report import load_summaries, metric_value, pooled_curve
@@ -56,6 +58,22 @@ def plateau(last: Mapping[tuple[str, str], SuccessRate], before: Mapping[tuple[s
     return {"tasks": tasks, "robots": robots, "at_plateau": bool(tasks) and all(t["p"] >= PLATEAU_P for t in tests)}
 
 
+def trial_sd(rates: Mapping[tuple[str, str], SuccessRate], metric: str) -> float:
+    """The metric's SD from one run's evaluation trials alone (each task binomial at its SR). The
+    metric is linear in the tasks' successes: one success more (or less) on a task moves it by that
+    task's weight w, and the variance is the sum of w^2 n p (1 - p)."""
+    value, variance = metric_value(rates, metric), 0.0
+    for task, rate in rates.items():
+        step = 1 if rate.successes < rate.trials else -1
+        moved = rate.successes + step
+        weight = (
+            metric_value({**rates, task: SuccessRate(moved, rate.trials, *wilson_interval(moved, rate.trials))}, metric)
+            - value
+        ) / step
+        variance += weight**2 * rate.trials * rate.sr * (1 - rate.sr)
+    return math.sqrt(variance)
+
+
 def calibrate(study: Study, out: Path) -> dict[str, Any]:
     """The reference condition's curve, plateau test, ceiling and seed arithmetic, from its summaries."""
     reference = study.reference
@@ -82,8 +100,10 @@ def calibrate(study: Study, out: Path) -> dict[str, Any]:
     result["near_ceiling"] = result["final"] > CEILING
     if len(final) >= 2:
         sd = float(np.std(final, ddof=1))
-        difference_sd = math.sqrt(2) * sd
+        floor = math.sqrt(np.mean([trial_sd(seed_curve[-1][1], metric) ** 2 for seed_curve in curves]))
+        difference_sd = math.sqrt(2) * max(sd, floor)
         result["between_seed_sd"] = sd
+        result["trial_sd"] = floor
         dof = len(final) - 1
         result["between_seed_sd_upper_95"] = sd * math.sqrt(dof / stats.chi2.ppf(0.05, dof))
         result["difference_sd_bound"] = difference_sd
@@ -126,9 +146,15 @@ def describe(result: Mapping[str, Any], study: Study) -> str:
         )
     if "between_seed_sd" in result:
         mde = result["mde_at_study_seeds"]
+        sd, floor = result["between_seed_sd"], result["trial_sd"]
         lines.append(
-            f"Between-seed SD of the final {metric}: {100 * result['between_seed_sd']:.1f} points; a paired "
-            f"difference's SD is at most {100 * result['difference_sd_bound']:.1f}, so "
+            f"Between-seed SD of the final {metric}: {100 * sd:.1f} points; "
+            + (
+                f"below the {100 * floor:.1f} that one run's evaluation trials alone give, which is used instead; "
+                if floor > sd
+                else f"the evaluation trials alone give {100 * floor:.1f}; "
+            )
+            + f"a paired difference's SD is at most {100 * result['difference_sd_bound']:.1f}, so "
             + (f"the study's {study.seeds} seeds detect {100 * mde:.1f} points (80 % power) and " if mde else "")
             + f"an MDE of {100 * TARGET_MDE:g} points needs {result['seeds_for_target']} seeds. From "
             f"{len(result['seeds'])} seeds that SD is rough (its one-sided 95 % upper bound: "
