@@ -6,9 +6,9 @@ action dims, AdamW with warmup + cosine, gradient clipping, optional EMA of the 
 weights. On a GPU: bf16 autocast and gradient checkpointing; on CPU: float32, no checkpointing.
 A non-finite batch or loss stops the run naming the step and the sample; the last complete
 checkpoint is never touched. SIGINT or SIGTERM (Ctrl-C, a scheduler's preemption) stops the run
-after the step it is taking, with a checkpoint at that step (a second signal acts at once). Resuming restores weights, optimizer, scheduler, EMA and every
-process's RNG state; batches are a pure function of (seed, step), so the resumed run continues
-bit for bit on CPU.
+after the step it is taking, with a checkpoint at that step (a second signal acts at once).
+Resuming restores weights, optimizer, scheduler, EMA and every process's RNG state; batches are a
+pure function of (seed, step), so the resumed run continues bit for bit on CPU.
 """
 
 from __future__ import annotations
