@@ -12,6 +12,7 @@ from safetensors.torch import load_file
 from train_helpers import cli, write_config
 
 from morphformer.errors import ConfigError
+from morphformer.train.checkpoint import STEP_PREFIX, list_checkpoints
 from morphformer.train.presets import load_config
 from morphformer.train.trainer import lock_run_dir, lr_factor, train
 
@@ -23,7 +24,7 @@ def _losses(run):
 
 
 def _trained_steps(run):
-    return sorted(int(p.name.removeprefix("step_")) for p in (run / "checkpoints").iterdir() if "." not in p.name)
+    return [int(p.name.removeprefix(STEP_PREFIX)) for p in list_checkpoints(run)]
 
 
 @pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM], ids=["kill -9", "SIGTERM"])
