@@ -243,6 +243,36 @@ def test_a_study_on_a_base_builds_the_base_once_and_fine_tunes_every_condition_f
     assert len(trainings) == 3
 
 
+def test_a_fresh_clone_retrains_a_recorded_base_and_checks_it_reproduces_its_trials(tmp_path, monkeypatch):
+    """Results are committed, checkpoints are not: on a fresh clone the base's trials are there but
+    its weights are not. The study on it retrains them (its recorded files untouched) and re-runs the
+    final trials; on the same machine and build they are the recorded ones, trial for trial."""
+    import json
+
+    from morphformer.study import definitions
+
+    monkeypatch.setitem(definitions.STUDIES, "tiny_base", TINY_BASE)
+    monkeypatch.setitem(definitions.STUDIES, "on_base", ON_BASE)
+    options = runner.RunOptions(
+        out=tmp_path / "results" / "on_base", work=tmp_path / "work" / "on_base", seeds=1, trials=2
+    )
+    runner.run_study(ON_BASE, options, log=lambda message: None)
+    base_results = tmp_path / "results" / "tiny_base" / "base" / "seed_0"
+    recorded = {path.name: path.read_text() for path in base_results.iterdir()}
+    shutil.rmtree(tmp_path / "work")  # a fresh clone: no datasets, no checkpoints
+    shutil.rmtree(options.out)
+    trainings = _counting(monkeypatch, "train_job")
+    messages = []
+    runner.run_study(ON_BASE, options, log=messages.append)
+    assert [job.condition.name for (job,) in trainings] == ["base", "baseline", "kt"]
+    assert {name: (base_results / name).read_text() for name in recorded} == recorded
+    check = json.loads((base_results / runner.REBUILD_FILE).read_text())
+    assert check["trials"] == TINY_BASE.budget.trials and check["same_success"] == check["trials"]
+    assert check["differing"] == [] and any("as recorded" in m for m in messages)
+    runner.run_study(ON_BASE, options, log=lambda message: None)  # weights there now: nothing retrained
+    assert len(trainings) == 3
+
+
 def test_the_estimate_prices_an_ap_ft_step_below_a_full_ft_step():
     from morphformer.study.definitions import DROID_VARIANTS, DROID_VARIANTS_APFT
 

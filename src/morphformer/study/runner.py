@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Protocol
 from morphformer.errors import SimError, StudyError
 from morphformer.evaluate.rollout import Condition as Task
 from morphformer.evaluate.rollout import RolloutConfig, TrialResult
+from morphformer.files import write_atomic
 from morphformer.study import results
 from morphformer.study.definitions import Condition, Evaluation, Study
 from morphformer.study.progress import StudyProgress, format_duration
@@ -517,27 +518,58 @@ def is_finished(job: Job) -> bool:
     return all(summary.get(key) == header[key] for key in ("trials", "curve_trials"))
 
 
+def is_base(study: Study) -> bool:
+    """Another study fine-tunes from this one's weights."""
+    from morphformer.study.definitions import STUDIES
+
+    return any(other.base == study.name for other in STUDIES.values())
+
+
+def weights_missing(job: Job) -> bool:
+    """A base run whose results are recorded but whose weights are not on this machine (a fresh
+    clone: checkpoints live in the git-ignored work folder): the studies on it need them retrained."""
+    return is_base(job.study) and is_finished(job) and needs_training(job)
+
+
+def is_ready(job: Job) -> bool:
+    return is_finished(job) and not weights_missing(job)
+
+
 def remaining_units(job: Job) -> dict[str, int]:
     """Training steps and trials an unfinished job has left, from its files."""
     blocks = blocks_to_run(job, results.read_trials(job.results_dir / results.TRIALS_FILE))
-    steps = job.config.steps - (_trained_steps(job.config.run_dir) or 0) if blocks else 0
+    retrain = bool(blocks) or weights_missing(job)
+    steps = job.config.steps - (_trained_steps(job.config.run_dir) or 0) if retrain else 0
     return {"train": max(0, steps), "trial": sum(len(seeds) for _, _, seeds in blocks)}
+
+
+def _train(job: Job, index: int, executor: Executor, progress: StudyProgress, log: Callable[[str], None]) -> None:
+    run_dir = job.config.run_dir
+    start, first = time.perf_counter(), _trained_steps(run_dir) or 0
+    what = f"training {job.config.steps} steps" if job.config.steps else "the base saved untrained (zero-shot)"
+    log(f"{job.label}: {what}" + (f", resuming at step {first}" if first else "") + f" ({run_dir})")
+    with progress.stage(index, "train", lambda: _logged_step(run_dir) - first):
+        executor.train(job)
+    log(f"{job.label}: trained in {format_duration(time.perf_counter() - start)}")
 
 
 def run_job(job: Job, index: int, executor: Executor, progress: StudyProgress, log: Callable[[str], None]) -> None:
     csv_path = job.results_dir / results.TRIALS_FILE
     results.check_condition(job.results_dir / results.CONDITION_FILE, job.made_with())
     done = results.read_trials(csv_path)
+    if weights_missing(job):  # its files stay as recorded; rebuilt.json says whether the weights are the same
+        log(
+            f"{job.label}: its trials are recorded ({job.results_dir}) but its weights are not here: retraining them "
+            f"for the studies that fine-tune from it, then re-running its final trials against the recorded ones"
+        )
+        _train(job, index, executor, progress, log)
+        check_rebuild(job, done, executor, log)
+        progress.finish(index)
+        return
     blocks = blocks_to_run(job, done)
     if blocks:
-        run_dir = job.config.run_dir
         if needs_training(job):
-            start, first = time.perf_counter(), _trained_steps(run_dir) or 0
-            what = f"training {job.config.steps} steps" if job.config.steps else "the base saved untrained (zero-shot)"
-            log(f"{job.label}: {what}" + (f", resuming at step {first}" if first else "") + f" ({run_dir})")
-            with progress.stage(index, "train", lambda: _logged_step(run_dir) - first):
-                executor.train(job)
-            log(f"{job.label}: trained in {format_duration(time.perf_counter() - start)}")
+            _train(job, index, executor, progress, log)
         start, count = time.perf_counter(), [0]
 
         def on_block(block: Block, trials: list[TrialResult]) -> None:
@@ -561,6 +593,49 @@ def run_job(job: Job, index: int, executor: Executor, progress: StudyProgress, l
         f"{e}/{t} {100 * r.rate.sr:.1f} % ± {100 * r.rate.half_width:.1f}" for (e, t), r in points[-1][1].items()
     )
     log(f"{job.label}: finished -> {job.results_dir}: {final}")
+
+
+REBUILD_FILE = "rebuilt.json"
+
+
+def check_rebuild(job: Job, recorded: dict[results.TrialKey, TrialResult], executor: Executor, log) -> None:
+    """Re-runs the final step's trials of retrained weights and compares them, trial for trial, with
+    the recorded ones; writes `rebuilt.json`. The same build on the same machine gives the same
+    trials; another CPU or library build retrains a different base (docs/design/study.md)."""
+    step, trials = job.points[-1]
+    again: dict[results.TrialKey, TrialResult] = {}
+
+    def on_block(block: Block, found: list[TrialResult]) -> None:
+        again.update({(block[0], *block[1], trial.seed): trial for trial in found})
+
+    size = job.study.evaluation.block
+    blocks = [
+        (step, task, tuple(range(start, min(start + size, trials))))
+        for task in job.tasks
+        for start in range(0, trials, size)
+    ]
+    executor.evaluate(job, blocks, on_block)
+    differ = sorted(key for key, trial in again.items() if recorded[key].success != trial.success)
+    report = {
+        "step": step,
+        "machine": results.machine(),
+        "recorded_machine": results.read_summary(job.results_dir / results.SUMMARY_FILE).get("machine"),
+        "trials": len(again),
+        "same_success": len(again) - len(differ),
+        "recorded_successes": sum(recorded[key].success for key in again),
+        "retrained_successes": sum(trial.success for trial in again.values()),
+        "differing": [list(key) for key in differ],
+    }
+    write_atomic(job.results_dir / REBUILD_FILE, json.dumps(report, indent=1) + "\n")
+    verdict = (
+        "the same weights as recorded"
+        if not differ
+        else "NOT the recorded base: studies fine-tuned from it here start from another base than its results describe"
+    )
+    log(
+        f"{job.label}: retrained weights at step {step}: {report['same_success']} of {len(again)} trials as recorded "
+        f"({report['retrained_successes']} vs {report['recorded_successes']} successes): {verdict} -> {job.results_dir / REBUILD_FILE}"
+    )
 
 
 def check_budget(study: Study, options: RunOptions) -> None:
@@ -590,11 +665,11 @@ def run_study(
             results.check_condition(path, job.made_with())
     if study.base is not None:
         base, base_runs = base_options(study, options)
-        if base_runs.conditions and not all(is_finished(job) for job in plan(base, base_runs)):
-            log(f"study {study.name} fine-tunes from {base.name}, which is not finished: running it first")
+        if base_runs.conditions and not all(is_ready(job) for job in plan(base, base_runs)):
+            log(f"study {study.name} fine-tunes from {base.name}, which is not finished here: running it first")
             run_study(base, base_runs, log, progress_stream)
     whole = estimate(study, options.seeds, options.trials)
-    todo = [i for i, job in enumerate(jobs) if not is_finished(job)]
+    todo = [i for i, job in enumerate(jobs) if not is_ready(job)]
     remaining = [remaining_units(job) if i in todo else {"train": 0, "trial": 0} for i, job in enumerate(jobs)]
     left = COSTS.per_train_step * sum(r["train"] for r in remaining) + COSTS.per_trial * sum(
         r["trial"] for r in remaining
@@ -605,7 +680,9 @@ def run_study(
         f"for the whole study (collect {format_duration(whole['collect'])}, train {format_duration(whole['train'])}, evaluate "
         f"{format_duration(whole['evaluate'])}); {len(jobs) - len(todo)} of {len(jobs)} runs finished, about {format_duration(left)} left"
     )
-    needs = data_needs([jobs[i] for i in todo if remaining[i]["trial"] and needs_training(jobs[i])])
+    needs = data_needs(
+        [jobs[i] for i in todo if (remaining[i]["trial"] or weights_missing(jobs[i])) and needs_training(jobs[i])]
+    )
     collect_datasets(needs, options.work, options.workers, log)
     costs = {"train": COSTS.per_train_step, "trial": COSTS.per_trial}
     with StudyProgress(study.name, [job.label for job in jobs], remaining, costs, stream=progress_stream) as progress:
