@@ -243,10 +243,13 @@ def test_a_study_on_a_base_builds_the_base_once_and_fine_tunes_every_condition_f
     assert len(trainings) == 3
 
 
-def test_a_fresh_clone_retrains_a_recorded_base_and_checks_it_reproduces_its_trials(tmp_path, monkeypatch):
-    """Results are committed, checkpoints are not: on a fresh clone the base's trials are there but
-    its weights are not. The study on it retrains them (its recorded files untouched) and re-runs the
-    final trials; on the same machine and build they are the recorded ones, trial for trial."""
+def test_a_fresh_clone_starts_from_the_shipped_base_checkpoint_else_retrains_it_and_checks_its_trials(
+    tmp_path, monkeypatch
+):
+    """Results are committed, the work folder is not. A base ships its latest checkpoint in its
+    results, so a fresh clone fine-tunes from it untrained; without it, the study retrains the base
+    (its recorded files untouched) and re-runs its final trials: on the same machine and build they
+    are the recorded ones, trial for trial."""
     import json
 
     from morphformer.study import definitions
@@ -258,17 +261,30 @@ def test_a_fresh_clone_retrains_a_recorded_base_and_checks_it_reproduces_its_tri
     )
     runner.run_study(ON_BASE, options, log=lambda message: None)
     base_results = tmp_path / "results" / "tiny_base" / "base" / "seed_0"
-    recorded = {path.name: path.read_text() for path in base_results.iterdir()}
-    shutil.rmtree(tmp_path / "work")  # a fresh clone: no datasets, no checkpoints
-    shutil.rmtree(options.out)
-    trainings = _counting(monkeypatch, "train_job")
-    messages = []
+    base_work = tmp_path / "work" / "tiny_base" / "base" / "seed_0"
+    shipped = checkpoint.list_checkpoints(base_results)
+    assert [p.name for p in shipped] == [p.name for p in checkpoint.list_checkpoints(base_work)][-1:]
+    recorded = {path.name: path.read_text() for path in base_results.iterdir() if path.is_file()}
+
+    def fresh_clone():
+        shutil.rmtree(tmp_path / "work")  # no datasets, no checkpoints
+        shutil.rmtree(options.out)
+        return _counting(monkeypatch, "train_job")
+
+    trainings = fresh_clone()
+    runner.run_study(ON_BASE, options, log=lambda message: None)
+    assert [job.condition.name for (job,) in trainings] == ["baseline", "kt"]  # the base restored, not retrained
+    assert [p.name for p in checkpoint.list_checkpoints(base_work)] == [shipped[-1].name]
+
+    shutil.rmtree(base_results / "checkpoints")  # results from before bases shipped their checkpoint
+    trainings, messages = fresh_clone(), []
     runner.run_study(ON_BASE, options, log=messages.append)
     assert [job.condition.name for (job,) in trainings] == ["base", "baseline", "kt"]
     assert {name: (base_results / name).read_text() for name in recorded} == recorded
     check = json.loads((base_results / runner.REBUILD_FILE).read_text())
     assert check["trials"] == TINY_BASE.budget.trials and check["same_success"] == check["trials"]
     assert check["differing"] == [] and any("as recorded" in m for m in messages)
+    assert checkpoint.list_checkpoints(base_results)  # shipped again
     runner.run_study(ON_BASE, options, log=lambda message: None)  # weights there now: nothing retrained
     assert len(trainings) == 3
 

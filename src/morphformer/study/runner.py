@@ -543,13 +543,57 @@ def remaining_units(job: Job) -> dict[str, int]:
     return {"train": max(0, steps), "trial": sum(len(seeds) for _, _, seeds in blocks)}
 
 
+def ship_checkpoint(job: Job) -> Path | None:
+    """Mirrors a base run's latest checkpoint into `<results>/checkpoints/step_N/` (the one shipped
+    before removed once the copy is whole): the results travel with the code, so a fresh clone starts
+    the studies on the base from it, or resumes the base's training there, instead of from scratch."""
+    import shutil
+
+    from morphformer.train.checkpoint import TMP_SUFFIX, list_checkpoints
+
+    found = list_checkpoints(job.config.run_dir)
+    if not found:
+        return None
+    target = job.results_dir / "checkpoints" / found[-1].name
+    if not target.is_dir():
+        tmp = target.with_name(target.name + TMP_SUFFIX)
+        shutil.rmtree(tmp, ignore_errors=True)
+        shutil.copytree(found[-1], tmp)
+        tmp.rename(target)
+    for old in list_checkpoints(job.results_dir):
+        if old != target:
+            shutil.rmtree(old)
+    return target
+
+
+def restore_checkpoint(job: Job, log: Callable[[str], None]) -> None:
+    """A base run with no checkpoint here starts from its shipped one (`ship_checkpoint`)."""
+    import shutil
+
+    from morphformer.train.checkpoint import TMP_SUFFIX, list_checkpoints
+
+    shipped = list_checkpoints(job.results_dir)
+    if not shipped or list_checkpoints(job.config.run_dir):
+        return
+    target = Path(job.config.run_dir) / "checkpoints" / shipped[-1].name
+    tmp = target.with_name(target.name + TMP_SUFFIX)
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(shipped[-1], tmp)
+    tmp.rename(target)
+    log(f"{job.label}: its checkpoint {target.name} restored from {shipped[-1]}")
+
+
 def _train(job: Job, index: int, executor: Executor, progress: StudyProgress, log: Callable[[str], None]) -> None:
     run_dir = job.config.run_dir
     start, first = time.perf_counter(), _trained_steps(run_dir) or 0
     what = f"training {job.config.steps} steps" if job.config.steps else "the base saved untrained (zero-shot)"
     log(f"{job.label}: {what}" + (f", resuming at step {first}" if first else "") + f" ({run_dir})")
-    with progress.stage(index, "train", lambda: _logged_step(run_dir) - first):
-        executor.train(job)
+    try:
+        with progress.stage(index, "train", lambda: _logged_step(run_dir) - first):
+            executor.train(job)
+    finally:  # also when stopped: a base's progress travels with its results
+        if is_base(job.study) and (shipped := ship_checkpoint(job)):
+            log(f"{job.label}: its latest checkpoint shipped to {shipped} (commit it with the results)")
     log(f"{job.label}: trained in {format_duration(time.perf_counter() - start)}")
 
 
@@ -668,6 +712,9 @@ def run_study(
         if base_runs.conditions and not all(is_ready(job) for job in plan(base, base_runs)):
             log(f"study {study.name} fine-tunes from {base.name}, which is not finished here: running it first")
             run_study(base, base_runs, log, progress_stream)
+    if is_base(study):
+        for job in jobs:
+            restore_checkpoint(job, log)
     whole = estimate(study, options.seeds, options.trials)
     todo = [i for i, job in enumerate(jobs) if not is_ready(job)]
     remaining = [remaining_units(job) if i in todo else {"train": 0, "trial": 0} for i, job in enumerate(jobs)]
