@@ -282,7 +282,7 @@ def test_a_fresh_clone_starts_from_the_shipped_base_checkpoint_else_retrains_it_
     assert [job.condition.name for (job,) in trainings] == ["base", "baseline", "kt"]
     assert {name: (base_results / name).read_text() for name in recorded} == recorded
     check = json.loads((base_results / runner.REBUILD_FILE).read_text())
-    assert check["trials"] == TINY_BASE.budget.trials and check["same_success"] == check["trials"]
+    assert check["trials"] == TINY_BASE.budget.trials and check["identical"] == check["trials"]
     assert check["differing"] == [] and any("as recorded" in m for m in messages)
     assert checkpoint.list_checkpoints(base_results)  # shipped again
     runner.run_study(ON_BASE, options, log=lambda message: None)  # weights there now: nothing retrained

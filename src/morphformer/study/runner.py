@@ -666,6 +666,7 @@ def check_rebuild(job: Job, recorded: dict[results.TrialKey, TrialResult], execu
         "recorded_machine": results.read_summary(job.results_dir / results.SUMMARY_FILE).get("machine"),
         "trials": len(again),
         "same_success": len(again) - len(differ),
+        "identical": sum(recorded[key] == trial for key, trial in again.items()),  # steps and distances too
         "recorded_successes": sum(recorded[key].success for key in again),
         "retrained_successes": sum(trial.success for trial in again.values()),
         "differing": [list(key) for key in differ],
