@@ -287,6 +287,10 @@ def test_a_fresh_clone_starts_from_the_shipped_base_checkpoint_else_retrains_it_
     assert checkpoint.list_checkpoints(base_results)  # shipped again
     runner.run_study(ON_BASE, options, log=lambda message: None)  # weights there now: nothing retrained
     assert len(trainings) == 3
+    # retrained on another build: the base is not the recorded one, and no study mixes the two
+    (base_results / runner.REBUILD_FILE).write_text(json.dumps({**check, "identical": check["trials"] - 1}))
+    with pytest.raises(StudyError, match="not the base its results record"):
+        runner.run_study(ON_BASE, options, log=lambda message: None)
 
 
 def test_the_estimate_prices_an_ap_ft_step_below_a_full_ft_step():

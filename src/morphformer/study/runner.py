@@ -683,6 +683,24 @@ def check_rebuild(job: Job, recorded: dict[results.TrialKey, TrialResult], execu
     )
 
 
+def refuse_another_base(study: Study, base_job: Job) -> None:
+    """A base retrained here that is not the recorded one (`rebuilt.json`) would mix two bases in one
+    study's results: refused, with the way out."""
+    path = base_job.results_dir / REBUILD_FILE
+    if not path.is_file():
+        return
+    check = json.loads(path.read_text())
+    if check["identical"] < check["trials"]:
+        recorded = check.get("recorded_machine") or {}
+        raise StudyError(
+            f"study {study.name}: its base {base_job.study.name} ({base_job.label}) was retrained here and is not the base its "
+            f"results record: {check['identical']} of {check['trials']} final trials identical ({path}). Its results and every "
+            f"study's on it were made with the other weights (on {recorded.get('cpu')}, torch {recorded.get('torch')}, "
+            f"mujoco {recorded.get('mujoco')}); move {base_job.results_dir.parent.parent} and those studies' results aside to "
+            f"record them anew here, or run on that machine and build"
+        )
+
+
 def check_budget(study: Study, options: RunOptions) -> None:
     if not study.budget.calibrated and not options.allow_uncalibrated:
         raise StudyError(
@@ -713,6 +731,8 @@ def run_study(
         if base_runs.conditions and not all(is_ready(job) for job in plan(base, base_runs)):
             log(f"study {study.name} fine-tunes from {base.name}, which is not finished here: running it first")
             run_study(base, base_runs, log, progress_stream)
+        for job in plan(base, base_runs):
+            refuse_another_base(study, job)
     if is_base(study):
         for job in jobs:
             restore_checkpoint(job, log)
