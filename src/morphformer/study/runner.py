@@ -674,11 +674,11 @@ def check_rebuild(job: Job, recorded: dict[results.TrialKey, TrialResult], execu
     write_atomic(job.results_dir / REBUILD_FILE, json.dumps(report, indent=1) + "\n")
     verdict = (
         "the same weights as recorded"
-        if not differ
+        if report["identical"] == len(again)
         else "NOT the recorded base: studies fine-tuned from it here start from another base than its results describe"
     )
     log(
-        f"{job.label}: retrained weights at step {step}: {report['same_success']} of {len(again)} trials as recorded "
+        f"{job.label}: retrained weights at step {step}: {report['identical']} of {len(again)} trials as recorded "
         f"({report['retrained_successes']} vs {report['recorded_successes']} successes): {verdict} -> {job.results_dir / REBUILD_FILE}"
     )
 
