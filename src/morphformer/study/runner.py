@@ -543,23 +543,33 @@ def remaining_units(job: Job) -> dict[str, int]:
     return {"train": max(0, steps), "trial": sum(len(seeds) for _, _, seeds in blocks)}
 
 
+def _copy_step(source: Path, target: Path) -> None:
+    """A checkpoint step folder copied whole: into `<target>.tmp`, then renamed, so `list_checkpoints`
+    never lists a half-copied one."""
+    import shutil
+
+    from morphformer.train.checkpoint import TMP_SUFFIX
+
+    tmp = target.with_name(target.name + TMP_SUFFIX)
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(source, tmp)
+    tmp.rename(target)
+
+
 def ship_checkpoint(job: Job) -> Path | None:
     """Mirrors a base run's latest checkpoint into `<results>/checkpoints/step_N/` (the one shipped
     before removed once the copy is whole): the results travel with the code, so a fresh clone starts
     the studies on the base from it, or resumes the base's training there, instead of from scratch."""
     import shutil
 
-    from morphformer.train.checkpoint import TMP_SUFFIX, list_checkpoints
+    from morphformer.train.checkpoint import list_checkpoints
 
     found = list_checkpoints(job.config.run_dir)
     if not found:
         return None
     target = job.results_dir / "checkpoints" / found[-1].name
     if not target.is_dir():
-        tmp = target.with_name(target.name + TMP_SUFFIX)
-        shutil.rmtree(tmp, ignore_errors=True)
-        shutil.copytree(found[-1], tmp)
-        tmp.rename(target)
+        _copy_step(found[-1], target)
     for old in list_checkpoints(job.results_dir):
         if old != target:
             shutil.rmtree(old)
@@ -568,19 +578,13 @@ def ship_checkpoint(job: Job) -> Path | None:
 
 def restore_checkpoint(job: Job, log: Callable[[str], None]) -> None:
     """A base run with no checkpoint here starts from its shipped one (`ship_checkpoint`)."""
-    import shutil
-
-    from morphformer.train.checkpoint import TMP_SUFFIX, list_checkpoints
+    from morphformer.train.checkpoint import list_checkpoints
 
     shipped = list_checkpoints(job.results_dir)
     if not shipped or list_checkpoints(job.config.run_dir):
         return
-    target = Path(job.config.run_dir) / "checkpoints" / shipped[-1].name
-    tmp = target.with_name(target.name + TMP_SUFFIX)
-    shutil.rmtree(tmp, ignore_errors=True)
-    shutil.copytree(shipped[-1], tmp)
-    tmp.rename(target)
-    log(f"{job.label}: its checkpoint {target.name} restored from {shipped[-1]}")
+    _copy_step(shipped[-1], Path(job.config.run_dir) / "checkpoints" / shipped[-1].name)
+    log(f"{job.label}: its checkpoint {shipped[-1].name} restored from {shipped[-1]}")
 
 
 def _train(job: Job, index: int, executor: Executor, progress: StudyProgress, log: Callable[[str], None]) -> None:
@@ -646,19 +650,13 @@ def check_rebuild(job: Job, recorded: dict[results.TrialKey, TrialResult], execu
     """Re-runs the final step's trials of retrained weights and compares them, trial for trial, with
     the recorded ones; writes `rebuilt.json`. The same build on the same machine gives the same
     trials; another CPU or library build retrains a different base (docs/design/study.md)."""
-    step, trials = job.points[-1]
+    step = job.points[-1][0]
     again: dict[results.TrialKey, TrialResult] = {}
 
     def on_block(block: Block, found: list[TrialResult]) -> None:
         again.update({(block[0], *block[1], trial.seed): trial for trial in found})
 
-    size = job.study.evaluation.block
-    blocks = [
-        (step, task, tuple(range(start, min(start + size, trials))))
-        for task in job.tasks
-        for start in range(0, trials, size)
-    ]
-    executor.evaluate(job, blocks, on_block)
+    executor.evaluate(job, [block for block in blocks_to_run(job, {}) if block[0] == step], on_block)
     differ = sorted(key for key, trial in again.items() if recorded[key].success != trial.success)
     report = {
         "step": step,
