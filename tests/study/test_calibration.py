@@ -1,4 +1,5 @@
-"""`study calibrate`: the reference's plateau (Fisher per task and per robot between the last two curve points),
+"""`study calibrate`: the reference's plateau (McNemar per task and per robot between the last two curve points,
+on the same scenes),
 the ceiling, and the seeds the between-seed SD asks for."""
 
 import json
@@ -25,14 +26,22 @@ STUDY = Study(
 
 
 def _result(task, successes, trials=100):
-    return TaskResult(*task, tuple(TrialResult(s, s < successes, None, 5) for s in range(trials)), 8)
+    """Scenes 0..n-1 succeed, or those of `successes` where it is a range."""
+    scenes = range(successes) if isinstance(successes, int) else successes
+    return TaskResult(*task, tuple(TrialResult(s, s in scenes, None, 5) for s in range(trials)), 8)
 
 
 def _write(out, seed, points, condition="baseline"):
-    """points: [(step, {task: successes of 100})]."""
+    """points: [(step, {task: successes of 100, a range of succeeding scenes, or a TaskResult})]."""
     header = {"study": STUDY.name, "condition": condition, "seed": seed, "trials": 100, "curve_trials": 100}
-    rows = [(step, {task: _result(task, n) for task, n in counts.items()}) for step, counts in points]
-    results.write_summary(results.seed_dir(out, condition, seed) / results.SUMMARY_FILE, header, rows)
+    rows = [
+        (step, {task: n if isinstance(n, TaskResult) else _result(task, n) for task, n in counts.items()})
+        for step, counts in points
+    ]
+    run_dir = results.seed_dir(out, condition, seed)
+    results.write_summary(run_dir / results.SUMMARY_FILE, header, rows)
+    trials = {(step, *task, t.seed): t for step, found in rows for task, r in found.items() for t in r.trials}
+    results.write_trials(run_dir / results.TRIALS_FILE, trials)
 
 
 def test_a_flat_curve_is_at_its_plateau_and_the_seed_sd_sizes_the_study(tmp_path):
@@ -74,19 +83,51 @@ def test_a_rising_task_is_not_a_plateau_and_a_high_one_asks_for_less_data(tmp_pa
     assert result["plateau"]["tasks"]["panda/can_in_mug"]["p"] >= 0.05
     assert result["near_ceiling"] and "between_seed_sd" not in result  # one seed: no SD
     text = describe(result, STUDY)
-    assert "Not at its plateau: panda/cube_in_bowl 60.0 -> 85.0 %" in text
+    assert "Not at its plateau: panda/cube_in_bowl 60.0 -> 85.0 % on 100 scenes" in text
     assert "shrink the data subset" in text and "One seed" in text
 
 
 def test_a_rise_spread_over_a_robots_tasks_is_not_a_plateau(tmp_path):
-    """Each of four tasks rises 10 points, too little to show in 100 trials alone (p ~ 0.2); the
-    robot's 400 pooled trials show it (60 -> 70 %, p < 0.01): the 80k sim_base's Panda case."""
+    """Each of four tasks rises 10 points (10 scenes lost, 20 won), too little to show in 100 scenes
+    alone (p ~ 0.1); the robot's 400 pooled scenes show it (60 -> 70 %, p < 0.01): the 80k
+    sim_base's Panda case."""
     tasks = [("panda", name) for name in ("cube_in_bowl", "can_in_mug", "ball_in_bin", "lime_in_bowl")]
-    _write(tmp_path, 0, [(10, dict.fromkeys(tasks, 60)), (20, dict.fromkeys(tasks, 70))])
+    _write(tmp_path, 0, [(10, dict.fromkeys(tasks, range(60))), (20, dict.fromkeys(tasks, range(10, 80)))])
     found = calibrate(STUDY, tmp_path)["plateau"]
     assert all(t["p"] >= 0.05 for t in found["tasks"].values())
     assert found["robots"]["panda"]["p"] < 0.01 and not found["at_plateau"]
-    assert "Not at its plateau: panda 60.0 -> 70.0 %" in describe(calibrate(STUDY, tmp_path), STUDY)
+    assert "Not at its plateau: panda 60.0 -> 70.0 % on 400 scenes" in describe(calibrate(STUDY, tmp_path), STUDY)
+
+
+def test_the_plateau_compares_the_same_scenes_not_the_final_steps_other_ones(tmp_path):
+    """The last point runs 300 trials, the one before 100 (the first 100 scenes). Scenes 100-299
+    are easier here: pooled, the SR rises 70 -> 90 %; on the 100 scenes both ran, nothing moved
+    (the droid_variants_apft calibration's can_in_mug, 2026-12-24)."""
+    final = _result(CUBE, [*range(70), *range(100, 300)], trials=300)
+    _write(tmp_path, 0, [(10, {CUBE: 70}), (20, {CUBE: final})])
+    found = calibrate(STUDY, tmp_path)["plateau"]
+    cube = found["tasks"]["panda/cube_in_bowl"]
+    assert found["at_plateau"] and found["steps"] == [10, 20]
+    assert (cube["scenes"], cube["before"], cube["last"], cube["up"], cube["down"], cube["p"]) == (
+        100,
+        0.7,
+        0.7,
+        0,
+        0,
+        1,
+    )
+
+
+def test_mcnemar_counts_the_scenes_that_changed_in_each_seeds_run(tmp_path):
+    """Seed 0 wins 6 scenes and loses 1, seed 1 wins 4 and loses 1: p is the binomial test of 10 of
+    12 discordant pairs (scipy), whatever each seed's SR."""
+    from scipy import stats
+
+    _write(tmp_path, 0, [(10, {CUBE: range(1, 51)}), (20, {CUBE: range(2, 57)})])
+    _write(tmp_path, 1, [(10, {CUBE: range(1, 31)}), (20, {CUBE: range(2, 35)})])
+    cube = calibrate(STUDY, tmp_path)["plateau"]["tasks"]["panda/cube_in_bowl"]
+    assert (cube["scenes"], cube["up"], cube["down"]) == (200, 10, 2)
+    assert cube["p"] == pytest.approx(stats.binomtest(10, 12).pvalue)
 
 
 def test_the_command_writes_the_file_and_refuses_a_study_without_results(tmp_path, capsys, monkeypatch):

@@ -1,10 +1,13 @@
 """`morphformer study calibrate NAME`: what the reference condition's runs (alone) say about the
 study's budget, before any variant runs (docs/design/study.md, "Budget and calibration").
 
-- Plateau: the metric's last two curve points, each task's successes pooled over the seeds, are
-  within noise of each other: no task's, and no robot's (its tasks pooled), two-sided Fisher exact p
-  is below 0.05. Uncorrected for the number of tests, so it errs towards "train longer"; the robot
-  test catches a rise spread over tasks that each have too few curve trials to show it.
+- Plateau: the last two curve points are within noise of each other on the same scenes: the trial
+  seeds the earlier point evaluated, in every seed's run, paired with the same trials of the last
+  point (the final step has more trials; its other scenes can be easier or harder, which is not
+  training). No task's, and no robot's (its tasks pooled), two-sided McNemar exact p (a binomial
+  test of the discordant pairs) is below 0.05. Uncorrected for the number of tests, so it errs
+  towards "train longer"; the robot test catches a rise spread over tasks that each have too few
+  curve trials to show it.
 - Ceiling: a plateau above `CEILING` leaves variants no room; the fix is a smaller data subset
   (`Budget.subset`), not less training.
 - Seeds: the between-seed SD s of the metric at the final step, never taken below the SD the
@@ -20,7 +23,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,11 +31,12 @@ import numpy as np
 from scipy import stats
 
 from morphformer.errors import StudyError
-from morphformer.evaluate.stats import SuccessRate, pooled, wilson_interval
+from morphformer.evaluate.rollout import TrialResult
+from morphformer.evaluate.stats import SuccessRate, wilson_interval
 from morphformer.files import write_atomic
 from morphformer.study.definitions import Study
 from morphformer.study.report import load_summaries, metric_value, pooled_curve
-from morphformer.study.results import read_curve
+from morphformer.study.results import TRIALS_FILE, TrialKey, read_curve, read_trials, seed_dir
 from morphformer.study.verdicts import TARGET_MDE, minimum_detectable_effect, seeds_for
 
 CALIBRATION_FILE = "calibration.json"
@@ -40,22 +44,41 @@ PLATEAU_P = 0.05
 CEILING = 0.85  # a plateau above this is "near 100 %": shrink the subset
 
 
-def _fisher(last: SuccessRate, before: SuccessRate) -> dict:
-    table = [[last.successes, last.trials - last.successes], [before.successes, before.trials - before.successes]]
-    return {"last": last.sr, "before": before.sr, "p": float(stats.fisher_exact(table).pvalue)}
+def _mcnemar(pairs: Sequence[tuple[bool, bool]]) -> dict:
+    """(earlier, last) successes of the same scenes: both SRs and McNemar's exact two-sided p."""
+    up = sum(last and not before for before, last in pairs)
+    down = sum(before and not last for before, last in pairs)
+    return {
+        "before": sum(before for before, _ in pairs) / len(pairs),
+        "last": sum(last for _, last in pairs) / len(pairs),
+        "scenes": len(pairs),
+        "up": up,
+        "down": down,
+        "p": float(stats.binomtest(up, up + down).pvalue) if up + down else 1.0,
+    }
 
 
-def plateau(last: Mapping[tuple[str, str], SuccessRate], before: Mapping[tuple[str, str], SuccessRate]) -> dict:
-    """Fisher's exact test between the last two curve points (pooled over seeds), per task and per
-    robot (its tasks' trials pooled)."""
-    shared = [t for t in last if t in before]  # in the curve's task order, the same on every run
-    tasks = {"/".join(task): _fisher(last[task], before[task]) for task in shared}
+def plateau(runs: Sequence[Mapping[TrialKey, TrialResult]], last: int, before: int) -> dict:
+    """McNemar between steps `before` and `last` on the scenes both evaluated, each seed's run paired
+    with itself, per task and per robot (its tasks' pairs pooled)."""
+    pairs: dict[tuple[str, str], list[tuple[bool, bool]]] = {}
+    for run in runs:
+        for (step, *task, scene), trial in run.items():
+            later = run.get((last, *task, scene))
+            if step == before and later is not None:
+                pairs.setdefault(tuple(task), []).append((trial.success, later.success))
+    tasks = {"/".join(task): _mcnemar(found) for task, found in pairs.items()}
     robots = {
-        robot: _fisher(*(pooled(r[t] for t in shared if t[0] == robot) for r in (last, before)))
-        for robot in dict.fromkeys(robot for robot, _ in shared)
+        robot: _mcnemar([pair for task, found in pairs.items() if task[0] == robot for pair in found])
+        for robot in dict.fromkeys(robot for robot, _ in pairs)
     }
     tests = [*tasks.values(), *robots.values()]
-    return {"tasks": tasks, "robots": robots, "at_plateau": bool(tasks) and all(t["p"] >= PLATEAU_P for t in tests)}
+    return {
+        "steps": [before, last],
+        "tasks": tasks,
+        "robots": robots,
+        "at_plateau": bool(tasks) and all(t["p"] >= PLATEAU_P for t in tests),
+    }
 
 
 def trial_sd(rates: Mapping[tuple[str, str], SuccessRate], metric: str) -> float:
@@ -94,7 +117,8 @@ def calibrate(study: Study, out: Path) -> dict[str, Any]:
         "seeds": sorted(seeds),
         "curve": curve,
     }
-    result["plateau"] = plateau(points[-1][1], points[-2][1]) if len(points) >= 2 else None
+    runs = [read_trials(seed_dir(out, reference.name, seed) / TRIALS_FILE) for seed in sorted(seeds)]
+    result["plateau"] = plateau(runs, points[-1][0], points[-2][0]) if len(points) >= 2 else None
     final = [metric_value(seed_curve[-1][1], metric) for seed_curve in curves]
     result["final"] = float(np.mean(final))
     result["near_ceiling"] = result["final"] > CEILING
@@ -114,6 +138,10 @@ def calibrate(study: Study, out: Path) -> dict[str, Any]:
     return result
 
 
+def _moved(name: str, test: Mapping[str, Any]) -> str:
+    return f"{name} {100 * test['before']:.1f} -> {100 * test['last']:.1f} % on {test['scenes']} scenes (p = {test['p']:.3g})"
+
+
 def describe(result: Mapping[str, Any], study: Study) -> str:
     """The calibration in sentences: the curve, the plateau verdict, the ceiling and the seeds."""
     metric = result["metric"]
@@ -130,14 +158,13 @@ def describe(result: Mapping[str, Any], study: Study) -> str:
         rising = {name: t for name, t in tests.items() if t["p"] < PLATEAU_P}
         if found["at_plateau"]:
             lines.append(
-                f"At its plateau: no task's or robot's last two points differ (Fisher exact p >= {PLATEAU_P} "
-                "for every task and every robot's pooled tasks)."
+                f"At its plateau: on the same scenes, no task's or robot's last two points differ (McNemar "
+                f"exact p >= {PLATEAU_P} for every task and every robot's pooled tasks; "
+                + ", ".join(_moved(name, t) for name, t in found["robots"].items())
+                + ")."
             )
         else:
-            moved = ", ".join(
-                f"{name} {100 * t['before']:.1f} -> {100 * t['last']:.1f} % (p = {t['p']:.3g})"
-                for name, t in rising.items()
-            )
+            moved = ", ".join(_moved(name, t) for name, t in rising.items())
             lines.append(f"Not at its plateau: {moved}. Train longer (more train_steps), then calibrate again.")
     if result["near_ceiling"]:
         lines.append(
