@@ -565,8 +565,15 @@ DROID_VARIANTS_APFT = Study(
     name="droid_variants_apft",
     title="Single-embodiment results on DROID under the paper's protocol (pretrained base, AP-FT, 1/8 of the data)",
     conditions=(*_paper_rows("sim_panda", _DROID_ROWS), *_blind_rows("sim_panda")),
-    budget=_PROTOCOL_PLACEHOLDER,
-    seeds=6,
+    budget=replace(
+        _PROTOCOL_PLACEHOLDER,
+        calibrated=True,
+        note="Chosen on the baseline alone (3 seeds, AP-FT from the 160k sim_base, 2026-12-23/24; calibration.json): "
+        "Avg 69.0 / 75.3 / 75.4 / 79.5 % at 4k / 8k / 12k / 16k, at its plateau (12k -> 16k on the same 900 scenes "
+        "75.4 -> 78.1 %, McNemar p = 0.062; every task p >= 0.30), below the 85 % ceiling; between-seed SD 0.7 "
+        "points, the trials' own 1.3 used instead: 3 seeds for a 7-point MDE",
+    ),
+    seeds=3,
     overrides=("--finetune=apft",),
     base="sim_base",
     claims=DROID_VARIANTS.claims,
