@@ -141,3 +141,11 @@ def test_the_command_writes_the_file_and_refuses_a_study_without_results(tmp_pat
     _write(tmp_path, 0, [(10, {CUBE: 50}), (20, {CUBE: 50})])
     assert main(["study", "calibrate", "tiny", "--out", str(tmp_path)]) == 0
     assert json.loads((tmp_path / CALIBRATION_FILE).read_text())["plateau"]["at_plateau"]
+
+
+def test_without_trial_files_there_is_no_plateau_test_and_it_says_why(tmp_path):
+    _write(tmp_path, 0, [(10, {CUBE: 50}), (20, {CUBE: 90})])
+    (results.seed_dir(tmp_path, "baseline", 0) / results.TRIALS_FILE).unlink()
+    result = calibrate(STUDY, tmp_path)
+    assert not result["plateau"]["at_plateau"] and result["plateau"]["tasks"] == {}
+    assert "No plateau test: no scene has trials at both 10 and 20" in describe(result, STUDY)

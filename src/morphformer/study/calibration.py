@@ -153,6 +153,12 @@ def describe(result: Mapping[str, Any], study: Study) -> str:
     found = result["plateau"]
     if found is None:
         lines.append("One curve point only: give the budget curve_points >= 2 to test for a plateau.")
+    elif not found["tasks"]:
+        before, last = found["steps"]
+        lines.append(
+            f"No plateau test: no scene has trials at both {before} and {last} (the seeds' {TRIALS_FILE} are missing "
+            "or hold other steps); run the reference again to record them."
+        )
     else:
         tests = {**found["tasks"], **found["robots"]}
         rising = {name: t for name, t in tests.items() if t["p"] < PLATEAU_P}
