@@ -64,8 +64,8 @@ def plateau(runs: Sequence[Mapping[TrialKey, TrialResult]], last: int, before: i
     pairs: dict[tuple[str, str], list[tuple[bool, bool]]] = {}
     for run in runs:
         for (step, *task, scene), trial in run.items():
-            later = run.get((last, *task, scene))
-            if step == before and later is not None:
+            later = run.get((last, *task, scene)) if step == before else None
+            if later is not None:
                 pairs.setdefault(tuple(task), []).append((trial.success, later.success))
     tasks = {"/".join(task): _mcnemar(found) for task, found in pairs.items()}
     robots = {
