@@ -4,16 +4,19 @@ Each command module defines `add_arguments(parser)` and `run(args) -> int` (and 
 argv)` where it reads more than its flags: `train`'s config overrides). Only the module of
 the command being run is imported, so `morphformer embodiment show` never pays for torch's import.
 User errors (`MorphformerError`) become one line on stderr and exit status 2; so do argparse's
-own errors (a missing or malformed flag) and a negative `--seed` of any command. A training run
-stopped by SIGINT/SIGTERM (it saved a checkpoint first) exits 128 + the signal's number, as a
-shell reports a killed command.
+own errors (a missing or malformed flag) and a negative `--seed` of any command. SIGINT/SIGTERM
+stop any command with one `stopped: ...` line and exit 128 + the signal's number, as a shell reports
+a killed command: a training run saves a checkpoint first; elsewhere SIGTERM unwinds like Ctrl-C, so
+staged output is removed and worker processes are shut down, not orphaned.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 
 from morphformer.errors import MorphformerError, TrainingStopped
 
@@ -74,6 +77,15 @@ def check_common(args: argparse.Namespace) -> None:
         raise ConfigError(f"--seed {seed}: seeds must be >= 0; give 0 or a positive integer")
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM outside training: raised where the process is, so it unwinds like Ctrl-C (cleanup
+    in `finally` and `except BaseException` blocks runs) instead of dying on Python's default."""
+
+
+def _raise_terminated(number, frame) -> None:
+    raise Terminated
+
+
 def _top_level_help() -> str:
     width = max(map(len, COMMANDS))
     lines = ["usage: morphformer <command> [options]", "", "commands:"]
@@ -103,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
         args = module.parse_args(parser, rest) if hasattr(module, "parse_args") else parser.parse_args(rest)
     except SystemExit as exit_:  # --help (0) or a bad flag (2, its line already printed)
         return exit_.code if isinstance(exit_.code, int) else 2
+    # training installs its own handler, then restores this one; handlers are for the main thread only
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         check_common(args)
         return int(module.run(args) or 0)
@@ -112,9 +127,13 @@ def main(argv: list[str] | None = None) -> int:
     except MorphformerError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as interrupt:
+        number = signal.SIGTERM if isinstance(interrupt, Terminated) else signal.SIGINT
+        print(f"stopped: {number.name} before `{name}` finished", file=sys.stderr)
+        return 128 + number
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -269,6 +269,28 @@ def test_killed_collect_leaves_no_loadable_dataset(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["ds"]
 
 
+def test_sigterm_mid_collect_says_so_removes_its_staging_and_stops_its_workers(tmp_path):
+    out = tmp_path / "ds"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    command = [sys.executable, "-m", "morphformer.cli", *_collect(out, "--workers", "2", episodes=1000)]
+    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    staging = tmp_path / f".ds{STAGING_MARKER}{process.pid}"
+    deadline = time.monotonic() + 90
+    while not list(staging.glob("dataset/data/*/*.parquet")) and time.monotonic() < deadline:
+        assert process.poll() is None, "collect exited before it was stopped: " + process.stderr.read()[-500:]
+        time.sleep(0.2)
+    workers = Path(f"/proc/{process.pid}/task/{process.pid}/children").read_text().split()
+    assert workers, "collect --workers 2 started no worker processes"
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=60) == 128 + signal.SIGTERM
+    assert process.stderr.read().strip().splitlines()[-1] == "stopped: SIGTERM before `collect` finished"
+    assert list(tmp_path.iterdir()) == []  # no dataset, and no staging dir left for the next run to sweep
+    deadline = time.monotonic() + 30
+    while any(Path(f"/proc/{pid}").exists() for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(Path(f"/proc/{pid}").exists() for pid in workers), "worker processes outlived collect"
+
+
 @pytest.mark.parametrize(
     ("embodiment", "task", "mode"), [("panda", "cube_in_bowl", "velocity"), ("so101", "orange_on_plate", "absolute")]
 )
