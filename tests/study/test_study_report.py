@@ -118,7 +118,12 @@ def test_the_baselines_calibration_run_is_kept_and_said_so_and_any_other_early_r
 
 def test_the_report_says_which_machine_each_run_was_made_on(tmp_path):
     here = results.machine()
-    assert set(here) == {"cpu", "cores", "python", "torch", "mujoco"} and here["cpu"] and here["cores"] >= 1
+    assert (
+        set(here) == {"cpu", "cores", "torch_threads", "python", "torch", "mujoco"}
+        and here["cpu"]
+        and here["cores"] >= 1
+    )
+    assert here["torch_threads"] >= 1
     _write_seed(tmp_path / "one", "baseline", 0, 2, machine=here)
     _write_seed(tmp_path / "one", "kt", 0, 3, machine=here)
     text = write_report(STUDY, tmp_path / "one").read_text()

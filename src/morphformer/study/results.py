@@ -95,8 +95,9 @@ def task_results(
 
 
 def machine() -> dict[str, Any]:
-    """The CPU, core count and library versions a run was made with: one config gives different
-    successes on another CPU (MuJoCo's contacts and float rounding differ), so results say where."""
+    """The CPU, core count, torch's thread count and library versions a run was made with: one
+    config gives different successes on another CPU (MuJoCo's contacts and float rounding differ),
+    and different weights with another thread count (the order of float sums), so results say where."""
     import mujoco
     import torch
 
@@ -109,6 +110,7 @@ def machine() -> dict[str, Any]:
     return {
         "cpu": cpu,
         "cores": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
         "python": platform.python_version(),
         "torch": torch.__version__,
         "mujoco": mujoco.__version__,
