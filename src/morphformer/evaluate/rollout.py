@@ -354,13 +354,16 @@ def evaluate_policy(
                 policies[condition[0]] if is_loader else policy, condition, seeds, config, envs
             )
     else:
-        with ProcessPoolExecutor(config.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pool = ProcessPoolExecutor(config.workers, mp_context=multiprocessing.get_context("spawn"))
+        try:
             futures = [
                 (c, pool.submit(_worker, policy, c, shard, config, envs)) for c, shard in shards(conditions, config)
             ]
             trials = {c: [] for c in conditions}
             for c, future in futures:
                 trials[c].extend(future.result())
+        finally:  # stopped (Ctrl-C, SIGTERM) or failed: the shards not started yet are not run
+            pool.shutdown(wait=True, cancel_futures=True)
     return task_results(trials, config.replan_steps)
 
 
