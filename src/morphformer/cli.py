@@ -18,7 +18,7 @@ import signal
 import sys
 import threading
 
-from morphformer.errors import MorphformerError, TrainingStopped
+from morphformer.errors import MorphformerError, Terminated, TrainingStopped
 
 # command -> (module, one-line help). Sub-commands (`embodiment show`) are the module's business.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -75,11 +75,6 @@ def check_common(args: argparse.Namespace) -> None:
     seed = getattr(args, "seed", None)
     if isinstance(seed, int) and seed < 0:
         raise ConfigError(f"--seed {seed}: seeds must be >= 0; give 0 or a positive integer")
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM outside training: raised where the process is, so it unwinds like Ctrl-C (cleanup
-    in `finally` and `except BaseException` blocks runs) instead of dying on Python's default."""
 
 
 def _raise_terminated(number, frame) -> None:

@@ -37,6 +37,11 @@ class TrainingStopped(MorphformerError):
         self.signal_number = signal_number
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM outside training (`morphformer` installs the handler that raises it): raised where the
+    process is, so it unwinds like Ctrl-C, its cleanup running, instead of dying on Python's default."""
+
+
 class RequestError(MorphformerError):
     """A policy-server request that is not a valid observation (keys, shapes, dtypes, size)."""
 
