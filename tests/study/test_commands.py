@@ -41,6 +41,15 @@ def test_unknown_studies_and_bad_counts_are_one_error_line(capsys):
     assert capsys.readouterr().err.startswith("error: the following arguments are required")
 
 
+def test_lesions_of_a_study_not_trained_yet_is_one_error_line(tmp_path, capsys):
+    command = ["study", "lesions", "droid_variants_apft", "--work", str(tmp_path / "work"), "--out", str(tmp_path)]
+    assert main(command) == 2
+    assert capsys.readouterr().err.endswith(
+        f"error: kt seed 0: no final checkpoint {tmp_path}/work/kt/seed_0/checkpoints/step_00016000; "
+        "`morphformer study run droid_variants_apft` trains it\n"
+    )
+
+
 def test_report_of_a_corrupt_summary_is_one_error_line(tmp_path, capsys):
     path = tmp_path / "kt" / "seed_0" / "summary.json"
     path.parent.mkdir(parents=True)

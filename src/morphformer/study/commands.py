@@ -141,8 +141,9 @@ def _check_counts(args: argparse.Namespace) -> None:
         value = getattr(args, flag, None)
         if value is not None and value < 1:
             raise StudyError(f"--{flag.replace('_', '-')} must be >= 1, got {value}")
-    if args.ray_train_gpus is not None and args.ray_train_gpus < 0:
-        raise StudyError(f"--ray-train-gpus must be >= 0, got {args.ray_train_gpus}")
+    gpus = getattr(args, "ray_train_gpus", None)  # `run`'s flag; `lesions` has none
+    if gpus is not None and gpus < 0:
+        raise StudyError(f"--ray-train-gpus must be >= 0, got {gpus}")
 
 
 def run(args: argparse.Namespace) -> int:
