@@ -44,10 +44,9 @@ def test_unknown_studies_and_bad_counts_are_one_error_line(capsys):
 def test_lesions_of_a_study_not_trained_yet_is_one_error_line(tmp_path, capsys):
     command = ["study", "lesions", "droid_variants_apft", "--work", str(tmp_path / "work"), "--out", str(tmp_path)]
     assert main(command) == 2
-    assert capsys.readouterr().err.endswith(
-        f"error: kt seed 0: no final checkpoint {tmp_path}/work/kt/seed_0/checkpoints/step_00016000; "
-        "`morphformer study run droid_variants_apft` trains it\n"
-    )
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: no final checkpoint under {tmp_path / 'work'} for kt seed 0, kt_full seed 0, ")
+    assert err.endswith("; `morphformer study run droid_variants_apft` trains them\n") and err.count("\n") == 1
 
 
 def test_report_of_a_corrupt_summary_is_one_error_line(tmp_path, capsys):

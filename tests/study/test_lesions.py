@@ -222,6 +222,10 @@ def test_study_lesions_lesion_each_morphology_condition_and_the_report_shows_the
         "baseline seed 0: no morphology modules, nothing to lesion",
         f"kt_film seed 0: {path} is there already",
     ]
+    logged.clear()  # a run not trained to the end is skipped, with a line; the others are lesioned
+    assert lesions.run_study_lesions(STUDY, out, work, 2, (), options, logged.append) == [path]
+    final = work / "kt_film" / "seed_1" / checkpoint.parent.name / checkpoint.name
+    assert f"kt_film seed 1: not trained to the end yet (no {final}), skipped" in logged
 
     outcome = TaskResult("panda", "cube_in_bowl", (TrialResult(0, True, 1.0, 3),), 8)
     header = {"study": STUDY.name, "condition": "kt_film", "seed": 0, "trials": 1, "curve_trials": None}

@@ -415,21 +415,23 @@ def run_study_lesions(
     log: Callable[[str], None] = print,
 ) -> list[Path]:
     """lesions.json and .md of each morphology condition and seed, from its final checkpoint under
-    `work`, into `<out>/<condition>/seed_<k>/`; a file made with the same settings is kept."""
+    `work`, into `<out>/<condition>/seed_<k>/`; a file made with the same settings is kept. Runs not
+    trained to the end yet are skipped with a line (a study is lesioned as its runs finish); none
+    trained is an error."""
     from morphformer.study.runner import RunOptions, plan
     from morphformer.train.checkpoint import step_dir
 
     options = dataclasses.replace(options, evaluation=study.evaluation)
-    written = []
+    written, untrained = [], []
     for job in plan(study, RunOptions(out, work, seeds, study.budget.trials, conditions=conditions)):
         if not job.config.model.morphology.enabled:
             log(f"{job.label}: no morphology modules, nothing to lesion")
             continue
         checkpoint = step_dir(job.config.run_dir, job.config.steps)
         if not checkpoint.is_dir():
-            raise StudyError(
-                f"{job.label}: no final checkpoint {checkpoint}; `morphformer study run {study.name}` trains it"
-            )
+            log(f"{job.label}: not trained to the end yet (no {checkpoint}), skipped")
+            untrained.append(job.label)
+            continue
         path = job.results_dir / JSON_FILE
         if path.is_file() and read(path)["settings"] == options.settings():
             log(f"{job.label}: {path} is there already")
@@ -437,6 +439,10 @@ def run_study_lesions(
             log(f"{job.label}: lesions of {checkpoint}")
             path = write(job.results_dir, measure(checkpoint, job.tasks, options, log))
         written.append(path)
+    if untrained and not written:
+        raise StudyError(
+            f"no final checkpoint under {work} for {', '.join(untrained)}; `morphformer study run {study.name}` trains them"
+        )
     return written
 
 
