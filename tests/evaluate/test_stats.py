@@ -5,7 +5,7 @@ import math
 import pytest
 
 from morphformer.errors import ConfigError
-from morphformer.evaluate.stats import macro_sr, pooled, success_rate, wilson_interval
+from morphformer.evaluate.stats import macro_sr, mcnemar_p, pooled, success_rate, wilson_interval
 
 
 def wilson_by_hand(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -65,3 +65,9 @@ def test_no_trials_is_a_config_error():
         success_rate([])
     with pytest.raises(ConfigError):
         wilson_interval(5, 3)
+
+
+def test_mcnemar_is_the_exact_binomial_test_of_the_discordant_pairs():
+    assert mcnemar_p(0, 0) == 1.0
+    assert mcnemar_p(10, 0) == pytest.approx(2 * 0.5**10)
+    assert mcnemar_p(3, 3) == pytest.approx(1.0)

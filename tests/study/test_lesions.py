@@ -140,12 +140,6 @@ def test_a_lesion_that_does_not_apply_is_named_and_refused(batch):
         pass
 
 
-def test_mcnemar_is_the_exact_binomial_test_of_the_discordant_pairs():
-    assert lesions.mcnemar_p(0, 0) == 1.0
-    assert lesions.mcnemar_p(10, 0) == pytest.approx(2 * 0.5**10)
-    assert lesions.mcnemar_p(3, 3) == pytest.approx(1.0)
-
-
 @pytest.fixture(scope="module")
 def measured(checkpoint, tmp_path_factory):
     """`study lesions --checkpoint` of the tiny checkpoint: its lesions.json."""

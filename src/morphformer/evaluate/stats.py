@@ -28,6 +28,13 @@ def wilson_interval(successes: int, trials: int, confidence: float = CONFIDENCE)
     return float(ci.low), float(ci.high)
 
 
+def mcnemar_p(first_only: int, second_only: int) -> float:
+    """McNemar's exact test of paired trials (the same scenes under two conditions): the two-sided
+    binomial p of the discordant pairs, each condition succeeding where the other failed (1 without any)."""
+    pairs = first_only + second_only
+    return 1.0 if pairs == 0 else float(binomtest(first_only, pairs, 0.5).pvalue)
+
+
 @dataclass(frozen=True)
 class SuccessRate:
     """SR of one condition (a task, or several pooled) with its Wilson interval.

@@ -32,7 +32,7 @@ from scipy import stats
 
 from morphformer.errors import StudyError
 from morphformer.evaluate.rollout import TrialResult
-from morphformer.evaluate.stats import SuccessRate, wilson_interval
+from morphformer.evaluate.stats import SuccessRate, mcnemar_p, wilson_interval
 from morphformer.files import write_atomic
 from morphformer.study.definitions import Study
 from morphformer.study.report import load_summaries, metric_value, pooled_curve
@@ -54,7 +54,7 @@ def _mcnemar(pairs: Sequence[tuple[bool, bool]]) -> dict:
         "scenes": len(pairs),
         "up": up,
         "down": down,
-        "p": float(stats.binomtest(up, up + down).pvalue) if up + down else 1.0,
+        "p": mcnemar_p(up, down),
     }
 
 

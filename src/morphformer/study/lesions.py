@@ -33,6 +33,7 @@ import numpy as np
 from morphformer.errors import ConfigError, StudyError
 from morphformer.evaluate.rollout import Condition as Task
 from morphformer.evaluate.rollout import RolloutConfig, TrialResult
+from morphformer.evaluate.stats import mcnemar_p
 from morphformer.files import write_atomic
 from morphformer.study.definitions import Evaluation, Study
 
@@ -249,14 +250,6 @@ def closed_loop(policy: RobotPolicy, tasks: Sequence[Task], config: RolloutConfi
             )
             for task in tasks
         }
-
-
-def mcnemar_p(intact_only: int, lesion_only: int) -> float:
-    """McNemar's exact test: the two-sided binomial p of the discordant pairs (1 without any)."""
-    from scipy.stats import binomtest
-
-    pairs = intact_only + lesion_only
-    return 1.0 if pairs == 0 else float(binomtest(intact_only, pairs, 0.5).pvalue)
 
 
 def paired(intact: Sequence[TrialResult], lesion: Sequence[TrialResult]) -> dict[str, Any]:
