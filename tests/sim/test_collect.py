@@ -248,17 +248,23 @@ def test_ctrl_c_mid_collect_leaves_nothing_behind(tmp_path, monkeypatch):
     assert written and list(tmp_path.iterdir()) == []
 
 
+def _collect_until_an_episode_is_staged(out: Path, *extra: str, timeout: float) -> subprocess.Popen:
+    """`morphformer collect` of 1000 episodes into `out` in a subprocess, returned once an episode is
+    on disk in its staging dir, i.e. mid-way through a dataset that would load."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    command = [sys.executable, "-m", "morphformer.cli", *_collect(out, *extra, episodes=1000)]
+    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    staging = out.parent / f".{out.name}{STAGING_MARKER}{process.pid}"
+    deadline = time.monotonic() + timeout
+    while not list(staging.glob("dataset/data/*/*.parquet")) and time.monotonic() < deadline:
+        assert process.poll() is None, "collect exited before it was stopped: " + process.stderr.read()[-500:]
+        time.sleep(0.2)
+    return process
+
+
 def test_killed_collect_leaves_no_loadable_dataset(tmp_path):
     out = tmp_path / "ds"
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    command = [sys.executable, "-m", "morphformer.cli", *_collect(out, episodes=1000)]
-    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    staging = tmp_path / f".ds{STAGING_MARKER}{process.pid}"
-    deadline = time.monotonic() + 60
-    # kill it once an episode is on disk, i.e. mid-way through a dataset that would load
-    while not list(staging.glob("dataset/data/*/*.parquet")) and time.monotonic() < deadline:
-        assert process.poll() is None, "collect exited before it was killed"
-        time.sleep(0.2)
+    process = _collect_until_an_episode_is_staged(out, timeout=60)
     process.send_signal(signal.SIGKILL)
     process.wait(timeout=60)
     assert not out.exists()
@@ -270,15 +276,7 @@ def test_killed_collect_leaves_no_loadable_dataset(tmp_path):
 
 
 def test_sigterm_mid_collect_says_so_removes_its_staging_and_stops_its_workers(tmp_path):
-    out = tmp_path / "ds"
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    command = [sys.executable, "-m", "morphformer.cli", *_collect(out, "--workers", "2", episodes=1000)]
-    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    staging = tmp_path / f".ds{STAGING_MARKER}{process.pid}"
-    deadline = time.monotonic() + 90
-    while not list(staging.glob("dataset/data/*/*.parquet")) and time.monotonic() < deadline:
-        assert process.poll() is None, "collect exited before it was stopped: " + process.stderr.read()[-500:]
-        time.sleep(0.2)
+    process = _collect_until_an_episode_is_staged(tmp_path / "ds", "--workers", "2", timeout=90)
     workers = Path(f"/proc/{process.pid}/task/{process.pid}/children").read_text().split()
     assert workers, "collect --workers 2 started no worker processes"
     process.send_signal(signal.SIGTERM)
