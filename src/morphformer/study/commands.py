@@ -137,13 +137,11 @@ def list_table() -> str:
 def _check_counts(args: argparse.Namespace) -> None:
     from morphformer.errors import StudyError
 
-    for flag in ("seeds", "trials", "workers", "ray_train_cpus"):
-        value = getattr(args, flag, None)
-        if value is not None and value < 1:
-            raise StudyError(f"--{flag.replace('_', '-')} must be >= 1, got {value}")
-    gpus = getattr(args, "ray_train_gpus", None)  # `run`'s flag; `lesions` has none
-    if gpus is not None and gpus < 0:
-        raise StudyError(f"--ray-train-gpus must be >= 0, got {gpus}")
+    least = {"seeds": 1, "trials": 1, "workers": 1, "ray_train_cpus": 1, "ray_train_gpus": 0}
+    for flag, bound in least.items():
+        value = getattr(args, flag, None)  # not every action has every flag (`lesions` has no Ray ones)
+        if value is not None and value < bound:
+            raise StudyError(f"--{flag.replace('_', '-')} must be >= {bound}, got {value}")
 
 
 def run(args: argparse.Namespace) -> int:
