@@ -79,3 +79,67 @@ def test_smoke_runs_write_to_their_own_default_folder():
     from morphformer import quickstart
 
     assert quickstart.DEFAULT_OUT["smoke"] != quickstart.DEFAULT_OUT["full"]
+
+
+# The quickstart's side-by-side trainings under morphformer's SIGTERM handler, in a process of their own.
+_SIDE_BY_SIDE = """
+import signal, sys
+from morphformer import quickstart
+from morphformer.cli import _raise_terminated
+from morphformer.errors import TrainingStopped
+from morphformer.train.presets import load_config
+
+signal.signal(signal.SIGTERM, _raise_terminated)
+config = load_config(sys.argv[1])
+try:
+    quickstart._train_all({v: config.replace(output_dir=f"{sys.argv[2]}/{v}") for v in ("a", "b")}, 2, print)
+except TrainingStopped as stopped:
+    print(f"stopped: {stopped}", file=sys.stderr)
+    sys.exit(128 + stopped.signal_number)
+"""
+
+
+def test_sigterm_of_the_quickstart_alone_stops_its_side_by_side_trainings_with_a_checkpoint(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import yaml
+
+    from morphformer.embodiment import load_embodiment
+    from morphformer.testing.random_dataset import write_random_dataset
+    from morphformer.train.checkpoint import STEP_PREFIX, list_checkpoints
+
+    data = write_random_dataset(tmp_path / "panda", load_embodiment("panda").joint_names, episodes=2, frames=12)
+    config = tmp_path / "config.yaml"
+    config.write_text(
+        yaml.safe_dump(
+            {
+                "preset": "sim_tiny",
+                "datasets": [{"repo_id": "local/panda", "embodiment": "panda", "root": str(data)}],
+                "num_workers": 0,
+                "steps": 100_000,  # far more than it can take before it is stopped
+                "log_interval": 1,
+                "save_interval": 100_000,
+            }
+        )
+    )
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
+    command = [sys.executable, "-c", _SIDE_BY_SIDE, str(config), str(tmp_path / "runs")]
+    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    metrics = [tmp_path / "runs" / v / "metrics.jsonl" for v in ("a", "b")]
+    deadline = time.monotonic() + 180
+    while not all(m.is_file() and m.read_text() for m in metrics) and time.monotonic() < deadline:
+        assert process.poll() is None, "the trainings ended before they were stopped: " + process.stderr.read()[-500:]
+        time.sleep(0.2)
+    process.send_signal(signal.SIGTERM)  # to the quickstart's process only, as `kill PID` does
+    assert process.wait(timeout=120) == 128 + signal.SIGTERM
+    message = process.stderr.read().strip().splitlines()[-1]
+    assert message.startswith("stopped: SIGTERM during training: a at step "), message
+    for variant in ("a", "b"):
+        saved = list_checkpoints(tmp_path / "runs" / variant)
+        assert saved, f"{variant} saved no checkpoint"
+        step = int(saved[-1].name.removeprefix(STEP_PREFIX))
+        assert 0 < step < 100_000 and f"{variant} at step {step} of 100000: saved {saved[-1]}" in message

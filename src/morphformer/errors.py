@@ -36,6 +36,9 @@ class TrainingStopped(MorphformerError):
         super().__init__(message)
         self.signal_number = signal_number
 
+    def __reduce__(self):  # so a training worker process can hand it back to its parent
+        return type(self), (str(self), self.signal_number)
+
 
 class Terminated(KeyboardInterrupt):
     """SIGTERM outside training (`morphformer` installs the handler that raises it): raised where the

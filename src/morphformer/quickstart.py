@@ -22,14 +22,15 @@ import math
 import multiprocessing
 import os
 import shutil
+import signal
 import sys
 import time
 from collections.abc import Mapping
-from concurrent.futures import ProcessPoolExecutor, wait
+from concurrent.futures import Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
-from morphformer.errors import ConfigError
+from morphformer.errors import ConfigError, Terminated, TrainingStopped
 
 VARIANTS = ("baseline", "kt_mix_film")
 PROGRESS_SECONDS = 60  # how often side-by-side training reports its steps
@@ -254,12 +255,36 @@ def _train_all(configs: Mapping[str, object], processes: int, log: _Log) -> dict
         threads = max(1, (os.cpu_count() or 1) // processes)
         with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = {variant: pool.submit(_train_one, config, threads) for variant, config in configs.items()}
-            while wait(futures.values(), timeout=PROGRESS_SECONDS).not_done:
-                log("train " + ", ".join(_progress(variant, config) for variant, config in configs.items()))
+            try:
+                while wait(futures.values(), timeout=PROGRESS_SECONDS).not_done:
+                    log("train " + ", ".join(_progress(variant, config) for variant, config in configs.items()))
+            except Terminated:
+                _stop_side_by_side(futures)
             finished = {variant: future.result() for variant, future in futures.items()}
     for variant, (last, seconds) in finished.items():
         log(f"train {variant}: {steps} steps in {seconds:.0f} s -> {last}")
     return {variant: config.run_dir for variant, config in configs.items()}
+
+
+def _stop_side_by_side(futures: Mapping[str, Future]) -> None:
+    """A `kill` (SIGTERM) of this process alone: passes it on to the training workers, waits for each
+    to save the step it reached, then raises one TrainingStopped naming every run's checkpoint. (Ctrl-C
+    at a terminal reaches the workers already; a second signal to them would stop them at once.)"""
+    for worker in multiprocessing.active_children():
+        os.kill(worker.pid, signal.SIGTERM)
+    wait(futures.values())
+    lines = []
+    for variant, future in futures.items():
+        error = future.exception()
+        if error is None:
+            lines.append(f"{variant} had finished")
+        elif isinstance(error, TrainingStopped):
+            lines.append(f"{variant} {str(error).split('; ')[0].removeprefix('SIGTERM ')}")
+        else:  # stopped before its trainer had started: nothing of it was saved
+            lines.append(f"{variant} before its first step")
+    raise TrainingStopped(
+        "SIGTERM during training: " + "; ".join(lines) + " (a new quickstart trains afresh)", signal.SIGTERM
+    )
 
 
 def _progress(variant: str, config) -> str:
