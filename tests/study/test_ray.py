@@ -104,7 +104,8 @@ def test_study_run_ray_resumes_a_stopped_study_and_then_skips_it(on_ray, local, 
     written = (kt / results.SUMMARY_FILE).stat().st_mtime_ns
     assert main([*argv, "--trials", "4", "--ray"]) == 0
     assert (
-        "2 of 2 runs finished" in capsys.readouterr().out and (kt / results.SUMMARY_FILE).stat().st_mtime_ns == written
+        "2 of the 2 runs asked for finished" in capsys.readouterr().out
+        and (kt / results.SUMMARY_FILE).stat().st_mtime_ns == written
     )
 
 

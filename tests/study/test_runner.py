@@ -303,3 +303,15 @@ def test_the_estimate_prices_an_ap_ft_step_below_a_full_ft_step():
         jobs = runner.plan(study, runner.RunOptions(results.Path("results"), results.Path("runs"), 2, 10))
         assert runner.estimate(study, 2, 10)["train"] == pytest.approx(per_step * sum(j.config.steps for j in jobs))
     assert runner.COSTS.per_apft_train_step < runner.COSTS.per_train_step
+
+
+def test_the_time_left_prices_each_job_s_steps_by_its_fine_tuning():
+    from morphformer.study.definitions import DROID_VARIANTS, DROID_VARIANTS_APFT
+
+    options = runner.RunOptions(results.Path("results"), results.Path("runs"), 1, 10)
+    jobs = [runner.plan(DROID_VARIANTS_APFT, options)[0], runner.plan(DROID_VARIANTS, options)[0]]
+    left = runner.seconds_left(jobs, [{"train": 100, "trial": 3}, {"train": 10, "trial": 0}])
+    costs = runner.COSTS
+    assert left == pytest.approx(
+        {"train": 100 * costs.per_apft_train_step + 10 * costs.per_train_step, "trial": 3 * costs.per_trial}
+    )

@@ -24,7 +24,7 @@ import functools
 import json
 import multiprocessing
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
@@ -285,16 +285,25 @@ def data_needs(jobs: Sequence[Job]) -> dict[Task, DataNeed]:
     return needs
 
 
+def train_step_seconds(job: Job, costs: Costs = COSTS) -> float:
+    return costs.per_apft_train_step if job.config.finetune == "apft" else costs.per_train_step
+
+
 def estimate(study: Study, seeds: int, trials: int, costs: Costs = COSTS) -> dict[str, float]:
     """Seconds per stage of the whole study (nothing done yet), from the unit costs."""
     jobs = plan(study, RunOptions(Path("results"), Path("runs"), seeds, trials))
     return {
         "collect": costs.per_episode * study.budget.demos * len(data_needs(jobs)),
-        "train": sum(
-            job.config.steps * (costs.per_apft_train_step if job.config.finetune == "apft" else costs.per_train_step)
-            for job in jobs
-        ),
+        "train": sum(job.config.steps * train_step_seconds(job, costs) for job in jobs),
         "evaluate": costs.per_trial * sum(n * len(job.tasks) for job in jobs for _, n in job.points),
+    }
+
+
+def seconds_left(jobs: Sequence[Job], remaining: Sequence[Mapping[str, int]], costs: Costs = COSTS) -> dict[str, float]:
+    """Seconds of training and of trials the jobs' `remaining` units take, from the unit costs."""
+    return {
+        "train": sum(train_step_seconds(job, costs) * r["train"] for job, r in zip(jobs, remaining, strict=True)),
+        "trial": costs.per_trial * sum(r["trial"] for r in remaining),
     }
 
 
@@ -737,20 +746,20 @@ def run_study(
     whole = estimate(study, options.seeds, options.trials)
     todo = [i for i, job in enumerate(jobs) if not is_ready(job)]
     remaining = [remaining_units(job) if i in todo else {"train": 0, "trial": 0} for i, job in enumerate(jobs)]
-    left = COSTS.per_train_step * sum(r["train"] for r in remaining) + COSTS.per_trial * sum(
-        r["trial"] for r in remaining
-    )
+    left = seconds_left(jobs, remaining)
     log(
         f"study {study.name}: {len(jobs) // options.seeds} conditions x {options.seeds} seed(s), {study.budget.demos} demos per task, "
-        f"{study.budget.train_steps} steps, {options.trials} trials per task; estimated {format_duration(sum(whole.values()))} of CPU "
-        f"for the whole study (collect {format_duration(whole['collect'])}, train {format_duration(whole['train'])}, evaluate "
-        f"{format_duration(whole['evaluate'])}); {len(jobs) - len(todo)} of {len(jobs)} runs finished, about {format_duration(left)} left"
+        f"{study.budget.train_steps} steps, {options.trials} trials per task; all {len(study.conditions)} conditions at "
+        f"{options.seeds} seed(s) take about {format_duration(sum(whole.values()))} on the 2-core machine (collect "
+        f"{format_duration(whole['collect'])}, train {format_duration(whole['train'])}, evaluate {format_duration(whole['evaluate'])}); "
+        f"{len(jobs) - len(todo)} of the {len(jobs)} runs asked for finished, about {format_duration(sum(left.values()))} left"
     )
     needs = data_needs(
         [jobs[i] for i in todo if (remaining[i]["trial"] or weights_missing(jobs[i])) and needs_training(jobs[i])]
     )
     collect_datasets(needs, options.work, options.workers, log)
-    costs = {"train": COSTS.per_train_step, "trial": COSTS.per_trial}
+    steps_left = sum(r["train"] for r in remaining)
+    costs = {"train": left["train"] / steps_left if steps_left else COSTS.per_train_step, "trial": COSTS.per_trial}
     with StudyProgress(study.name, [job.label for job in jobs], remaining, costs, stream=progress_stream) as progress:
         executor.run_jobs(lambda i: run_job(jobs[i], i, executor, progress, log), todo)
     log(
