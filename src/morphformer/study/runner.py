@@ -46,14 +46,14 @@ Block = tuple[int, Task, tuple[int, ...]]  # (checkpoint step, task, trial seeds
 
 @dataclass(frozen=True)
 class Costs:
-    """Seconds of the whole 2-core machine per unit, measured on the AMD EPYC VM (2026-12-22, tiny
-    model, batch 32, state track): the 80k sim_base (Full-FT, 2 threads), two AP-FT calibration
-    runs side by side (1 thread each) and their trials on 2 workers. Estimates only; the running
-    study measures its own."""
+    """Seconds of the whole 2-core machine per unit, measured on the AMD EPYC VM (tiny model, batch
+    32, state track): the 80k sim_base (Full-FT, 2 threads, 2026-12-22); AP-FT as the studies run it,
+    one 2-thread process (16k steps in 15-19 min, droid_variants_apft and multi_embodiment_apft,
+    2026-12-24); trials on 2 workers. Estimates only; the running study measures its own."""
 
     per_episode: float = 0.7  # one expert demonstration collected, 2 worker processes
     per_train_step: float = 0.085  # Full-FT
-    per_apft_train_step: float = 0.04  # AP-FT: no backward pass through the frozen prefix
+    per_apft_train_step: float = 0.06  # AP-FT: no backward pass through the frozen prefix
     per_trial: float = 0.18  # one evaluation trial, its share of batched inference included
 
 
