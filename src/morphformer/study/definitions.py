@@ -586,8 +586,15 @@ MULTI_EMBODIMENT_APFT = Study(
         replace(c, overrides=_PAPER_KT, label=f"{c.label} (lin_swiglu_lin)") if "kt" in c.name else c
         for c in MULTI_EMBODIMENT.conditions
     ),
-    budget=_PROTOCOL_PLACEHOLDER,
-    seeds=6,
+    budget=replace(
+        _PROTOCOL_PLACEHOLDER,
+        calibrated=True,
+        note="Chosen on the baseline alone (mix_baseline, 3 seeds, AP-FT from the 160k sim_base, 2026-12-24; "
+        "calibration.json): Macro 66.5 / 73.9 / 77.9 / 82.0 % at 4k / 8k / 12k / 16k, at its plateau (12k -> 16k on the "
+        "same scenes: Panda 71.9 -> 74.0 %, p = 0.19; SO-101 84.0 -> 85.0 %, p = 0.73; every task p >= 0.05), below "
+        "the 85 % ceiling; between-seed SD 0.5 points, the trials' own 1.2 used instead: 3 seeds for a 7-point MDE",
+    ),
+    seeds=3,
     overrides=("--finetune=apft",),
     base="sim_base",
     paper_metric="Macro",
