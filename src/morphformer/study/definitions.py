@@ -594,7 +594,8 @@ MULTI_EMBODIMENT_APFT = Study(
         "same scenes: Panda 71.9 -> 74.0 %, p = 0.19; SO-101 84.0 -> 85.0 %, p = 0.73; every task p >= 0.05), below "
         "the 85 % ceiling; between-seed SD 0.5 points, the trials' own 1.2 used instead: 3 seeds for a 7-point MDE",
     ),
-    seeds=3,
+    # 4: the headline rows' 3 seeds measured a paired SD of 2.2 points, an MDE of 7.9 (report.md, 2026-12-24)
+    seeds=4,
     overrides=("--finetune=apft",),
     base="sim_base",
     paper_metric="Macro",
