@@ -3,6 +3,7 @@
 import json
 
 import pytest
+from train_helpers import write_config
 
 from morphformer.cli import main
 
@@ -106,26 +107,13 @@ def test_sigterm_of_the_quickstart_alone_stops_its_side_by_side_trainings_with_a
     import sys
     import time
 
-    import yaml
-
     from morphformer.embodiment import load_embodiment
     from morphformer.testing.random_dataset import write_random_dataset
     from morphformer.train.checkpoint import STEP_PREFIX, list_checkpoints
 
     data = write_random_dataset(tmp_path / "panda", load_embodiment("panda").joint_names, episodes=2, frames=12)
-    config = tmp_path / "config.yaml"
-    config.write_text(
-        yaml.safe_dump(
-            {
-                "preset": "sim_tiny",
-                "datasets": [{"repo_id": "local/panda", "embodiment": "panda", "root": str(data)}],
-                "num_workers": 0,
-                "steps": 100_000,  # far more than it can take before it is stopped
-                "log_interval": 1,
-                "save_interval": 100_000,
-            }
-        )
-    )
+    # far more steps than it can take before it is stopped
+    config = write_config(tmp_path / "config.yaml", {"panda": data}, steps=100_000, save_interval=100_000)
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
     command = [sys.executable, "-c", _SIDE_BY_SIDE, str(config), str(tmp_path / "runs")]
     process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)

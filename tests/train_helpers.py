@@ -1,4 +1,4 @@
-"""Helpers of the training tests: config files on the tiny preset and `morphformer` subprocesses."""
+"""Helpers of the tests: config files on the tiny preset and `morphformer` subprocesses."""
 
 import os
 import subprocess
