@@ -95,7 +95,10 @@ def test_one_seed_gives_no_verdict_but_the_point_estimate_and_trial_level_interv
     # two seeds each but only one in common: still no verdict, and the point estimate is that seed's
     left, right = rates(60, 62), {1: rates(0, 40)[1], 2: rates(0, 0, 41)[2]}
     verdict = judge(KT_OVER_BASELINE, left, right, margin=DELTA)
-    assert verdict.outcome == ONE_SEED and "+22.0 points at training seed 1" in sentence(verdict, LABELS)
+    text = sentence(verdict, LABELS)
+    assert verdict.outcome == ONE_SEED and "+22.0 points at training seed 1" in text
+    # the pooled rates cover the seed in common only, the same data and scenes for both
+    assert "Pooled over seed 1, trial-level precision only: 62.0 % [" in text and "(400/1000)." in text
     apart = judge(KT_OVER_BASELINE, {0: left[0]}, {2: right[2]}, margin=DELTA)
     assert apart.outcome == ONE_SEED and "+19.0 points pooled, no training seed in common" in sentence(apart, LABELS)
 
@@ -117,7 +120,8 @@ def test_the_sentence_gives_the_paired_difference_its_interval_sd_and_mde():
     assert "between-seed SD of the difference 12.2 points" in text
     assert f"MDE (80 % power) {100 * minimum_detectable_effect(d.sd, 2):.1f} points at 2 seeds" in text
     assert f"7 points would need {seeds_for(d.sd)}." in text
-    assert "Per seed 59.2 vs 53.2, 54.2 vs 65.4." in text and "(592/1000)" not in text and "(1134/2000)" in text
+    assert "Per seed 59.2 vs 53.2, 54.2 vs 65.4." in text and "(592/1000)" not in text
+    assert "Pooled over seeds 0, 1, trial-level precision only:" in text and "(1134/2000)" in text
 
 
 def test_a_comparison_is_worded_as_a_difference():

@@ -171,18 +171,21 @@ def _with_numbers(head: str, verdict: Verdict, labels: Mapping[str, str]) -> str
     missing = [labels[name] for name, rates in ((claim.left, verdict.left), (claim.right, verdict.right)) if not rates]
     if missing:
         return f"{head} ({', '.join(missing)} not run yet)."
-    a, b = pooled(verdict.left.values()), pooled(verdict.right.values())
-    trial_level = f"Pooled, trial-level precision only: {_rate(a)} vs {_rate(b)}."
+    # Pooled over the seeds both conditions ran, so that the two rates cover the same data and scenes.
+    common = sorted(set(verdict.left) & set(verdict.right))
+    a, b = (
+        pooled(rates[s] for s in common) if common else pooled(rates.values())
+        for rates in (verdict.left, verdict.right)
+    )
+    over = f"seed{'s' * (len(common) > 1)} {', '.join(map(str, common))}" if common else "each condition's seeds"
+    trial_level = f"Pooled over {over}, trial-level precision only: {_rate(a)} vs {_rate(b)}."
     name = f"{labels[claim.left]} minus {labels[claim.right]}"
     d = verdict.difference
     if d is None:  # at most one seed in common: its difference, else the pooled one
-        seed = next(iter(set(verdict.left) & set(verdict.right)), None)
-        point, where = (
-            (a.sr - b.sr, "pooled, no training seed in common")
-            if seed is None
-            else (verdict.left[seed].sr - verdict.right[seed].sr, f"at training seed {seed}, the only one in common")
+        where = (
+            f"at training seed {common[0]}, the only one in common" if common else "pooled, no training seed in common"
         )
-        return f"{head}. {name}: {_points(point)} points {where}. {trial_level}"
+        return f"{head}. {name}: {_points(a.sr - b.sr)} points {where}. {trial_level}"
     per_seed = ", ".join(f"{100 * verdict.left[s].sr:.1f} vs {100 * verdict.right[s].sr:.1f}" for s in d.seeds)
     return (
         f"{head}. {name}, paired over {d.n} seeds: {_points(d.mean)} points, 95 % CI [{_points(d.low)}, {_points(d.high)}]; "
