@@ -165,6 +165,7 @@ def test_the_report_says_how_much_the_seeds_vary_and_what_the_study_can_detect(t
     assert "Between-seed SD of pi0.5's Avg SR over its 3 seeds: 20.0 points" in text and "at most 15.5." in text
     # KT - pi0.5 = +30, +10, +50 (SD 20); KT + Mix-Mask - KT = 0, -20, 0 (SD 11.5): pooled sqrt((400 + 133.3) / 2)
     assert "Pooled SD of the 2 paired differences: 16.3 points (df 4)." in text
+    assert "paired t-test over 3 seeds has 80 % power" in text  # the seeds that ran, more than the design's 2
     assert "KT minus pi0.5, paired over 3 seeds: +30.0 points, 95 % CI [-19.7, +79.7]" in text
     assert "Per seed 50.0 vs 20.0, 70.0 vs 60.0, 90.0 vs 40.0." in text
     assert "trial-level precision only" in text.split("## Between")[0]  # the table's legend says so

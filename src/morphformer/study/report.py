@@ -233,7 +233,8 @@ def seed_variation(study: Study, rows: Mapping[str, SeedRates], judged: Sequence
     unique = {(frozenset((v.claim.left, v.claim.right)), v.claim.metric): v.difference for v in judged if v.difference}
     sd, df = pooled_sd(unique.values())
     if df:
-        n = min(d.n for d in unique.values())
+        # The design's seeds (more where more ran): what the study detects once every claim has them all.
+        n = max(study.seeds, *(d.n for d in unique.values()))
         lines.append(
             f"Pooled SD of the {len(unique)} paired differences: {100 * sd:.1f} points (df {df}). At that SD a "
             f"two-sided 5 % paired t-test over {n} seeds has 80 % power for effects of "
