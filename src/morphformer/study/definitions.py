@@ -594,7 +594,7 @@ MULTI_EMBODIMENT_APFT = Study(
         "same scenes: Panda 71.9 -> 74.0 %, p = 0.19; SO-101 84.0 -> 85.0 %, p = 0.73; every task p >= 0.05), below "
         "the 85 % ceiling; between-seed SD 0.5 points, the trials' own 1.2 used instead: 3 seeds for a 7-point MDE",
     ),
-    # 4: the headline rows' 3 seeds measured a paired SD of 2.2 points, an MDE of 7.9 (report.md, 2026-12-24)
+    # 4: the headline rows' 3 seeds measured a pooled paired SD of 2.2 points, an MDE of 7.2 (7.9 on the Panda claim)
     seeds=4,
     overrides=("--finetune=apft",),
     base="sim_base",
