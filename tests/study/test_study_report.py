@@ -4,6 +4,7 @@ studies, and a corrupt summary named as such."""
 import json
 
 import pytest
+from scipy import stats
 
 from morphformer.errors import StudyError
 from morphformer.evaluate.rollout import TaskResult, TrialResult
@@ -169,3 +170,15 @@ def test_the_report_says_how_much_the_seeds_vary_and_what_the_study_can_detect(t
     assert "KT minus pi0.5, paired over 3 seeds: +30.0 points, 95 % CI [-19.7, +79.7]" in text
     assert "Per seed 50.0 vs 20.0, 70.0 vs 60.0, 90.0 vs 40.0." in text
     assert "trial-level precision only" in text.split("## Between")[0]  # the table's legend says so
+    # KT > pi0.5 is the one claim of a direction (>= is a margin test); its interval crosses 0
+    assert "Of the 1 claim(s) of a direction with two seeds or more, chance alone would resolve about 0.1" in text
+    assert "None is resolved." in text
+
+
+def test_the_report_gives_each_resolved_claim_its_p_and_benjamini_hochberg_q(tmp_path):
+    for condition, successes in (("baseline", (2, 3, 4)), ("kt", (6, 8, 9))):
+        for seed, k in enumerate(successes):
+            _write_seed(tmp_path, condition, seed, k)
+    text = write_report(STUDY, tmp_path).read_text()
+    p = stats.ttest_1samp([0.4, 0.5, 0.5], 0.0).pvalue  # KT - pi0.5 per seed; q = p over the one claim
+    assert f"over those claims: KT > pi0.5 reproduced (p = {p:.2g}, q = {p:.2g})." in text

@@ -49,6 +49,7 @@ def test_the_interval_is_scipys_student_t_interval_of_the_paired_differences():
     reference = stats.ttest_1samp([0.10, 0.03, 0.02], 0.0).confidence_interval(0.95)
     assert (difference.low, difference.high) == pytest.approx((reference.low, reference.high))
     assert difference.mean == pytest.approx(0.05) and difference.sd == pytest.approx(math.sqrt(0.0019))
+    assert difference.p_value == pytest.approx(stats.ttest_1samp([0.10, 0.03, 0.02], 0.0).pvalue)
 
 
 def test_an_interval_above_zero_reproduces_a_strict_claim_and_below_zero_contradicts_it():

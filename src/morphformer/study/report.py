@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from morphformer.errors import StudyError
 from morphformer.evaluate.report import LATEX_ESCAPE, condition_label, latex_table_head, learning_curves, rank_marks
@@ -26,6 +27,8 @@ from morphformer.files import write_atomic
 from morphformer.study.definitions import AVG, Claim, Study
 from morphformer.study.results import SUMMARY_FILE, Curve, read_curve, read_summary
 from morphformer.study.verdicts import (
+    CONTRADICTED,
+    REPRODUCED,
     TARGET_MDE,
     Verdict,
     difference_sentence,
@@ -244,6 +247,31 @@ def seed_variation(study: Study, rows: Mapping[str, SeedRates], judged: Sequence
     return lines
 
 
+def chance_resolutions(judged: Sequence[Verdict], labels: Mapping[str, str]) -> list[str]:
+    """How many of the directional claims (`>`, `<`) chance alone would resolve at 5 % each, and the
+    Benjamini-Hochberg q (over those claims) of each one resolved: one verdict among many is weak evidence."""
+    tested = {(v.claim.left, v.claim.op, v.claim.right, v.claim.metric): v for v in judged}
+    tested = [v for v in tested.values() if v.difference and v.claim.op in (">", "<")]
+    if not tested:
+        return []
+    q = stats.false_discovery_control([v.difference.p_value for v in tested])
+    resolved = [
+        f"{labels[v.claim.left]} {v.claim.op} {labels[v.claim.right]} {v.outcome} (p = {v.difference.p_value:.2g}, "
+        f"q = {qv:.2g})"
+        for v, qv in zip(tested, q, strict=True)
+        if v.outcome in (REPRODUCED, CONTRADICTED)
+    ]
+    return [
+        f"Each verdict is its own 5 % test. Of the {len(tested)} claim(s) of a direction with two seeds or more, "
+        f"chance alone would resolve about {0.05 * len(tested):.1f} if no condition differed. "
+        + (
+            "Resolved, with the Benjamini-Hochberg q over those claims: " + "; ".join(resolved) + "."
+            if resolved
+            else "None is resolved."
+        )
+    ]
+
+
 def pooled_curve(curves: Sequence[Curve]) -> Curve:
     """One curve from the seeds' curves: at each step, each task pooled over the seeds that have it."""
     steps = sorted({step for curve in curves for step, _ in curve})
@@ -376,7 +404,14 @@ def report_markdown(study: Study, summaries: Mapping[str, Mapping[int, dict]], c
         f"difference with its 95 % Student t-interval over the seeds; δ = {study.equivalence_margin:g} points "
         '(docs/design/study.md, "Verdict rule").',
         "",
-        *(line for paragraph in seed_variation(study, rows, [*claimed, *differences]) for line in (paragraph, "")),
+        *(
+            line
+            for paragraph in (
+                *seed_variation(study, rows, [*claimed, *differences]),
+                *chance_resolutions(claimed, labels),
+            )
+            for line in (paragraph, "")
+        ),
     ]
     if study.claims:
         lines += ["## Verdicts", "", *(f"- {sentence(v, labels)}" for v in claimed), ""]

@@ -19,6 +19,10 @@ The minimum detectable effect (MDE) is the smallest true mean difference that a 
 t-test over n seeds detects with 80 % power, at SD s of the differences: from the noncentral t,
 P(T > t_{0.975, n-1}) = 0.8 with T ~ t(n-1, noncentrality MDE * sqrt(n) / s). Rejections the other
 way are left out of the power (below 1e-5 at 80 %).
+
+Each claim is its own 5 % test (the issue's per-claim error rate); `study report` adds how many of a
+study's directional claims chance alone would resolve, and the Benjamini-Hochberg q of those resolved
+(scipy's `false_discovery_control`), so one verdict among many is read with that in mind.
 """
 
 from __future__ import annotations
@@ -59,6 +63,13 @@ class PairedDifference:
     @property
     def n(self) -> int:
         return len(self.seeds)
+
+    @property
+    def p_value(self) -> float:
+        """Two-sided p of the paired t-test of a mean of 0: below 5 % exactly when the interval excludes 0."""
+        if self.sd == 0:
+            return 0.0 if self.mean else 1.0
+        return float(2 * stats.t.sf(abs(self.mean) * math.sqrt(self.n) / self.sd, self.n - 1))
 
 
 def paired_difference(left: Mapping[int, float], right: Mapping[int, float]) -> PairedDifference | None:
