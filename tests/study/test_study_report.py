@@ -171,8 +171,11 @@ def test_the_report_says_how_much_the_seeds_vary_and_what_the_study_can_detect(t
     assert "Per seed 50.0 vs 20.0, 70.0 vs 60.0, 90.0 vs 40.0." in text
     assert "trial-level precision only" in text.split("## Between")[0]  # the table's legend says so
     # KT > pi0.5 is the one claim of a direction (>= is a margin test); its interval crosses 0
-    assert "Of the 1 claim(s) of a direction with two seeds or more, chance alone would resolve about 0.1" in text
-    assert "None is resolved." in text
+    assert (
+        "Of the 1 claim(s) of a direction with two seeds or more, chance alone would reproduce or contradict about 0.1"
+        in text
+    )
+    assert "None is reproduced or contradicted." in text
 
 
 def test_the_report_gives_each_resolved_claim_its_p_and_benjamini_hochberg_q(tmp_path):

@@ -263,11 +263,11 @@ def chance_resolutions(judged: Sequence[Verdict], labels: Mapping[str, str]) -> 
     ]
     return [
         f"Each verdict is its own 5 % test. Of the {len(tested)} claim(s) of a direction with two seeds or more, "
-        f"chance alone would resolve about {0.05 * len(tested):.1f} if no condition differed. "
+        f"chance alone would reproduce or contradict about {0.05 * len(tested):.1f} if no condition differed. "
         + (
-            "Resolved, with the Benjamini-Hochberg q over those claims: " + "; ".join(resolved) + "."
+            "Reproduced or contradicted, with the Benjamini-Hochberg q over those claims: " + "; ".join(resolved) + "."
             if resolved
-            else "None is resolved."
+            else "None is reproduced or contradicted."
         )
     ]
 

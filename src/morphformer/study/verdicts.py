@@ -21,8 +21,8 @@ P(T > t_{0.975, n-1}) = 0.8 with T ~ t(n-1, noncentrality MDE * sqrt(n) / s). Re
 way are left out of the power (below 1e-5 at 80 %).
 
 Each claim is its own 5 % test (the issue's per-claim error rate); `study report` adds how many of a
-study's directional claims chance alone would resolve, and the Benjamini-Hochberg q of those resolved
-(scipy's `false_discovery_control`), so one verdict among many is read with that in mind.
+study's directional claims chance alone would reproduce or contradict, and the Benjamini-Hochberg q
+of each such verdict (scipy's `false_discovery_control`), so one verdict among many is read as that.
 """
 
 from __future__ import annotations
