@@ -1,6 +1,7 @@
 """The study report: paper-style cells (SR ± Δ, seed range, bold best / underline second), partial
 studies, and a corrupt summary named as such."""
 
+import dataclasses
 import json
 
 import pytest
@@ -185,3 +186,12 @@ def test_the_report_gives_each_resolved_claim_its_p_and_benjamini_hochberg_q(tmp
     text = write_report(STUDY, tmp_path).read_text()
     p = stats.ttest_1samp([0.4, 0.5, 0.5], 0.0).pvalue  # KT - pi0.5 per seed; q = p over the one claim
     assert f"over those claims: KT > pi0.5 reproduced (p = {p:.2g}, q = {p:.2g})." in text
+
+
+def test_a_resolved_claim_on_one_robot_names_its_metric(tmp_path):
+    study = dataclasses.replace(STUDY, claims=(Claim("kt", ">", "baseline", "KT > baseline", metric="panda"),))
+    for condition, successes in (("baseline", (2, 3, 4)), ("kt", (6, 8, 9))):
+        for seed, k in enumerate(successes):
+            _write_seed(tmp_path, condition, seed, k)
+    text = write_report(study, tmp_path).read_text()
+    assert "over those claims: KT > pi0.5, panda reproduced (p = " in text

@@ -31,6 +31,7 @@ from morphformer.study.verdicts import (
     REPRODUCED,
     TARGET_MDE,
     Verdict,
+    claim_text,
     difference_sentence,
     judge,
     minimum_detectable_effect,
@@ -248,16 +249,17 @@ def seed_variation(study: Study, rows: Mapping[str, SeedRates], judged: Sequence
 
 
 def chance_resolutions(judged: Sequence[Verdict], labels: Mapping[str, str]) -> list[str]:
-    """How many of the directional claims (`>`, `<`) chance alone would resolve at 5 % each, and the
-    Benjamini-Hochberg q (over those claims) of each one resolved: one verdict among many is weak evidence."""
-    tested = {(v.claim.left, v.claim.op, v.claim.right, v.claim.metric): v for v in judged}
-    tested = [v for v in tested.values() if v.difference and v.claim.op in (">", "<")]
+    """How many of the directional claims (`>`, `<`) chance alone would reproduce or contradict at 5 %
+    each, and the Benjamini-Hochberg q (over those claims) of each one that is: one verdict among many
+    is weak evidence."""
+    # A claim listed under two statements (e.g. "FiLM adds" and "best") is one test.
+    unique = {(v.claim.left, v.claim.op, v.claim.right, v.claim.metric): v for v in judged}
+    tested = [v for v in unique.values() if v.difference and v.claim.op in (">", "<")]
     if not tested:
         return []
     q = stats.false_discovery_control([v.difference.p_value for v in tested])
     resolved = [
-        f"{labels[v.claim.left]} {v.claim.op} {labels[v.claim.right]} {v.outcome} (p = {v.difference.p_value:.2g}, "
-        f"q = {qv:.2g})"
+        f"{claim_text(v.claim, labels)} {v.outcome} (p = {v.difference.p_value:.2g}, q = {qv:.2g})"
         for v, qv in zip(tested, q, strict=True)
         if v.outcome in (REPRODUCED, CONTRADICTED)
     ]

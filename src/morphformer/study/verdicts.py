@@ -149,10 +149,15 @@ def judge(claim: Claim, left: Mapping[int, SuccessRate], right: Mapping[int, Suc
     return Verdict(claim, result, left, right, margin, difference)
 
 
+def claim_text(claim: Claim, labels: Mapping[str, str]) -> str:
+    """The ordering claimed, in the conditions' labels: "KT > pi0.5", with ", <metric>" unless Avg."""
+    return f"{labels[claim.left]} {claim.op} {labels[claim.right]}{_where(claim)}"
+
+
 def sentence(verdict: Verdict, labels: Mapping[str, str]) -> str:
     """One plain line: the claim, its verdict, the numbers it rests on."""
     claim = verdict.claim
-    head = f'{labels[claim.left]} {claim.op} {labels[claim.right]}{_where(claim)} (paper: "{claim.statement}"): **{_wording(verdict, "effect")}**'
+    head = f'{claim_text(claim, labels)} (paper: "{claim.statement}"): **{_wording(verdict, "effect")}**'
     return _with_numbers(head, verdict, labels)
 
 
