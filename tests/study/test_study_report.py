@@ -84,6 +84,13 @@ def _write_seed(out, condition, seed, successes, trials=10, calibrated=True, mac
     results.write_summary(results.seed_dir(out, condition, seed) / results.SUMMARY_FILE, header, [(10, {CUBE: result})])
 
 
+def _write_seeds(out, **successes_per_seed):
+    """Each condition's summaries, seed 0, 1, ... with the given successes (of 10)."""
+    for condition, successes in successes_per_seed.items():
+        for seed, k in enumerate(successes):
+            _write_seed(out, condition, seed, k)
+
+
 def test_a_partial_study_is_reported_as_far_as_it_got(tmp_path):
     _write_seed(tmp_path, "baseline", 0, 2)
     _write_seed(tmp_path, "kt", 0, 9)
@@ -159,9 +166,7 @@ def test_a_report_without_any_result_says_what_to_run(tmp_path):
 
 
 def test_the_report_says_how_much_the_seeds_vary_and_what_the_study_can_detect(tmp_path):
-    for condition, successes in (("baseline", (2, 6, 4)), ("kt", (5, 7, 9)), ("kt_mix", (5, 5, 9))):
-        for seed, k in enumerate(successes):
-            _write_seed(tmp_path, condition, seed, k)
+    _write_seeds(tmp_path, baseline=(2, 6, 4), kt=(5, 7, 9), kt_mix=(5, 5, 9))
     text = write_report(STUDY, tmp_path).read_text()
     # pi0.5's Avg SRs 20, 60, 40 %: SD 20 points; binomial at most sqrt(0.4 * 0.6 / 10) = 15.5 points
     assert "Between-seed SD of pi0.5's Avg SR over its 3 seeds: 20.0 points" in text and "at most 15.5." in text
@@ -180,9 +185,7 @@ def test_the_report_says_how_much_the_seeds_vary_and_what_the_study_can_detect(t
 
 
 def test_the_report_gives_each_resolved_claim_its_p_and_benjamini_hochberg_q(tmp_path):
-    for condition, successes in (("baseline", (2, 3, 4)), ("kt", (6, 8, 9))):
-        for seed, k in enumerate(successes):
-            _write_seed(tmp_path, condition, seed, k)
+    _write_seeds(tmp_path, baseline=(2, 3, 4), kt=(6, 8, 9))
     text = write_report(STUDY, tmp_path).read_text()
     p = stats.ttest_1samp([0.4, 0.5, 0.5], 0.0).pvalue  # KT - pi0.5 per seed; q = p over the one claim
     assert f"over those claims: KT > pi0.5 reproduced (p = {p:.2g}, q = {p:.2g})." in text
@@ -190,8 +193,6 @@ def test_the_report_gives_each_resolved_claim_its_p_and_benjamini_hochberg_q(tmp
 
 def test_a_resolved_claim_on_one_robot_names_its_metric(tmp_path):
     study = dataclasses.replace(STUDY, claims=(Claim("kt", ">", "baseline", "KT > baseline", metric="panda"),))
-    for condition, successes in (("baseline", (2, 3, 4)), ("kt", (6, 8, 9))):
-        for seed, k in enumerate(successes):
-            _write_seed(tmp_path, condition, seed, k)
+    _write_seeds(tmp_path, baseline=(2, 3, 4), kt=(6, 8, 9))
     text = write_report(study, tmp_path).read_text()
     assert "over those claims: KT > pi0.5, panda reproduced (p = " in text
